@@ -18,6 +18,9 @@ points).
 
     python validation/fv_cavity.py --out out/fv_cavity          # 128^2, Re 100 and 1000
     python validation/fv_cavity.py --quick                      # 32^2, Re 100
+
+The runs are independent: ``--workers N`` runs them on N local processes (default 2; 1:
+serially), ``--scheduler ADDRESS`` on a Dask cluster.
 """
 from __future__ import annotations
 
@@ -40,6 +43,24 @@ import numpy as np
 from hybrid.fv.cavity import (GHIA_EXTREMA, GHIA_U, GHIA_V, GHIA_X, GHIA_Y, cavity_layout,
                               centreline_extrema, centreline_profiles, run_to_steady)
 from hybrid.output.tables import write_results, write_table
+from hybrid.sweeps import add_sweep_arguments, run_sweep, sweep_description, sweep_options
+
+
+def run_case(case: dict) -> dict:
+    """One cavity run from rest to the steady state (a sweep case)."""
+    n, re, cfl = case["n"], case["re"], case["cfl"]
+    layout = cavity_layout(n, re, cfl=cfl)
+    dt = cfl / n  # lid speed 1 sets the CFL
+
+    def progress(step: int, t: float, residual: float) -> None:
+        if step % 2000 == 0:
+            print(f"Re {re}: step {step} t {t:.2f} residual {residual:.2e}", flush=True)
+
+    run = run_to_steady(layout, case["tol"], case["max_steps"], dt=dt, check_every=20,
+                        progress=progress if case["report"] else None)
+    return {"run": {"steps": run.steps, "time": run.time, "residual": run.residual,
+                    "converged": run.converged, "wall_seconds": run.wall_seconds},
+            "extrema": centreline_extrema(layout), "profiles": centreline_profiles(layout)}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -53,6 +74,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--max-steps", type=int, default=400_000)
     parser.add_argument("--refinement", type=int, nargs=3, default=None,
                         help="three grids (ratio 2) for a Re = 100 Richardson extrapolation")
+    add_sweep_arguments(parser)
     args = parser.parse_args(argv)
     n = args.n or (32 if args.quick else 128)
     reynolds_list = args.reynolds or ([100] if args.quick else [100, 1000])
@@ -61,26 +83,31 @@ def main(argv: list[str] | None = None) -> int:
 
     results: dict = {"parameters": {"n": n, "reynolds": reynolds_list, "cfl": args.cfl, "tol": args.tol,
                                     "max_steps": args.max_steps, "quick": args.quick}}
+    grids = sorted(args.refinement) if args.refinement else []
+    extra_grids = [m for m in grids if not (m == n and 100 in reynolds_list)]
+    cases = ([{"n": n, "re": re, "cfl": args.cfl, "tol": args.tol, "max_steps": args.max_steps,
+               "report": True} for re in reynolds_list]
+             + [{"n": m, "re": 100, "cfl": args.cfl, "tol": args.tol,
+                 "max_steps": args.max_steps, "report": False} for m in extra_grids])
+    try:
+        options = sweep_options(args)
+    except ValueError as error:
+        parser.error(str(error))
+    print(f"{len(cases)} runs on {sweep_description(options)}", flush=True)
+    outcomes = run_sweep(run_case, cases, **options)
+
     rows = []
     profiles = {}
-    for re in reynolds_list:
-        layout = cavity_layout(n, re, cfl=args.cfl)
-        dt = args.cfl / n  # lid speed 1 sets the CFL
-
-        def progress(step: int, t: float, residual: float, re=re) -> None:
-            if step % 2000 == 0:
-                print(f"Re {re}: step {step} t {t:.2f} residual {residual:.2e}", flush=True)
-
-        run = run_to_steady(layout, args.tol, args.max_steps, dt=dt, check_every=20, progress=progress)
-        extrema = centreline_extrema(layout)
-        profiles[re] = centreline_profiles(layout)
+    for re, outcome in zip(reynolds_list, outcomes):
+        run, extrema = outcome["run"], outcome["extrema"]
+        profiles[re] = outcome["profiles"]
         prefix = f"cavity_re{re}"
-        results[f"{prefix}_steps"] = run.steps
-        results[f"{prefix}_time"] = run.time
-        results[f"{prefix}_residual"] = run.residual
-        results[f"{prefix}_converged"] = run.converged
-        results[f"{prefix}_wall_seconds"] = run.wall_seconds
-        results[f"{prefix}_step_ms"] = 1e3 * run.wall_seconds / max(run.steps, 1)
+        results[f"{prefix}_steps"] = run["steps"]
+        results[f"{prefix}_time"] = run["time"]
+        results[f"{prefix}_residual"] = run["residual"]
+        results[f"{prefix}_converged"] = run["converged"]
+        results[f"{prefix}_wall_seconds"] = run["wall_seconds"]
+        results[f"{prefix}_step_ms"] = 1e3 * run["wall_seconds"] / max(run["steps"], 1)
         for name, (location, value) in extrema.items():
             results[f"{prefix}_{name}"] = value
             results[f"{prefix}_{name}_location"] = location
@@ -91,20 +118,21 @@ def main(argv: list[str] | None = None) -> int:
                 results[f"{prefix}_{name}_error"] = error
                 row.update({"ghia": reference, "relative_error": error})
             rows.append(row)
-        print(f"Re {re}: {run.steps} steps to residual {run.residual:.2e} ({run.wall_seconds:.0f} s); "
+        print(f"Re {re}: {run['steps']} steps to residual {run['residual']:.2e} "
+              f"({run['wall_seconds']:.0f} s); "
               + ", ".join(f"{k} {v[1]:.5f} at {v[0]:.4f}" for k, v in extrema.items()), flush=True)
 
     if args.refinement:
-        grids = sorted(args.refinement)
+        refined = iter(outcomes[len(reynolds_list):])
         values = []
         for m in grids:
             if m == n and 100 in reynolds_list:
                 values.append(results["cavity_re100_umin"])
                 continue
-            layout = cavity_layout(m, 100, cfl=args.cfl)
-            run = run_to_steady(layout, args.tol, args.max_steps, dt=args.cfl / m, check_every=20)
-            values.append(centreline_extrema(layout)["umin"][1])
-            print(f"Re 100 on {m}^2: umin {values[-1]:.6f} ({run.steps} steps, {run.wall_seconds:.0f} s)", flush=True)
+            outcome = next(refined)
+            values.append(outcome["extrema"]["umin"][1])
+            print(f"Re 100 on {m}^2: umin {values[-1]:.6f} ({outcome['run']['steps']} steps, "
+                  f"{outcome['run']['wall_seconds']:.0f} s)", flush=True)
         coarse, medium, fine = values
         ratio = (coarse - medium) / (medium - fine)
         order = float(np.log(abs(ratio)) / np.log(grids[1] / grids[0]))

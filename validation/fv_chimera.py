@@ -21,6 +21,9 @@ and ``convergence.md/csv``, ``convergence.png``, ``error_map.png``.
 
     python validation/fv_chimera.py --out out/fv_chimera
     python validation/fv_chimera.py --quick
+
+The grids are independent: ``--workers N`` runs them on N local processes (default 2; 1:
+serially), ``--scheduler ADDRESS`` on a Dask cluster.
 """
 from __future__ import annotations
 
@@ -44,6 +47,7 @@ import numpy as np
 from hybrid.fv import FVBlock, FVLayout, TaylorGreenField
 from hybrid.fv.analysis import fitted_order, pressure_errors, velocity_errors
 from hybrid.output.tables import write_results, write_table
+from hybrid.sweeps import add_sweep_arguments, run_sweep, sweep_description, sweep_options
 
 L = 2.0 * math.pi
 PERIODIC = {side: "periodic" for side in ("left", "right", "bottom", "top")}
@@ -100,6 +104,62 @@ def inner_difference(chimera: FVLayout, fine: FVLayout) -> float:
     return float(np.sqrt(np.mean(d**2)))
 
 
+def run_grid(case: dict) -> dict:
+    """Chimera (two donor stencils), single coarse and single fine layouts at one n (a
+    sweep case); the row, the imbalances and, if asked, the u-error maps of the chimera."""
+    n, t_end = case["n"], case["t_end"]
+    exact = TaylorGreenField(case["nu"])
+    h = L / n
+    steps = int(math.ceil(t_end / (case["cfl"] * 0.5 * h)))
+    row = {"n": n, "h": h, "dt": t_end / steps, "steps": steps}
+    layouts = {}
+    imbalance = imbalance_before = 0.0
+    log = []
+    for label, kind, interp in (("chimera", "chimera", "biquadratic"),
+                                ("chimera_bilinear", "chimera", "bilinear"),
+                                ("coarse", "coarse", "biquadratic"), ("fine", "fine", "biquadratic")):
+        layout = make_layout(kind, n, case["nu"], interp, case["schwarz_tol"])
+        info = run(layout, exact, t_end, steps)
+        err = velocity_errors(layout, lambda x, y: exact.velocity(x, y, t_end))
+        dt = t_end / steps
+        row[f"{label}_p_max"] = pressure_errors(
+            layout, lambda x, y: exact.pressure(x, y, t_end - 0.5 * dt), remove_mean=False).max
+        row[f"{label}_rms"] = err.rms
+        row[f"{label}_max"] = err.max
+        row[f"{label}_seconds"] = info["seconds"]
+        if kind == "chimera":
+            for k, name in enumerate(("background", "inner")):
+                row[f"{label}_{name}_rms"] = velocity_errors(
+                    layout, lambda x, y: exact.velocity(x, y, t_end), blocks=[k]).rms
+            row[f"{label}_schwarz_mean"] = info["schwarz_mean"]
+            row[f"{label}_schwarz_max"] = info["schwarz_max"]
+            row[f"{label}_imbalance"] = info["imbalance"]
+            imbalance = max(imbalance, info["imbalance"])
+            imbalance_before = max(imbalance_before, info["imbalance_before"])
+        layouts[label] = layout
+        log.append(f"n={n} {label}: rms {err.rms:.3e} max {err.max:.3e} ({info['seconds']:.1f} s)")
+    row["chimera_minus_fine_rms"] = inner_difference(layouts["chimera"], layouts["fine"])
+    row["chimera_bilinear_minus_fine_rms"] = inner_difference(layouts["chimera_bilinear"], layouts["fine"])
+    row["chimera_vs_fine_over_coarse_error"] = row["chimera_minus_fine_rms"] / row["coarse_rms"]
+    error_maps = []
+    if case["keep_error_map"]:
+        chimera = layouts["chimera"]
+        for k in range(2):
+            rt = chimera.runtime(k)
+            blk = rt.block
+            xu, yu = blk.mesh("u")
+            err = rt.u - exact.velocity(xu, yu, t_end)[0]
+            err[rt.topo.faces["u"].kind != 1] = np.nan
+            block_map = {"name": blk.name, "nx": blk.nx, "ny": blk.ny, "x": xu, "y": yu,
+                         "error": err}
+            if k == 0:
+                inner = chimera.blocks[1]
+                block_map.update(inner_origin=tuple(inner.origin), inner_size=tuple(inner.size))
+            error_maps.append(block_map)
+    return {"row": row, "imbalance": imbalance, "imbalance_before": imbalance_before,
+            "error_maps": error_maps, "log": log}
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("out/fv_chimera"))
@@ -109,6 +169,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--t-end", type=float, default=1.0)
     parser.add_argument("--cfl", type=float, default=0.4, help="CFL on the inner (fine) spacing")
     parser.add_argument("--schwarz-tol", type=float, default=1e-7)
+    add_sweep_arguments(parser)
     args = parser.parse_args(argv)
     grids = args.grids or ([16, 32, 64] if args.quick else [32, 64, 128])
     if any(n % 16 for n in grids):
@@ -116,42 +177,21 @@ def main(argv: list[str] | None = None) -> int:
     exact = TaylorGreenField(args.nu)
     t_end = args.t_end
 
-    rows = []
-    imbalance = imbalance_before = 0.0
-    finest_layout = None
-    for n in grids:
-        h = L / n
-        steps = int(math.ceil(t_end / (args.cfl * 0.5 * h)))
-        row = {"n": n, "h": h, "dt": t_end / steps, "steps": steps}
-        layouts = {}
-        for label, kind, interp in (("chimera", "chimera", "biquadratic"),
-                                    ("chimera_bilinear", "chimera", "bilinear"),
-                                    ("coarse", "coarse", "biquadratic"), ("fine", "fine", "biquadratic")):
-            layout = make_layout(kind, n, args.nu, interp, args.schwarz_tol)
-            info = run(layout, exact, t_end, steps)
-            err = velocity_errors(layout, lambda x, y: exact.velocity(x, y, t_end))
-            dt = t_end / steps
-            row[f"{label}_p_max"] = pressure_errors(
-                layout, lambda x, y: exact.pressure(x, y, t_end - 0.5 * dt), remove_mean=False).max
-            row[f"{label}_rms"] = err.rms
-            row[f"{label}_max"] = err.max
-            row[f"{label}_seconds"] = info["seconds"]
-            if kind == "chimera":
-                for k, name in enumerate(("background", "inner")):
-                    row[f"{label}_{name}_rms"] = velocity_errors(
-                        layout, lambda x, y: exact.velocity(x, y, t_end), blocks=[k]).rms
-                row[f"{label}_schwarz_mean"] = info["schwarz_mean"]
-                row[f"{label}_schwarz_max"] = info["schwarz_max"]
-                row[f"{label}_imbalance"] = info["imbalance"]
-                imbalance = max(imbalance, info["imbalance"])
-                imbalance_before = max(imbalance_before, info["imbalance_before"])
-            layouts[label] = layout
-            print(f"n={n} {label}: rms {err.rms:.3e} max {err.max:.3e} ({info['seconds']:.1f} s)", flush=True)
-        row["chimera_minus_fine_rms"] = inner_difference(layouts["chimera"], layouts["fine"])
-        row["chimera_bilinear_minus_fine_rms"] = inner_difference(layouts["chimera_bilinear"], layouts["fine"])
-        row["chimera_vs_fine_over_coarse_error"] = row["chimera_minus_fine_rms"] / row["coarse_rms"]
-        rows.append(row)
-        finest_layout = layouts["chimera"]
+    cases = [{"n": n, "nu": args.nu, "t_end": t_end, "cfl": args.cfl,
+              "schwarz_tol": args.schwarz_tol, "keep_error_map": n == grids[-1]} for n in grids]
+    try:
+        options = sweep_options(args)
+    except ValueError as error:
+        parser.error(str(error))
+    print(f"{len(cases)} grids on {sweep_description(options)}", flush=True)
+    outcomes = run_sweep(run_grid, cases, **options)
+    rows = [o["row"] for o in outcomes]
+    imbalance = max(o["imbalance"] for o in outcomes)
+    imbalance_before = max(o["imbalance_before"] for o in outcomes)
+    error_maps = outcomes[-1]["error_maps"]
+    for o in outcomes:
+        for line in o["log"]:
+            print(line, flush=True)
 
     h = [r["h"] for r in rows]
     results = {
@@ -187,19 +227,15 @@ def main(argv: list[str] | None = None) -> int:
     fig.savefig(out / "convergence.png", dpi=120)
 
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
-    for ax, k in zip(axes, range(2)):
-        rt = finest_layout.runtime(k)
-        blk = rt.block
-        xu, yu = blk.mesh("u")
-        err = rt.u - exact.velocity(xu, yu, t_end)[0]
-        err[rt.topo.faces["u"].kind != 1] = np.nan
-        mesh = ax.pcolormesh(xu, yu, err, shading="auto", cmap="RdBu_r")
+    for ax, block_map in zip(axes, error_maps):
+        mesh = ax.pcolormesh(block_map["x"], block_map["y"], block_map["error"], shading="auto",
+                             cmap="RdBu_r")
         fig.colorbar(mesh, ax=ax)
         ax.set_aspect("equal")
-        ax.set_title(f"u error, block {blk.name} ({blk.nx}x{blk.ny})")
-        if k == 0:
-            inner = finest_layout.blocks[1]
-            ax.add_patch(plt.Rectangle(inner.origin, *inner.size, fill=False, ec="k", lw=1))
+        ax.set_title(f"u error, block {block_map['name']} ({block_map['nx']}x{block_map['ny']})")
+        if "inner_origin" in block_map:
+            ax.add_patch(plt.Rectangle(block_map["inner_origin"], *block_map["inner_size"],
+                                       fill=False, ec="k", lw=1))
     fig.tight_layout()
     fig.savefig(out / "error_map.png", dpi=120)
     print(f"chimera_order {results['chimera_order']:.3f} (max {results['chimera_order_max']:.3f}, "

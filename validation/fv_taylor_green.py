@@ -17,6 +17,9 @@ and ``space.md/csv``, ``time.md/csv``, ``convergence.png``.
 
     python validation/fv_taylor_green.py --out out/fv_taylor_green
     python validation/fv_taylor_green.py --quick
+
+The runs are independent: ``--workers N`` runs them on N local processes (default 2; 1:
+serially), ``--scheduler ADDRESS`` on a Dask cluster.
 """
 from __future__ import annotations
 
@@ -40,6 +43,7 @@ import numpy as np
 from hybrid.fv import FVBlock, FVLayout, TaylorGreenField
 from hybrid.fv.analysis import fitted_order, pressure_errors, solved_velocities, velocity_errors
 from hybrid.output.tables import write_results, write_table
+from hybrid.sweeps import add_sweep_arguments, run_sweep, sweep_description, sweep_options
 
 L = 2.0 * math.pi
 PERIODIC = {side: "periodic" for side in ("left", "right", "bottom", "top")}
@@ -61,6 +65,30 @@ def run(n: int, nu: float, t_end: float, steps: int,
     return layout, dt, max_div, time.perf_counter() - start
 
 
+def run_case(case: dict) -> dict:
+    """One run of the space or time study (independent of the others: a sweep case)."""
+    n, nu, t_end = case["n"], case["nu"], case["t_end"]
+    exact = TaylorGreenField(nu)
+    if case["study"] == "space":
+        steps = int(math.ceil(t_end / (case["cfl"] * L / n)))
+        layout, dt, run_div, seconds = run(n, nu, t_end, steps, case["poisson_tol"])
+        eu = velocity_errors(layout, lambda x, y: exact.velocity(x, y, t_end))
+        ep = pressure_errors(layout, lambda x, y: exact.pressure(x, y, t_end - 0.5 * dt))
+        ke = layout.diagnostics()["kinetic_energy"]
+        ke_exact = math.pi**2 * exact.decay(t_end) ** 2
+        return {"max_div": run_div,
+                "row": {"n": n, "h": L / n, "dt": dt, "steps": steps, "u_max": eu.max,
+                        "u_rms": eu.rms, "p_max": ep.max, "p_rms": ep.rms, "max_div": run_div,
+                        "kinetic_energy_error": abs(ke - ke_exact) / ke_exact,
+                        "seconds": seconds}}
+    steps = case["steps"]
+    layout, dt, run_div, seconds = run(n, nu, t_end, steps, case["poisson_tol"])
+    rt = layout.runtime(0)
+    p = rt.p_level.ravel()[rt.topo.cells.active_flat]
+    return {"max_div": run_div, "u": solved_velocities(layout), "p": p - p.mean(),
+            "row": {"n": n, "dt": dt, "steps": steps, "seconds": seconds}}
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("out/fv_taylor_green"))
@@ -75,45 +103,37 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--time-steps", type=int, nargs="+", default=None)
     parser.add_argument("--reference-factor", type=int, default=8)
     parser.add_argument("--poisson-tol", type=float, default=1e-12)
+    add_sweep_arguments(parser)
     args = parser.parse_args(argv)
     grids = args.grids or ([16, 32, 64] if args.quick else [32, 64, 128])
     time_grid = args.time_grid or (16 if args.quick else 32)
     time_steps = args.time_steps or ([10, 20, 40] if args.quick else [20, 40, 80])
-    exact = TaylorGreenField(args.nu)
     t_end = args.t_end
-
-    space_rows = []
-    max_div = 0.0
-    for n in grids:
-        steps = int(math.ceil(t_end / (args.cfl * L / n)))
-        layout, dt, run_div, seconds = run(n, args.nu, t_end, steps, args.poisson_tol)
-        eu = velocity_errors(layout, lambda x, y: exact.velocity(x, y, t_end))
-        ep = pressure_errors(layout, lambda x, y: exact.pressure(x, y, t_end - 0.5 * dt))
-        ke = layout.diagnostics()["kinetic_energy"]
-        ke_exact = math.pi**2 * exact.decay(t_end) ** 2
-        max_div = max(max_div, run_div)
-        space_rows.append({"n": n, "h": L / n, "dt": dt, "steps": steps, "u_max": eu.max, "u_rms": eu.rms,
-                           "p_max": ep.max, "p_rms": ep.rms, "max_div": run_div,
-                           "kinetic_energy_error": abs(ke - ke_exact) / ke_exact, "seconds": seconds})
-        print(f"space n={n}: u {eu.max:.3e} p {ep.max:.3e} div {run_div:.1e} ({seconds:.1f} s)", flush=True)
-
-    reference, _, ref_div, _ = run(time_grid, args.time_nu, t_end, args.reference_factor * max(time_steps),
-                                   args.poisson_tol)
-    u_ref = solved_velocities(reference)
-    rt = reference.runtime(0)
-    p_ref = rt.p_level.ravel()[rt.topo.cells.active_flat]
-    p_ref = p_ref - p_ref.mean()
-    max_div = max(max_div, ref_div)
+    reference_steps = args.reference_factor * max(time_steps)
+    cases = ([{"study": "space", "n": n, "nu": args.nu, "t_end": t_end, "cfl": args.cfl,
+               "poisson_tol": args.poisson_tol} for n in grids]
+             + [{"study": "time", "n": time_grid, "nu": args.time_nu, "t_end": t_end,
+                 "steps": steps, "poisson_tol": args.poisson_tol}
+                for steps in [reference_steps] + list(time_steps)])
+    try:
+        options = sweep_options(args)
+    except ValueError as error:
+        parser.error(str(error))
+    print(f"{len(cases)} runs on {sweep_description(options)}", flush=True)
+    outcomes = run_sweep(run_case, cases, **options)
+    space_rows = [o["row"] for o in outcomes[:len(grids)]]
+    for row in space_rows:
+        print(f"space n={row['n']}: u {row['u_max']:.3e} p {row['p_max']:.3e} div "
+              f"{row['max_div']:.1e} ({row['seconds']:.1f} s)", flush=True)
+    reference, timed = outcomes[len(grids)], outcomes[len(grids) + 1:]
+    max_div = max(o["max_div"] for o in outcomes)
     time_rows = []
-    for steps in time_steps:
-        layout, dt, run_div, seconds = run(time_grid, args.time_nu, t_end, steps, args.poisson_tol)
-        rt = layout.runtime(0)
-        p = rt.p_level.ravel()[rt.topo.cells.active_flat]
-        max_div = max(max_div, run_div)
-        time_rows.append({"n": time_grid, "dt": dt, "steps": steps,
-                          "u_max": float(np.abs(solved_velocities(layout) - u_ref).max()),
-                          "p_max": float(np.abs(p - p.mean() - p_ref).max()), "seconds": seconds})
-        print(f"time dt={dt:.4f}: u {time_rows[-1]['u_max']:.3e} p {time_rows[-1]['p_max']:.3e}", flush=True)
+    for outcome in timed:
+        row = dict(outcome["row"])
+        row["u_max"] = float(np.abs(outcome["u"] - reference["u"]).max())
+        row["p_max"] = float(np.abs(outcome["p"] - reference["p"]).max())
+        time_rows.append(row)
+        print(f"time dt={row['dt']:.4f}: u {row['u_max']:.3e} p {row['p_max']:.3e}", flush=True)
 
     h = [r["h"] for r in space_rows]
     dts = [r["dt"] for r in time_rows]
@@ -128,7 +148,7 @@ def main(argv: list[str] | None = None) -> int:
         "kinetic_energy_error_finest": space_rows[-1]["kinetic_energy_error"],
         "parameters": {"nu": args.nu, "t_end": t_end, "cfl": args.cfl, "grids": grids,
                        "time_grid": time_grid, "time_nu": args.time_nu, "time_steps": time_steps,
-                       "reference_steps": args.reference_factor * max(time_steps),
+                       "reference_steps": reference_steps,
                        "poisson_tol": args.poisson_tol, "quick": args.quick},
         "space": space_rows,
         "time": time_rows,
