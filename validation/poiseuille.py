@@ -16,6 +16,9 @@ bookkeeping (values, crossings, seeding) and in packing.
 
     python validation/poiseuille.py --out out/poiseuille              # d/dx = 50, t* = 50
     python validation/poiseuille.py --quick --out out/poiseuille_quick
+
+The cases are independent: ``--workers N`` runs them on N local processes (default 2; 1:
+serially), ``--scheduler ADDRESS`` on a Dask cluster.
 """
 from __future__ import annotations
 
@@ -30,6 +33,7 @@ import numpy as np
 from hybrid.cases.poiseuille import make_poiseuille
 from hybrid.coupling.mls import probe_velocity
 from hybrid.output.tables import write_results, write_table
+from hybrid.sweeps import add_sweep_arguments, run_sweep, sweep_description, sweep_options
 
 PAPER_TABLE_I = {
     "periodic": {"mean_u_5_20": 1.02, "std_v_5_20": 0.0009, "mean_u_40_50": 1.013, "std_v_40_50": 0.0012},
@@ -81,6 +85,11 @@ def run_case(name: str, d_over_dx: int, re: float, t_end_star: float, sample_eve
     return out
 
 
+def run_sweep_case(arguments: tuple) -> dict:
+    """:func:`run_case` with its arguments in one tuple (a sweep case)."""
+    return run_case(*arguments)
+
+
 def figure(out_dir: Path, runs: list[dict]) -> None:
     import matplotlib
 
@@ -113,6 +122,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--initial", choices=("lattice", "packed"), default="lattice",
                         help="initial fluid particles (default lattice, a packed fixed point)")
     parser.add_argument("--quick", action="store_true", help="d/dx = 16 to t* = 1")
+    add_sweep_arguments(parser)
     args = parser.parse_args(argv)
     if args.quick:
         args.d_over_dx, args.t_end = 16, 1.0
@@ -120,8 +130,14 @@ def main(argv: list[str] | None = None) -> int:
     for case in cases:
         if case not in PAPER_TABLE_I:
             parser.error(f"--cases: {case!r} is not one of {sorted(PAPER_TABLE_I)}")
-    runs = [run_case(case, args.d_over_dx, args.re, args.t_end, args.sample_every, args.initial,
-                     max(args.t_end / 20, 0.05)) for case in cases]
+    try:
+        options = sweep_options(args)
+    except ValueError as error:
+        parser.error(str(error))
+    print(f"{len(cases)} cases on {sweep_description(options)}", file=sys.stderr)
+    runs = run_sweep(run_sweep_case,
+                     [(case, args.d_over_dx, args.re, args.t_end, args.sample_every, args.initial,
+                       max(args.t_end / 20, 0.05)) for case in cases], **options)
     results: dict = {"d_over_dx": args.d_over_dx, "re": args.re, "t_end_star": args.t_end}
     rows = []
     for run in runs:

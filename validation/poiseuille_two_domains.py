@@ -25,6 +25,10 @@ Timings are wall-clock on a shared machine: compare them within one run only.
 
     python validation/poiseuille_two_domains.py --rows A,B --out out/poiseuille2
     python validation/poiseuille_two_domains.py --quick --out out/poiseuille2_quick
+
+The rows are independent: ``--workers N`` runs them on N local processes (default 2; 1:
+serially), ``--scheduler ADDRESS`` on a Dask cluster; the sub-cycling cost ratio is timed
+afterwards in this process alone.
 """
 from __future__ import annotations
 
@@ -43,6 +47,7 @@ from hybrid.coupling.sph_sph import CoupledSPH
 from hybrid.interfaces.bands import Interface, InterfaceBands
 from hybrid.interfaces.geometry import Boundary, PeriodicBox
 from hybrid.output.tables import write_results, write_table
+from hybrid.sweeps import add_sweep_arguments, run_sweep, sweep_description, sweep_options
 from hybrid.sph.model import SPHModel, SPHParameters
 from hybrid.sph.neighbours import Box, CellList
 from hybrid.sph.particles import ParticleKind, Particles
@@ -162,6 +167,11 @@ def run_row(name: str, d_outer: int, d_inner: int, args) -> dict:
     return out
 
 
+def run_sweep_row(arguments: tuple) -> dict:
+    """:func:`run_row` with its arguments in one tuple (a sweep case)."""
+    return run_row(*arguments)
+
+
 def _time_stepping(model, duration: float) -> tuple[float, int]:
     model.stable_dt()  # first evaluation outside the timing
     start = time.perf_counter()
@@ -218,6 +228,7 @@ def main(argv: list[str] | None = None) -> int:
                         "(default: the finest row run)")
     parser.add_argument("--cost-time", type=float, default=0.5, help="simulated time of the cost runs")
     parser.add_argument("--quick", action="store_true", help="outer 16, inner 32, t* <= 0.5")
+    add_sweep_arguments(parser)
     args = parser.parse_args(argv)
     rows = [r.strip().upper() for r in args.rows.split(",") if r.strip()]
     for row in rows:
@@ -229,7 +240,16 @@ def main(argv: list[str] | None = None) -> int:
         args.t_end, args.cost_time = 0.5, 0.1
     args.out.mkdir(parents=True, exist_ok=True)
 
-    runs = [run_row(name, d_outer, d_inner, args) for name, (d_outer, d_inner) in configurations.items()]
+    try:
+        options = sweep_options(args)
+    except ValueError as error:
+        parser.error(str(error))
+    print(f"{len(configurations)} rows on {sweep_description(options)}", file=sys.stderr)
+    row_arguments = argparse.Namespace(re=args.re, t_end=args.t_end, sample_dt=args.sample_dt)
+    runs = run_sweep(run_sweep_row, [(name, d_outer, d_inner, row_arguments)
+                                     for name, (d_outer, d_inner) in configurations.items()],
+                     **options)
+    # the cost ratio is a timing: measured alone, after the rows
     finest = max(configurations, key=lambda r: configurations[r][1])
     cost_row = args.cost_row.upper() if args.cost_row else finest
     if cost_row not in configurations and cost_row not in PAPER_TABLE_II:
