@@ -17,6 +17,10 @@ the observed orders; the CFL study (largest stable CFL); the shifting study (wha
 and its coefficient do to the errors) and the error-budget study (start arrangement,
 viscosity normalisation, Mach number). ``--no-studies`` skips the last three.
 ``--quick`` runs a small variant in seconds.
+
+The main run is timed alone in this process; the other runs (resolutions and studies) are
+independent: ``--workers N`` runs them on N local processes (default 2; 1: serially),
+``--scheduler ADDRESS`` on a Dask cluster.
 """
 from __future__ import annotations
 
@@ -38,6 +42,7 @@ import numpy as np
 
 from hybrid.cases.taylor_green import make_taylor_green
 from hybrid.sph.model import CFL_DEFAULT, CFL_MAX_STABLE
+from hybrid.sweeps import add_sweep_arguments, run_sweep, sweep_description, sweep_options
 
 logger = logging.getLogger("validation.taylor_green")
 
@@ -120,36 +125,55 @@ def _summary(result: dict, label: str, **extra) -> dict:
     return row
 
 
-def cfl_study(nx: int, re: float, t_end: float, cfls: list[float]) -> list[dict]:
-    """Runs at each CFL; the model's acceptance limit is lifted so that CFLs above
-    CFL_MAX_STABLE show what happens there."""
-    import hybrid.sph.model as sph_model
+def run_job(job: dict) -> dict:
+    """One independent run of the resolution table or a study (a sweep case). A ``cfl``
+    above CFL_MAX_STABLE lifts the model's acceptance limit for this run only, so that the
+    CFL study shows what happens there."""
+    options = dict(job.get("options", {}))
+    cfl = options.get("cfl")
+    if job.get("lift_cfl_limit") and cfl is not None:
+        import hybrid.sph.model as sph_model
 
-    rows = []
-    for cfl in cfls:
         accepted = sph_model.CFL_MAX_STABLE
         sph_model.CFL_MAX_STABLE = max(accepted, cfl)
         try:
-            result = run_case(nx, re, t_end, cfl=cfl)
+            return run_case(job["nx"], job["re"], job["t_end"], **options)
         finally:
             sph_model.CFL_MAX_STABLE = accepted
+    return run_case(job["nx"], job["re"], job["t_end"], **options)
+
+
+def cfl_jobs(nx: int, re: float, t_end: float, cfls: list[float]) -> list[dict]:
+    return [{"study": "cfl", "nx": nx, "re": re, "t_end": t_end, "options": {"cfl": cfl},
+             "lift_cfl_limit": True, "label": f"cfl={cfl:g}", "extra": {"cfl": cfl}}
+            for cfl in cfls]
+
+
+def cfl_rows(jobs: list[dict], results: list[dict]) -> list[dict]:
+    rows = []
+    for job, result in zip(jobs, results):
+        cfl = job["extra"]["cfl"]
         accurate = result["stable"] and result["l1_speed_error"] < 0.05
-        rows.append(_summary(result, f"cfl={cfl:g}", cfl=cfl, accurate=bool(accurate)))
+        rows.append(_summary(result, job["label"], cfl=cfl, accurate=bool(accurate)))
         logger.info("cfl %.2f: l1 %.4f stable %s", cfl, result["l1_speed_error"], result["stable"])
     return rows
 
 
-def shifting_study(nx: int, re: float, t_end: float, coefficients: list[float]) -> list[dict]:
-    rows = [_summary(run_case(nx, re, t_end, shifting=False), "no shifting", shift_coefficient=0.0)]
-    for coefficient in coefficients:
-        result = run_case(nx, re, t_end, shift_coefficient=coefficient)
-        rows.append(_summary(result, f"shift C={coefficient:g}", shift_coefficient=coefficient))
-    result = run_case(nx, re, t_end, shift_correction=False)
-    rows.append(_summary(result, "shift C=3, no grad f . dr correction", shift_coefficient=3.0))
-    return rows
+def shifting_jobs(nx: int, re: float, t_end: float, coefficients: list[float]) -> list[dict]:
+    jobs = [{"study": "shifting", "nx": nx, "re": re, "t_end": t_end,
+             "options": {"shifting": False}, "label": "no shifting",
+             "extra": {"shift_coefficient": 0.0}}]
+    jobs += [{"study": "shifting", "nx": nx, "re": re, "t_end": t_end,
+              "options": {"shift_coefficient": coefficient}, "label": f"shift C={coefficient:g}",
+              "extra": {"shift_coefficient": coefficient}} for coefficient in coefficients]
+    jobs.append({"study": "shifting", "nx": nx, "re": re, "t_end": t_end,
+                 "options": {"shift_correction": False},
+                 "label": "shift C=3, no grad f . dr correction",
+                 "extra": {"shift_coefficient": 3.0}})
+    return jobs
 
 
-def budget_study(nx: int, re: float, t_end: float) -> list[dict]:
+def budget_jobs(nx: int, re: float, t_end: float) -> list[dict]:
     """What limits the error: arrangement, viscous-moment normalisation, Mach number, delta."""
     variants = [
         ("default (lattice start)", {}),
@@ -161,7 +185,27 @@ def budget_study(nx: int, re: float, t_end: float) -> list[dict]:
         ("delta = 0.2", {"delta": 0.2}),
         ("cfl = 1.45 (same scheme, other step sequence)", {"cfl": 1.45}),
     ]
-    return [_summary(run_case(nx, re, t_end, **options), label) for label, options in variants]
+    return [{"study": "budget", "nx": nx, "re": re, "t_end": t_end, "options": options,
+             "label": label, "extra": {}} for label, options in variants]
+
+
+def study_rows(jobs: list[dict], results: list[dict]) -> list[dict]:
+    return [_summary(result, job["label"], **job["extra"]) for job, result in zip(jobs, results)]
+
+
+def cfl_study(nx: int, re: float, t_end: float, cfls: list[float]) -> list[dict]:
+    jobs = cfl_jobs(nx, re, t_end, cfls)
+    return cfl_rows(jobs, [run_job(job) for job in jobs])
+
+
+def shifting_study(nx: int, re: float, t_end: float, coefficients: list[float]) -> list[dict]:
+    jobs = shifting_jobs(nx, re, t_end, coefficients)
+    return study_rows(jobs, [run_job(job) for job in jobs])
+
+
+def budget_study(nx: int, re: float, t_end: float) -> list[dict]:
+    jobs = budget_jobs(nx, re, t_end)
+    return study_rows(jobs, [run_job(job) for job in jobs])
 
 
 def _write_table(path_md, path_csv, sections: dict[str, list[dict]], header: str) -> None:
@@ -259,8 +303,13 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--no-studies", action="store_true", help="skip the CFL, shifting and budget studies")
     parser.add_argument("--quick", action="store_true", help="small variant, a few seconds")
     parser.add_argument("--out", type=Path, default=Path("out/taylor_green"))
+    add_sweep_arguments(parser)
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s")
+    try:
+        options = sweep_options(args)
+    except ValueError as error:
+        parser.error(str(error))
     if args.nx <= 0:
         parser.error(f"--nx={args.nx} must be > 0")
     if args.quick:
@@ -279,9 +328,23 @@ def main(argv: list[str] | None = None) -> dict:
     main_run = run_case(args.nx, args.re, args.t_end)
     logger.info("max_speed_error %.5f l1_speed_error %.5f wall %.2f s", main_run["max_speed_error"],
                 main_run["l1_speed_error"], main_run["wall_time_s"])
-    runs = {}
+    resolution_jobs = [{"study": "resolution", "nx": nx, "re": args.re, "t_end": args.t_end}
+                       for nx in resolutions if nx != args.nx]
+    study_jobs: dict[str, list[dict]] = {}
+    if not args.no_studies:
+        study_nx = args.nx
+        cfls = [1.0, CFL_DEFAULT, 2.0, CFL_MAX_STABLE, 2.8, 3.2]
+        study_jobs = {"cfl": cfl_jobs(study_nx, args.re, args.t_end, cfls),
+                      "shifting": shifting_jobs(study_nx, args.re, args.t_end,
+                                                [1.0, 2.0, 3.0, 4.0, 6.0]),
+                      "budget": budget_jobs(study_nx, args.re, args.t_end)}
+    jobs = resolution_jobs + [job for group in study_jobs.values() for job in group]
+    logger.info("%d further runs on %s", len(jobs), sweep_description(options))
+    outcomes = iter(run_sweep(run_job, jobs, **options))
+    runs = {args.nx: main_run} if args.nx in resolutions else {}
+    for job in resolution_jobs:
+        runs[job["nx"]] = next(outcomes)
     for nx in resolutions:
-        runs[nx] = main_run if nx == args.nx else run_case(nx, args.re, args.t_end)
         logger.info("nx=%d decay-rate error %.5f l1 %.5f", nx, runs[nx]["decay_rate_error"],
                     runs[nx]["l1_speed_error"])
     table = [_summary(runs[nx], f"nx={nx}") for nx in resolutions]
@@ -290,11 +353,10 @@ def main(argv: list[str] | None = None) -> dict:
 
     studies: dict[str, list[dict]] = {}
     if not args.no_studies:
-        study_nx = args.nx
-        cfls = [1.0, CFL_DEFAULT, 2.0, CFL_MAX_STABLE, 2.8, 3.2]
-        studies["cfl"] = cfl_study(study_nx, args.re, args.t_end, cfls)
-        studies["shifting"] = shifting_study(study_nx, args.re, args.t_end, [1.0, 2.0, 3.0, 4.0, 6.0])
-        studies["budget"] = budget_study(study_nx, args.re, args.t_end)
+        study_results = {name: [next(outcomes) for _ in group] for name, group in study_jobs.items()}
+        studies["cfl"] = cfl_rows(study_jobs["cfl"], study_results["cfl"])
+        studies["shifting"] = study_rows(study_jobs["shifting"], study_results["shifting"])
+        studies["budget"] = study_rows(study_jobs["budget"], study_results["budget"])
         stable = [row["cfl"] for row in studies["cfl"] if row["accurate"]]
         largest = max(stable) if stable else math.nan
     else:
