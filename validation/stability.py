@@ -25,11 +25,17 @@ Rows (full run; ``--quick`` runs every row smaller and shorter):
   and is seeded and packed.
 
 Columns: case, parameter, outcome, time reached, ``max_density_variation``
-(max over the run of ``max |rho / rho0 - 1|`` of the fluid particles), ``energy_drift``
-(Taylor-Green: ``E / E(0) / exp(-4 nu k^2 t) - 1`` at the end; standing waves: largest
-``E_k / E_k(0)`` over the last half period (one energy peak) over that of the linearised
-viscous reference, minus one; Poiseuille: ``E / E_exact - 1`` with the exact start-up field at the particles),
-wall time (a shared 2-core machine: noisy) and the message.
+(max over the run of ``max |rho / rho0 - 1|`` of the fluid particles; the standing waves'
+includes the hydrostatic compression, about ``g H / c0^2 = 0.01``), ``energy_drift``, the
+kinetic-energy error against the expected energy as a fraction of the initial energy
+(Taylor-Green: ``E / E(0) - exp(-4 nu k^2 t)`` at the end; standing waves: the largest
+``E_k / E_k(0)`` over the last half period, which holds one energy peak, minus that of the
+linearised viscous reference; Poiseuille, which starts at rest: ``E / E_exact - 1`` with the
+exact start-up field at the particles), ``energy_ratio_to_expected`` (computed over expected
+energy at the end: after many decay times the expected energy is nearly zero and this ratio
+measures the noise floor, not a drift), wall time (a shared 2-core machine: noisy) and the
+message. A row that ends with any other exception is ``error`` (the message names it; the
+check's abort hook still saves the last good state).
 
 ``results.json``: ``stress_rows`` (the rows), ``stress_silent_failures`` (rows whose state
 holds NaN or inf without a diagnosis, or stopped without a last state on disk: must be 0),
@@ -85,8 +91,9 @@ def stress_rows(quick: bool, out: Path) -> list[dict[str, Any]]:
     re_tg = 100.0
     add("taylor-green", f"{decay_times:g} decay times, nx={tg_nx_long}", "taylor_green",
         decay_times=decay_times, nx=tg_nx_long, re=re_tg)
+    # the Reynolds numbers of the paper's two-domain (1500) and SPH-FV (500) standing waves
     add("standing-wave two SPH domains", f"{periods:g} periods, lambda/dx={wave_resolution}",
-        "wave_pair", periods=periods, resolution=wave_resolution, re=500.0)
+        "wave_pair", periods=periods, resolution=wave_resolution, re=1500.0)
     add("standing-wave SPH-FV", f"{periods:g} periods, lambda/dx={wave_resolution}", "wave_fv",
         periods=periods, resolution=wave_resolution, re=500.0)
     for re in (50.0, 500.0, 5000.0):
@@ -225,15 +232,19 @@ class _Probe:
         self.times.append(float(sim.time))
         self.energy.append(self.kinetic_energy())
 
-    def energy_drift(self) -> float:
+    def energy_drift(self) -> tuple[float, float]:
+        """``(drift, ratio)``: the energy error against the expected energy as a fraction of
+        the initial energy (of the expected one for Poiseuille, which starts at rest), and
+        the computed over the expected energy at the end (see the module docstring)."""
         kind = self.info["kind"]
         if len(self.times) < 2 or not (self.energy[0] > 0 or kind == "poiseuille"):
-            return math.nan
+            return math.nan, math.nan
         times = np.asarray(self.times)
         energy = np.asarray(self.energy)
         if kind == "taylor_green":
             expected = math.exp(-2.0 * self.info["rate"] * times[-1])
-            return float(energy[-1] / energy[0] / expected - 1.0)
+            computed = energy[-1] / energy[0]
+            return float(computed - expected), float(computed / expected)
         if kind == "wave":
             from hybrid.cases.standing_wave_reference import standing_wave_history
 
@@ -244,14 +255,18 @@ class _Probe:
                                               wavelength=setup.wavelength,
                                               gravity=setup.gravity,
                                               amplitude=setup.amplitude).kinetic_energy_normalised
-            return float(np.max(energy[last] / energy[0]) / np.max(reference) - 1.0)
+            computed = float(np.max(energy[last] / energy[0]))
+            expected = float(np.max(reference))
+            return computed - expected, computed / expected
         from hybrid.sph.particles import ParticleKind
 
         pa = self.model.particles
         fluid = pa.kind == ParticleKind.FLUID
         exact = self.model.exact.sample(pa.x[fluid], pa.y[fluid], self.model.time)
         expected = 0.5 * float(np.sum(pa.m[fluid] * (exact.u ** 2 + exact.v ** 2)))
-        return float(energy[-1] / expected - 1.0) if expected > 0 else math.nan
+        if not expected > 0:
+            return math.nan, math.nan
+        return float(energy[-1] / expected - 1.0), float(energy[-1] / expected)
 
 
 def _state_finite(model: Any) -> bool:
@@ -274,7 +289,8 @@ def run_row(row: dict[str, Any]) -> dict[str, Any]:
     result: dict[str, Any] = {"case": row["case"], "parameter": row["parameter"],
                               "outcome": "error", "time_reached": 0.0, "t_end": math.nan,
                               "steps": 0, "max_density_variation": math.nan,
-                              "energy_drift": math.nan, "wall_s": math.nan,
+                              "energy_drift": math.nan, "energy_ratio_to_expected": math.nan,
+                              "wall_s": math.nan,
                               "last_state": "", "state_finite": True, "message": ""}
     accepted = sph_model.CFL_MAX_STABLE
     if row["options"].get("lift_cfl_check"):
@@ -330,13 +346,17 @@ def run_row(row: dict[str, Any]) -> dict[str, Any]:
         except Exception as error:  # anything else is reported, not hidden
             result["outcome"] = "error"
             result["message"] = f"{type(error).__name__}: {error}"
-            result["traceback"] = traceback.format_exc(limit=6)
+            result["traceback"] = traceback.format_exc(limit=8)
+            if check.saved_path:  # the check's abort hook saves the last good state anyway
+                result["last_state"] = str(check.saved_path)
+                result["last_state_on_disk"] = Path(check.saved_path).is_file()
+                result["message"] += f"; last good state saved to {check.saved_path}"
         result["time_reached"] = float(sim.time)
         result["steps"] = int(sim.iteration)
         result["state_finite"] = _state_finite(model)
         result["max_density_variation"] = probe.max_density_variation
         if result["outcome"] == "stable":
-            result["energy_drift"] = probe.energy_drift()
+            result["energy_drift"], result["energy_ratio_to_expected"] = probe.energy_drift()
         if info["kind"] == "poiseuille":
             summary = info["bands"].summary()
             result["bands"] = summary
@@ -403,7 +423,8 @@ def main(argv: list[str] | None = None) -> int:
     counts = {outcome: sum(r["outcome"] == outcome for r in results) for outcome in OUTCOMES}
     table = [{key: r[key] for key in ("case", "parameter", "outcome", "time_reached", "t_end",
                                       "steps", "max_density_variation", "energy_drift",
-                                      "wall_s", "message")} for r in results]
+                                      "energy_ratio_to_expected", "wall_s", "message")}
+             for r in results]
     summary = {
         "stress_silent_failures": int(silent),
         "stress_stable_count": counts["stable"],
