@@ -1,6 +1,6 @@
 """Taylor-Green vortex: periodic SPH against SPH inside five analytic interfaces (paper IV).
 
-Run A is SPH on the periodic square [0, 2 pi L]^2. Run B is the same lattice cut to the
+Run A is SPH on the periodic square [0, 2 pi L]^2. Run B is the same particles cut to the
 pentagon of validation.md; each of its five edges is an interface whose band carries the
 exact solution. Both advance with the same time steps; at each sample time A's velocity is
 interpolated (MLS) at B's fluid particles.
@@ -34,10 +34,20 @@ PENTAGON = np.array([(0.9, 0.7), (0.6, 4.1), (3.2, 5.7), (5.8, 4.6), (5.4, 1.2)]
 """Vertices in units of L, clockwise: the fluid is on the right of each edge."""
 
 
-def build_pair(nx: int, re: float, band_over_radius: float):
+def build_pair(nx: int, re: float, band_over_radius: float, start: str = "packed",
+               viscosity_normalisation: bool = True):
+    """A (periodic) and B (inside the pentagon) from the same particles and parameters.
+
+    Defaults: a packed start and the viscous term normalised by the discrete second moment
+    (``SPHParameters.viscosity_normalisation``). On packed (disordered) particles the plain
+    viscous term over-dissipates: A's decay rate comes out 1.4 % high at nx = 64 and its
+    velocity error grows to 1.4 % over the decay time; normalised, 1.0 %.
+    """
     period = 2.0 * math.pi
-    periodic = make_taylor_green(nx, re, period=period, shifting=True)
-    bounded = make_taylor_green(nx, re, period=period, shifting=True)
+    options = dict(period=period, shifting=True, start=start,
+                   viscosity_normalisation=viscosity_normalisation)
+    periodic = make_taylor_green(nx, re, **options)
+    bounded = make_taylor_green(nx, re, **options)
     exact = periodic.exact
     width = band_over_radius * bounded.params.radius
     interfaces = [
@@ -88,8 +98,9 @@ def error_against_exact(model) -> float:
     return math.sqrt(float(np.sum(err)) / float(np.sum(exact.u ** 2 + exact.v ** 2)))
 
 
-def run(nx: int, re: float, decay_times: float, samples: int, band_over_radius: float):
-    periodic, bounded, bands = build_pair(nx, re, band_over_radius)
+def run(nx: int, re: float, decay_times: float, samples: int, band_over_radius: float,
+        start: str = "packed", viscosity_normalisation: bool = True):
+    periodic, bounded, bands = build_pair(nx, re, band_over_radius, start, viscosity_normalisation)
     points = evaluation_points(bounded, bands)
     t_end = decay_times / periodic.exact.decay_rate
     sample_times = np.linspace(0.0, t_end, samples + 1)[1:]
@@ -191,13 +202,19 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--samples", type=int, default=10, help="comparison times (default 10)")
     parser.add_argument("--band", type=float, default=1.0,
                         help="band width S in kernel radii, >= 1 (default 1)")
+    parser.add_argument("--start", choices=("packed", "lattice"), default="packed",
+                        help="initial particles of both runs (default packed: the lattice's "
+                             "break-up under the vortex strain dominates A's error)")
+    parser.add_argument("--plain-viscosity", action="store_true",
+                        help="viscous term without the second-moment normalisation")
     parser.add_argument("--quick", action="store_true", help="32 particles, 0.1 decay times")
     args = parser.parse_args(argv)
     if args.quick:
         args.nx, args.decay_times, args.samples = 32, 0.1, 2
     start = time.perf_counter()
     periodic, bounded, bands, points, history, rate_error, wall = run(
-        args.nx, args.re, args.decay_times, args.samples, args.band)
+        args.nx, args.re, args.decay_times, args.samples, args.band, args.start,
+        not args.plain_viscosity)
     out = args.out
     write_table(out, "difference_history", history,
                 title=f"Taylor-Green, B (interfaces) against A (periodic), nx={args.nx}, Re={args.re:g}")
@@ -207,7 +224,8 @@ def main(argv: list[str] | None = None) -> int:
         "tg_interface_vs_periodic_l2": max(row["l2_difference"] for row in history),
         "tg_interface_vs_periodic_l2_final": history[-1]["l2_difference"],
         "periodic_decay_rate_error": rate_error,
-        "nx": args.nx, "re": args.re, "t_end": periodic.time,
+        "nx": args.nx, "re": args.re, "start": args.start,
+        "viscosity_normalisation": not args.plain_viscosity, "t_end": periodic.time,
         "wall_time_periodic_s": wall["periodic"], "wall_time_interfaces_s": wall["interfaces"],
         "wall_time_s": time.perf_counter() - start,
         "interface_stage_seconds": bounded.timers.as_dict(),

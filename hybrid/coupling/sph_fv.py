@@ -172,6 +172,15 @@ class CoupledSPHFV:
         return {"fv": self.timers.seconds.get("fv", 0.0), "sph": self.timers.seconds.get("sph", 0.0),
                 "exchange": exchange}
 
+    def all_timers(self) -> StageTimers:
+        """The coupling's own stages with the SPH's and the FV's inside them (prefixed
+        ``sph.`` and ``fv.``; those are parts of the coupling's ``sph`` and ``fv``)."""
+        merged = StageTimers()
+        merged.merge(self.timers)
+        merged.merge(self.sph.timers, prefix="sph.")
+        merged.merge(self.fv.timers, prefix="fv.")
+        return merged
+
     # -- state ----------------------------------------------------------------------------
     def state_arrays(self) -> dict[str, np.ndarray]:
         arrays = {"sph." + k: v for k, v in self.sph.state_arrays().items()}

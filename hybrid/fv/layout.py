@@ -40,8 +40,11 @@ from hybrid.fv.boundary import PrescribedVelocity
 from hybrid.fv.operators import gradient_matrix, pressure_matrix, velocity_laplacian
 from hybrid.fv.solvers import AMG_METHODS, HelmholtzSolver, PoissonSolver
 from hybrid.fv.topology import (CELL_ACTIVE, CELL_EXTERNAL, CELL_FRINGE, INTERPOLATIONS, SIDE_NAMES,
-                                BlockTopology, bilinear_stencil, build_topologies, stencil_owned)
+                                BlockTopology, bilinear_stencil, build_topologies,
+                                WEIGHT_EPS, wrap_into_block)
 from hybrid.timing import StageTimers
+
+_EMPTY_2D = np.empty((0, 0))
 
 logger = logging.getLogger(__name__)
 
@@ -854,39 +857,55 @@ class FVLayout:
         t = float(t)
         theta = self._time_weight(t)
         out = {}
+        wrapped = {}
         for comp in ("u", "v", "p"):
             values = np.full(x.size, np.nan)
-            todo = np.ones(x.size, dtype=bool)
-            for owned_only in (True, False):
-                for k in self._finest_first:
-                    if not todo.any():
-                        break
-                    rt = self._runtime[k]
-                    rows = np.nonzero(todo)[0]
-                    inside, flat, weights = bilinear_stencil(rt.block, comp, x[rows], y[rows])
-                    if owned_only:
-                        owned = rt.topo.cells.owned if comp == "p" else rt.topo.faces[comp].owned
-                        ok = inside & stencil_owned(owned, flat, weights)
-                    else:
-                        # near block corners some stencil entries hold no value: use the
-                        # others, weights renormalised (first order there)
-                        usable = self._usable_mask(rt, comp).ravel()[flat]
-                        weights = np.where(usable, weights, 0.0)
-                        total = weights.sum(axis=1)
-                        ok = inside & (total >= 0.5)
-                        weights = weights / np.where(total > 0, total, 1.0)[:, None]
-                    if not ok.any():
-                        continue
-                    now, old = self._time_arrays(rt, comp)
-                    sel = rows[ok]
-                    vals = np.empty(sel.size)
-                    sk.gather_weighted(now.ravel(), flat[ok], weights[ok], vals)
-                    if old is not None and theta != 1.0:
-                        prev = np.empty(sel.size)
-                        sk.gather_weighted(old.ravel(), flat[ok], weights[ok], prev)
-                        vals = theta * vals + (1.0 - theta) * prev
-                    values[sel] = vals
-                    todo[sel] = False
+            done = np.zeros(x.size, dtype=bool)
+            # first pass, compiled: the finest block whose own entries cover the stencil
+            for k in self._finest_first:
+                rows = np.flatnonzero(~done)
+                if rows.size == 0:
+                    break
+                rt = self._runtime[k]
+                if k not in wrapped:
+                    wrapped[k] = wrap_into_block(rt.block, x, y)
+                bx, by = wrapped[k]
+                a, b = rt.block.index_offsets(comp)
+                owned = rt.topo.cells.owned if comp == "p" else rt.topo.faces[comp].owned
+                now, old = self._time_arrays(rt, comp)
+                use_old = old is not None and theta != 1.0
+                sk.sample_owned_bilinear(bx, by, rows, a - rt.block.x0 / rt.block.dx,
+                                         b - rt.block.y0 / rt.block.dy, 1.0 / rt.block.dx,
+                                         1.0 / rt.block.dy, owned, now,
+                                         old if use_old else _EMPTY_2D, theta, WEIGHT_EPS,
+                                         values, done)
+            todo = ~done
+            # second pass, for the few points next to block corners only reached through
+            # fringe values: entries that hold no value drop out, the other weights are
+            # renormalised (first order there)
+            for k in self._finest_first:
+                if not todo.any():
+                    break
+                rt = self._runtime[k]
+                rows = np.nonzero(todo)[0]
+                inside, flat, weights = bilinear_stencil(rt.block, comp, x[rows], y[rows])
+                usable = self._usable_mask(rt, comp).ravel()[flat]
+                weights = np.where(usable, weights, 0.0)
+                total = weights.sum(axis=1)
+                ok = inside & (total >= 0.5)
+                weights = weights / np.where(total > 0, total, 1.0)[:, None]
+                if not ok.any():
+                    continue
+                now, old = self._time_arrays(rt, comp)
+                sel = rows[ok]
+                vals = np.empty(sel.size)
+                sk.gather_weighted(now.ravel(), flat[ok], weights[ok], vals)
+                if old is not None and theta != 1.0:
+                    prev = np.empty(sel.size)
+                    sk.gather_weighted(old.ravel(), flat[ok], weights[ok], prev)
+                    vals = theta * vals + (1.0 - theta) * prev
+                values[sel] = vals
+                todo[sel] = False
             if todo.any():
                 first = int(np.nonzero(todo)[0][0])
                 raise ValueError(f"sample: {int(todo.sum())} points outside every block "

@@ -141,3 +141,51 @@ def jacobi_pcg(indptr: np.ndarray, indices: np.ndarray, data: np.ndarray, inv_di
             p[k] = z[k] + beta * p[k]
         iterations += 1
     return iterations, np.sqrt(rr) / norm_b
+
+
+@njit
+def sample_owned_bilinear(x: np.ndarray, y: np.ndarray, rows: np.ndarray, origin_i: float,
+                          origin_j: float, inv_dx: float, inv_dy: float, owned: np.ndarray,
+                          now: np.ndarray, old: np.ndarray, theta: float, weight_eps: float,
+                          values: np.ndarray, done: np.ndarray) -> int:
+    """Bilinear values at the points ``rows`` of (x, y) whose stencil is owned by the block.
+
+    Fractional array index ``I = x inv_dx + origin_i`` (``origin_i = a - x0 / dx``), same
+    for J; the stencil is that of :func:`hybrid.fv.topology.bilinear_stencil` (points
+    within 1e-9 of the array edge are clamped in). Entries with weight <= ``weight_eps``
+    need not be owned. ``old`` of size 0 means no previous level; otherwise
+    ``theta now + (1 - theta) old``. Writes ``values[k]`` and sets ``done[k]`` for each
+    point served; returns how many.
+    """
+    ny_a, nx_a = now.shape
+    with_old = old.size > 0
+    served = 0
+    tol = 1e-9
+    for r in range(rows.shape[0]):
+        k = rows[r]
+        fi = x[k] * inv_dx + origin_i
+        fj = y[k] * inv_dy + origin_j
+        if fi < -tol or fi > nx_a - 1 + tol or fj < -tol or fj > ny_a - 1 + tol:
+            continue
+        i0 = min(max(int(np.floor(fi)), 0), nx_a - 2)
+        j0 = min(max(int(np.floor(fj)), 0), ny_a - 2)
+        tx = min(max(fi - i0, 0.0), 1.0)
+        ty = min(max(fj - j0, 0.0), 1.0)
+        w00 = (1.0 - tx) * (1.0 - ty)
+        w10 = tx * (1.0 - ty)
+        w01 = (1.0 - tx) * ty
+        w11 = tx * ty
+        if ((w00 > weight_eps and not owned[j0, i0]) or (w10 > weight_eps and not owned[j0, i0 + 1])
+                or (w01 > weight_eps and not owned[j0 + 1, i0])
+                or (w11 > weight_eps and not owned[j0 + 1, i0 + 1])):
+            continue
+        value = (w00 * now[j0, i0] + w10 * now[j0, i0 + 1] + w01 * now[j0 + 1, i0]
+                 + w11 * now[j0 + 1, i0 + 1])
+        if with_old:
+            previous = (w00 * old[j0, i0] + w10 * old[j0, i0 + 1] + w01 * old[j0 + 1, i0]
+                        + w11 * old[j0 + 1, i0 + 1])
+            value = theta * value + (1.0 - theta) * previous
+        values[k] = value
+        done[k] = True
+        served += 1
+    return served

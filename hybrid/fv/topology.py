@@ -40,7 +40,7 @@ CELL_NAMES = {CELL_ACTIVE: "active", CELL_FRINGE: "fringe", CELL_EXTERNAL: "exte
 SIDE_LEFT, SIDE_RIGHT, SIDE_BOTTOM, SIDE_TOP = 0, 1, 2, 3
 SIDE_NAMES = ("left", "right", "bottom", "top")
 
-_WEIGHT_EPS = 1e-12
+WEIGHT_EPS = 1e-12
 
 INTERPOLATIONS = ("bilinear", "biquadratic")
 
@@ -554,7 +554,7 @@ def bilinear_stencil(block: FVBlock, kind: str, x: np.ndarray, y: np.ndarray,
     leaves the extended array. Periodic directions wrap the points first.
     """
     if wrap:
-        x, y = _wrapped(block, x, y)
+        x, y = wrap_into_block(block, x, y)
     else:
         x = np.asarray(x, dtype=float).ravel()
         y = np.asarray(y, dtype=float).ravel()
@@ -577,7 +577,7 @@ def bilinear_stencil(block: FVBlock, kind: str, x: np.ndarray, y: np.ndarray,
 def biquadratic_stencil(block: FVBlock, kind: str, x: np.ndarray,
                         y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """3 x 3 Lagrange stencils centred on the nearest entry (error O(h^3))."""
-    x, y = _wrapped(block, x, y)
+    x, y = wrap_into_block(block, x, y)
     ny_a, nx_a = block.array_shape(kind)
     a, b = block.index_offsets(kind)
     fi = (x - block.x0) / block.dx + a
@@ -599,7 +599,7 @@ def biquadratic_stencil(block: FVBlock, kind: str, x: np.ndarray,
     return inside, flat, weights
 
 
-def _wrapped(block: FVBlock, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def wrap_into_block(block: FVBlock, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     x = np.asarray(x, dtype=float).ravel()
     y = np.asarray(y, dtype=float).ravel()
     if block.periodic_x:
@@ -611,7 +611,7 @@ def _wrapped(block: FVBlock, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, 
 
 def stencil_owned(owned: np.ndarray, flat: np.ndarray, weights: np.ndarray) -> np.ndarray:
     """True where every stencil point with a non-zero weight is owned by the donor."""
-    ok = owned.ravel()[flat] | (weights <= _WEIGHT_EPS)
+    ok = owned.ravel()[flat] | (weights <= WEIGHT_EPS)
     return ok.all(axis=1)
 
 

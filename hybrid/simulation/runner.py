@@ -304,9 +304,12 @@ class Simulation:
         return [model.parameters() for model in self.models]
 
     def model_timers(self) -> StageTimers:
+        """Stage timers of every model; a coupled model's ``all_timers()`` (its own stages
+        and those of the solvers inside it, prefixed) when it has one."""
         merged = StageTimers()
         for index, model in enumerate(self.models):
-            timers = getattr(model, "timers", None)
+            collect = getattr(model, "all_timers", None)
+            timers = collect() if callable(collect) else getattr(model, "timers", None)
             if timers is not None:
                 merged.merge(timers, prefix="" if len(self.models) == 1 else f"m{index}.")
         return merged

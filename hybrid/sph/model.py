@@ -31,6 +31,15 @@ of dr is removed within a kernel radius of the free surface (particles whose sma
 eigenvalue of ``L_i^-1`` is below ``surface_threshold``; the normal is the smoothed normal
 of those particles) and isolated particles (below ``splash_threshold``) are not moved.
 
+Density diffusion at a free surface. With ``free_surface`` the delta term of each pair is
+weighted by ``w_i w_j`` (``delta_surface_taper = (low, high)``: ``w`` goes from 0 at
+``lambda_i = low`` to 1 at ``high``, ``lambda_i`` the smallest eigenvalue of ``L_i^-1``;
+``None`` switches the taper off). In the truncated kernel support the term no longer
+vanishes on the wave's curved density field and damps a standing gravity wave at first
+order in h: inviscid, lambda/dx = 50, t <= 10, the kinetic-energy envelope falls 11 % with
+the full term, 1.8 % without any delta term and 6 % with the taper; at Re = 1500 the
+kinetic-energy error falls from 4.2 % to 2.4 % (``hybrid.cases.standing_wave``).
+
 What shifting does (Taylor-Green, Re = 100, 50 x 50, lattice start, t = 2, one run each;
 ``validation/taylor_green.py`` regenerates the table): without it the lattice breaks up and
 the L1 speed error reaches 15.6 % (max |u| 16 % low); ``C`` = 1, 2, 3, 4, 6 give L1 errors
@@ -111,6 +120,7 @@ class SPHParameters:
     free_surface: bool = False
     surface_threshold: float = 0.75
     splash_threshold: float = 0.4
+    delta_surface_taper: tuple[float, float] | None = (0.5, 0.75)
     box: Box = field(default_factory=Box)
     stencil: int = 2
     sort_interval: int = 1
@@ -140,6 +150,11 @@ class SPHParameters:
         _require(0 <= self.splash_threshold <= self.surface_threshold <= 1,
                  f"need 0 <= splash_threshold ({self.splash_threshold}) <= surface_threshold "
                  f"({self.surface_threshold}) <= 1")
+        if self.delta_surface_taper is not None:
+            taper = self.delta_surface_taper
+            _require(len(taper) == 2 and 0 <= taper[0] < taper[1] <= 1,
+                     f"delta_surface_taper={taper!r} must be None or (low, high) with "
+                     "0 <= low < high <= 1")
         _require(self.stencil in (1, 2), f"stencil={self.stencil} must be 1 or 2")
         _require(isinstance(self.sort_interval, int) and self.sort_interval >= 1,
                  f"sort_interval={self.sort_interval} must be an integer >= 1")
@@ -191,6 +206,8 @@ class SPHParameters:
     def as_dict(self) -> dict[str, Any]:
         out = dataclasses.asdict(self)
         out["gravity"] = list(self.gravity)
+        if self.delta_surface_taper is not None:
+            out["delta_surface_taper"] = list(self.delta_surface_taper)
         return out
 
 
@@ -216,6 +233,7 @@ class _Work:
         self.l_s = np.zeros((capacity, 3))
         self.grad_rho_s = np.zeros((capacity, 2))
         self.moment_s = np.ones(capacity)
+        self.lambda_s = np.ones(capacity)
         self.capacity = capacity
 
     def nbytes(self) -> int:
@@ -327,16 +345,18 @@ class SPHModel:
         visc_u, visc_v = self._extrapolate_walls(count)
         normalise = p.viscosity_normalisation and p.nu > 0
         moment = work.moment_s if normalise else _EMPTY
+        taper = p.delta_surface_taper if (p.free_surface and p.delta > 0) else None
+        lambda_s = work.lambda_s[:count] if taper is not None else _EMPTY
         if p.delta > 0 or normalise:
             with self.timers.stage("renormalisation"):
                 rk.renormalisation_pass(cells.x_sorted, cells.y_sorted, work.rho_s, work.vol_s,
                                         *self._segments(), count, p.h, p.kernel_id, p.radius,
-                                        p.delta > 0, work.l_s, work.grad_rho_s, _EMPTY, moment)
+                                        p.delta > 0, work.l_s, work.grad_rho_s, lambda_s, moment)
         with self.timers.stage("rhs"):
             rk.rhs_pass(cells.x_sorted, cells.y_sorted, work.u_s, work.v_s, visc_u, visc_v,
                         work.rho_s, work.p_s, work.vol_s, work.grad_rho_s, moment, work.kind_s,
                         *self._segments(), count, p.h, p.kernel_id, p.radius, p.rho0,
-                        p.delta * p.h * p.c0, p.viscosity_k, p.gravity[0], p.gravity[1],
+                        p.delta * p.h * p.c0, lambda_s, *(taper or (0.0, 1.0)), p.viscosity_k, p.gravity[0], p.gravity[1],
                         work.drho_s, work.du_s, work.dv_s)
             n = pa.n
             if count < n:

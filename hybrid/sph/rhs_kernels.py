@@ -248,6 +248,9 @@ def rhs_pass(
     radius: float,
     rho0: float,
     delta_h_c0: float,
+    lambda_s: np.ndarray,
+    taper_low: float,
+    taper_high: float,
     viscosity_k: float,
     gravity_x: float,
     gravity_y: float,
@@ -263,6 +266,14 @@ def rhs_pass(
     + K (rho0/rho_i) sum_j pi_ij grad_i W V_j``,
     ``pi_ij = (u_j - u_i).(x_j - x_i) / r2`` (with the wall velocity of dummy particles).
     ``delta_h_c0 = 0`` or ``viscosity_k = 0`` skip those terms.
+
+    Free-surface taper of the delta term (``lambda_s`` of length ``count``; length 0: off):
+    each pair's diffusion is weighted by ``w_i w_j``, ``w`` rising linearly from 0 at
+    ``lambda = taper_low`` to 1 at ``taper_high`` (``lambda`` the smallest eigenvalue of
+    ``B``; non-fluid particles weigh 1). The weight is symmetric, so the term still
+    conserves mass. Why: within a kernel radius of the surface the truncated sum no longer
+    cancels the curvature of the wave's density field, and the term then damps gravity
+    waves at first order in h (measured in :mod:`hybrid.cases.standing_wave`).
     """
     r2max = radius * radius
     nseg = seg_start.shape[1]
@@ -271,6 +282,8 @@ def rhs_pass(
     with_delta = delta_h_c0 != 0.0
     with_viscosity = viscosity_k != 0.0
     normalise = moment_s.shape[0] > 0
+    taper = lambda_s.shape[0] > 0
+    inv_taper_span = 1.0 / (taper_high - taper_low) if taper else 0.0
     # makes the self pair 0 / r2_floor = 0 (its gradient is zero anyway); far below the
     # last bit of any real r2, so it changes no other pair
     r2_floor = 1e-300
@@ -291,6 +304,9 @@ def rhs_pass(
         pi = p_s[i]
         gxi = grad_rho_s[i, 0]
         gyi = grad_rho_s[i, 1]
+        weight_i = 1.0
+        if taper:
+            weight_i = min(1.0, max(0.0, (lambda_s[i] - taper_low) * inv_taper_span))
         divergence = 0.0
         diffusion = 0.0
         pressure_x = 0.0
@@ -319,8 +335,13 @@ def rhs_pass(
                         else:
                             gxj = grad_rho_s[j, 0]
                             gyj = grad_rho_s[j, 1]
-                        diffusion -= (2.0 * (rho_s[j] - rhoi)
-                                      + (gxi + gxj) * dx + (gyi + gyj) * dy) * fv
+                        term = (2.0 * (rho_s[j] - rhoi) + (gxi + gxj) * dx + (gyi + gyj) * dy) * fv
+                        if taper:
+                            weight_j = 1.0
+                            if kind_s[j] == FLUID:
+                                weight_j = min(1.0, max(0.0, (lambda_s[j] - taper_low) * inv_taper_span))
+                            term *= weight_i * weight_j
+                        diffusion -= term
                     if with_viscosity:
                         pij = -((visc_u_s[j] - vui) * dx + (visc_v_s[j] - vvi) * dy) / (r2 + r2_floor)
                         if normalise:

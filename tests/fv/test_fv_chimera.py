@@ -91,3 +91,44 @@ def test_energy_counts_overlapping_cells_once():
     layout.set_initial(velocity=lambda x, y: exact.velocity(x, y, 0.0), project=False)
     # pi^2 F^2 for the vortex on [0, 2 pi]^2; the composite quadrature is second order
     assert layout.diagnostics()["kinetic_energy"] == pytest.approx(math.pi**2, rel=5e-3)
+
+
+def _reference_sample(layout, comp, x, y, theta):
+    """Plain numpy version of FVLayout.sample's first pass: the finest block whose owned
+    entries cover the bilinear stencil, values linear in time between the two levels."""
+    from hybrid.fv.topology import bilinear_stencil, stencil_owned
+    values = np.full(x.size, np.nan)
+    todo = np.ones(x.size, dtype=bool)
+    for name in ("inner", "background"):
+        rt = layout.runtime(name)
+        rows = np.flatnonzero(todo)
+        inside, flat, weights = bilinear_stencil(rt.block, comp, x[rows], y[rows])
+        owned = rt.topo.cells.owned if comp == "p" else rt.topo.faces[comp].owned
+        ok = inside & stencil_owned(owned, flat, weights)
+        now = {"u": rt.u, "v": rt.v, "p": rt.p_level}[comp].ravel()
+        old = {"u": rt.u_old, "v": rt.v_old, "p": rt.p_level_old}[comp].ravel()
+        sel = rows[ok]
+        w = weights[ok]
+        values[sel] = theta * (w * now[flat[ok]]).sum(axis=1) + (1 - theta) * (w * old[flat[ok]]).sum(axis=1)
+        todo[sel] = False
+    return values
+
+
+def test_compiled_sampling_matches_the_numpy_reference_in_space_and_time():
+    exact = TaylorGreenField(0.05)
+    layout = _chimera(16)
+    _run(layout, exact, 0.2)
+    rng = np.random.default_rng(3)
+    # points all over the periodic square and beyond it (wrapped), many inside the inner block
+    x = rng.uniform(-1.0, L + 1.0, 400)
+    y = rng.uniform(-1.0, L + 1.0, 400)
+    t_old, t_new = layout.time_old, layout.time
+    for theta in (1.0, 0.3):
+        got = layout.sample(x, y, t_old + theta * (t_new - t_old))
+        for comp in ("u", "v", "p"):
+            xw = np.mod(x, L)
+            yw = np.mod(y, L)
+            ref = _reference_sample(layout, comp, xw, yw, theta)
+            served = np.isfinite(ref)
+            assert served.mean() > 0.95
+            np.testing.assert_allclose(getattr(got, comp)[served], ref[served], rtol=1e-12, atol=1e-14)
