@@ -19,7 +19,14 @@ Why 0.24 at least: with the SPH layer 0.13 deep at lambda/dx = 100 the coupled e
 history drifts in phase (30 % error over 0 <= t <= 4), with 0.24 it stays within 1.7 %
 (the layer then holds the part of the wave where the flow is strongest).
 
-``cells_per_lambda`` FV cells per wavelength (default: the SPH ``lambda_over_dx``). Both
+``cells_per_lambda`` FV cells per wavelength (default: the SPH ``lambda_over_dx``).
+
+Time step. The FV step is at most ``period / fv_steps_per_period`` (default 80), cut to a
+whole number of SPH steps. The SPH sub-cycles inside it against the FV field predicted with
+the fringe one step behind, so the coupling error is first order in the FV step: at
+lambda/dx = 50, Re = 500, the kinetic-energy error over 0 <= t <= 10 is 4.6 / 2.1 / 2.0 %
+with 40 / 80 / 160 steps per period (1.0 % for SPH alone). The SPH sound speed is
+``10 sqrt(g d)`` with ``d`` the depth of the SPH water and band (``sph_c0``), not the tank's. Both
 sides start from the linear potential-flow velocity and the hydrostatic total pressure.
 """
 from __future__ import annotations
@@ -29,11 +36,12 @@ from typing import Any
 
 import numpy as np
 
-from hybrid.cases.standing_wave import make_standing_wave
+from hybrid.cases.standing_wave import StandingWaveSetup, make_standing_wave
 from hybrid.cases.standing_wave_reference import standing_wave_initial_velocity
 from hybrid.coupling.sph_fv import CoupledSPHFV
 from hybrid.fv.block import FVBlock
 from hybrid.fv.layout import FVLayout
+from hybrid.sph.model import MACH_FACTOR
 
 
 def make_standing_wave_fv(
@@ -48,9 +56,10 @@ def make_standing_wave_fv(
     band_width: float | None = None,
     fringe_rows: int = 1,
     overlap_cells: int | None = None,
-    fv_steps_per_period: int = 40,
+    fv_steps_per_period: int = 80,
     fv_cfl: float = 0.5,
     sph_cfl: float | None = None,
+    sph_c0: float | None = None,
 ) -> CoupledSPHFV:
     """The coupled standing wave (see the module docstring). Re = lambda sqrt(g lambda) / nu."""
     wavelength = 1.0
@@ -77,9 +86,15 @@ def make_standing_wave_fv(
     overrides: dict[str, Any] = {} if sph_cfl is None else {"cfl": sph_cfl}
     # the default band: the kernel radius plus the particle excursion, twice the amplitude
     band = radius + 2.0 * amplitude if band_width is None else float(band_width)
+    if sph_c0 is None:
+        # the SPH holds the water down to the bottom of its band only: the weakly
+        # compressible rule c0 >= 10 sqrt(g d) takes that depth, not the tank's
+        sph_depth = min(depth, -sph_level + band)
+        wave = StandingWaveSetup(float(re), wavelength, depth, gravity, amplitude)
+        sph_c0 = MACH_FACTOR * max(wave.max_speed, math.sqrt(gravity * sph_depth))
     domain = make_standing_wave(int(lambda_over_dx), re, y_range=(sph_level, 0.0), depth=depth,
                                 amplitude=amplitude, gravity=gravity, band_width=band,
-                                manage_filling=False, **overrides)
+                                manage_filling=False, c0=sph_c0, **overrides)
     setup = domain.setup
     level = domain.interface_levels["lower"]
     sph = domain.model

@@ -6,7 +6,9 @@ the FV field by bilinear interpolation (grid to particle); the FV layout's exter
 cells lie inside the SPH fluid and take p, u, v from the SPH particles by first-order MLS
 (particle to cell), after which the FV layout corrects the fringe fluxes so that its
 Poisson problem stays compatible. Pressures are total pressures on both sides (gravity as
-a body force, the hydrostatic part included), so they agree in the overlap.
+a body force, the hydrostatic part included); each side sees the other's pressure mapped
+to its own equation of state (:mod:`hybrid.coupling.pressure`, ``match_pressure``), so a
+column at rest is at rest on both sides of the overlap.
 
 Order of operations in one coupled step [t^n, t^{n+1}], dt = dt_FV (a predictor and a
 corrector FV step around the SPH sub-cycles; the FV step is cheap next to the SPH ones):
@@ -35,6 +37,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from hybrid.coupling.pressure import AsIncompressible, AsWeaklyCompressible
 from hybrid.coupling.protocol import GridOutput, ParticleOutput
 from hybrid.coupling.sph_domain import CapturedLevel, SPHDomainSolution
 from hybrid.sph.neighbours import CellList
@@ -59,7 +62,8 @@ class CoupledSPHFV:
 
     def __init__(self, sph, sph_bands, fv, fringe_block: int | str, fringe_region: Any,
                  split_level: float, interfaces: Sequence[int] | None = None,
-                 fv_velocity: Any = None, fv_pressure: Any = None, corrector: bool = True) -> None:
+                 fv_velocity: Any = None, fv_pressure: Any = None, corrector: bool = True,
+                 match_pressure: bool = True) -> None:
         if sph_bands is None:
             raise ValueError("sph_bands: the SPH domain needs an interface band fed by the FV layout")
         if not math.isfinite(split_level):
@@ -76,9 +80,13 @@ class CoupledSPHFV:
         for k in indices:
             if not 0 <= k < len(sph_bands.interfaces):
                 raise ValueError(f"interfaces: index {k} is not in [0, {len(sph_bands.interfaces) - 1}]")
-            sph_bands.interfaces[k].source = fv
+            sph_bands.interfaces[k].source = (AsWeaklyCompressible(fv, sph.params.rho0, sph.params.c0)
+                                              if match_pressure else fv)
+        self.match_pressure = bool(match_pressure)
         self.fringe_source = SPHDomainSolution(sph, capture_now=True)
-        fv.set_external_fringe(fringe_block, fringe_region, self.fringe_source)
+        fringe_view = (AsIncompressible(self.fringe_source, sph.params.rho0, sph.params.c0)
+                       if match_pressure else self.fringe_source)
+        fv.set_external_fringe(fringe_block, fringe_region, fringe_view)
         # the fringe must be known before the layout is built by its initial state
         fv.set_initial(fv_velocity, fv_pressure, time=sph.time)
         if abs(fv.time - sph.time) > 1e-12:
@@ -93,7 +101,13 @@ class CoupledSPHFV:
 
     # -- stepping -------------------------------------------------------------------------
     def stable_dt(self) -> float:
-        return self.fv.stable_dt()
+        """The FV step, shortened to a whole number of stable SPH steps (at least one): the
+        SPH then sub-cycles at its own stable step instead of ``ceil`` rounding every FV step
+        up to one more, shorter SPH step."""
+        dt_fv = self.fv.stable_dt()
+        dt_sph = self.sph.stable_dt()
+        whole = math.floor(dt_fv / dt_sph * (1.0 + 1e-9))
+        return dt_fv if whole < 1 else whole * dt_sph
 
     def substeps_for(self, dt: float) -> int:
         return max(1, int(math.ceil(dt / self.sph.stable_dt() * (1.0 - 1e-12))))
@@ -214,6 +228,7 @@ class CoupledSPHFV:
 
     def parameters(self) -> dict[str, Any]:
         return {"model": "sph-fv", "split_level": self.split_level, "corrector": self.corrector,
+                "match_pressure": self.match_pressure,
                 "sph": self.sph.parameters(), "fv": self.fv.parameters()}
 
     def output_fields(self) -> dict[str, ParticleOutput | GridOutput]:

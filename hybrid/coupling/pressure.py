@@ -1,0 +1,66 @@
+"""Pressure seen across a weakly compressible / incompressible interface.
+
+The SPH is weakly compressible, ``p = c0^2 (rho - rho0)``, the FV solver incompressible
+with density ``rho0``. Their momentum equations agree when the incompressible pressure over
+``rho0`` equals the barotropic enthalpy of the SPH, ``int dp / rho = c0^2 ln(rho / rho0)``:
+
+    p_incompressible = rho0 c0^2 ln(1 + p / (rho0 c0^2)),
+    p                = rho0 c0^2 (exp(p_incompressible / (rho0 c0^2)) - 1).
+
+The two differ at second order in ``p / (rho0 c0^2)``; under gravity that is not small
+next to the wave. The SPH column at rest has ``dp/dy = -rho g`` (exponential in depth), the
+FV one ``-rho0 g y``: passing the FV pressure through unchanged gives the ghosts a
+hydrostatic gradient ``g^2 |y| / c0^2`` off the fluid's (1 % of g at the bottom of the
+standing wave's SPH band, a sixth of the wave's own acceleration ``w^2 A``), a force the
+fluid next to the band then feels at every step. Mapped, both columns are at rest. (On the
+standing wave at lambda/dx = 50 the fluid absorbs that force almost entirely: the mapping
+moves the kinetic-energy envelope at t ~ 9.4 by 0.03 % only.)
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from hybrid.coupling.protocol import ExternalSolution, FieldSample
+
+
+def weakly_compressible_pressure(p_incompressible: np.ndarray, rho0: float, c0: float) -> np.ndarray:
+    """The SPH pressure whose enthalpy matches ``p_incompressible / rho0``."""
+    scale = rho0 * c0 * c0
+    return scale * np.expm1(np.asarray(p_incompressible, dtype=float) / scale)
+
+
+def incompressible_pressure(p: np.ndarray, rho0: float, c0: float) -> np.ndarray:
+    """Inverse of :func:`weakly_compressible_pressure`."""
+    scale = rho0 * c0 * c0
+    return scale * np.log1p(np.asarray(p, dtype=float) / scale)
+
+
+class AsWeaklyCompressible:
+    """An incompressible solution seen by an SPH domain (``rho0``, ``c0``): same u, v, the
+    pressure mapped by :func:`weakly_compressible_pressure`."""
+
+    def __init__(self, source: ExternalSolution, rho0: float, c0: float) -> None:
+        if not (rho0 > 0 and c0 > 0):
+            raise ValueError(f"rho0={rho0} and c0={c0} must be > 0")
+        self.source = source
+        self.rho0 = float(rho0)
+        self.c0 = float(c0)
+
+    def sample(self, x: np.ndarray, y: np.ndarray, t: float) -> FieldSample:
+        s = self.source.sample(x, y, t)
+        return FieldSample(p=weakly_compressible_pressure(s.p, self.rho0, self.c0), u=s.u, v=s.v)
+
+
+class AsIncompressible:
+    """An SPH (weakly compressible) solution seen by the incompressible solver."""
+
+    def __init__(self, source: ExternalSolution, rho0: float, c0: float) -> None:
+        if not (rho0 > 0 and c0 > 0):
+            raise ValueError(f"rho0={rho0} and c0={c0} must be > 0")
+        self.source = source
+        self.rho0 = float(rho0)
+        self.c0 = float(c0)
+
+    def sample(self, x: np.ndarray, y: np.ndarray, t: float) -> FieldSample:
+        s = self.source.sample(x, y, t)
+        return FieldSample(p=incompressible_pressure(s.p, self.rho0, self.c0), u=s.u, v=s.v)

@@ -1,0 +1,46 @@
+"""Pressure mapping between the weakly compressible SPH and the incompressible FV solver."""
+import numpy as np
+import pytest
+
+from hybrid.cases.standing_wave import hydrostatic_pressure
+from hybrid.coupling.pressure import (AsIncompressible, AsWeaklyCompressible, incompressible_pressure,
+                                      weakly_compressible_pressure)
+from hybrid.coupling.protocol import FieldSample
+
+
+def test_the_two_maps_are_inverse_and_first_order_identity():
+    p = np.linspace(-0.3, 2.0, 50)
+    rho0, c0 = 1.3, 4.0
+    back = incompressible_pressure(weakly_compressible_pressure(p, rho0, c0), rho0, c0)
+    np.testing.assert_allclose(back, p, rtol=1e-13, atol=1e-15)
+    small = 1e-6 * p
+    np.testing.assert_allclose(weakly_compressible_pressure(small, rho0, c0), small, rtol=1e-6)
+
+
+def test_the_incompressible_column_at_rest_maps_onto_the_sph_column_at_rest():
+    # SPH at rest: dp/dy = -rho g with rho = rho0 + p / c0^2; FV at rest: p = -rho0 g y
+    y = np.linspace(-0.5, 0.0, 21)
+    rho0, g, c0 = 1.0, 1.0, 5.0
+    sph = hydrostatic_pressure(y, rho0, g, c0, "exact")
+    np.testing.assert_allclose(weakly_compressible_pressure(-rho0 * g * y, rho0, c0), sph, rtol=1e-12)
+    # and unmapped they differ at second order: rho0 g^2 y^2 / (2 c0^2) at the bottom
+    assert abs(sph[0] - 0.5) == pytest.approx(0.5 ** 2 / (2 * c0 ** 2), rel=0.05)
+
+
+class _Field:
+    def sample(self, x, y, t):
+        x = np.asarray(x, float)
+        return FieldSample(p=0.2 + 0 * x, u=x, v=2 * x)
+
+
+def test_views_map_the_pressure_only():
+    rho0, c0 = 1.0, 3.0
+    x = np.array([0.1, 0.2])
+    wc = AsWeaklyCompressible(_Field(), rho0, c0).sample(x, x, 0.0)
+    inc = AsIncompressible(_Field(), rho0, c0).sample(x, x, 0.0)
+    np.testing.assert_allclose(wc.p, weakly_compressible_pressure(0.2, rho0, c0))
+    np.testing.assert_allclose(inc.p, incompressible_pressure(0.2, rho0, c0))
+    np.testing.assert_array_equal(wc.u, x)
+    np.testing.assert_array_equal(inc.v, 2 * x)
+    with pytest.raises(ValueError, match="c0"):
+        AsIncompressible(_Field(), rho0, 0.0)
