@@ -472,9 +472,10 @@ class SPHModel:
             if p.free_surface:
                 near_s = np.empty(count, np.int8)
                 surface_normal_s = np.empty((count, 2))
-                rk.near_surface_pass(cells.x_sorted, cells.y_sorted, lambda_s, normal_s,
-                                     work.kind_s, *self._segments(), count, p.h, p.kernel_id,
-                                     p.radius, p.surface_threshold, near_s, surface_normal_s)
+                with self.timers.stage("free_surface"):
+                    rk.near_surface_pass(cells.x_sorted, cells.y_sorted, lambda_s, normal_s,
+                                         work.kind_s, *self._segments(), count, p.h, p.kernel_id,
+                                         p.radius, p.surface_threshold, near_s, surface_normal_s)
             else:
                 near_s = np.zeros(1, np.int8)
                 surface_normal_s = np.zeros((1, 2))
