@@ -264,17 +264,19 @@ def stage_breakdown(case: str, parameters: dict[str, Any], stop_time: float) -> 
 
     spec = get_case(case)
     model = spec.build_model(parameters)
+    parts = [model] + [getattr(model, name) for name in ("sph", "fv")
+                       if getattr(model, name, None) is not None and getattr(model, name) is not model]
+    for part in parts:  # set-up work (initial projections) is not part of the run
+        part.timers.reset()
     sim = Simulation(model, stop_time=stop_time)
     start = time.perf_counter()
     sim.run()
     wall = time.perf_counter() - start
     timers = StageTimers()
     timers.merge(sim.model_timers())
-    for name in ("sph", "fv"):
-        part = getattr(model, name, None)
-        if part is not None and getattr(part, "timers", None) is not None \
-                and part is not model:
-            timers.merge(part.timers, prefix=f"{name}.")
+    for name, part in zip(("sph", "fv"), parts[1:]):
+        if not any(stage.startswith(f"{name}.") for stage in timers.seconds):
+            timers.merge(part.timers, prefix=f"{name}.")  # unless the runner merged them
     return {"case": case, "parameters": parameters, "stop_time": stop_time,
             "steps": sim.iteration, "wall_s": wall, "table": timers.table(wall),
             "stages": timers.as_dict()}
@@ -286,7 +288,14 @@ from hybrid.cases.registry import get_case
 spec = get_case(sys.argv[1])
 model = spec.build_model(json.loads(sys.argv[2]))
 model.step(model.stable_dt())
-print(json.dumps({"peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0}))
+peak_kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+try:
+    # ru_maxrss survives exec (it may be the parent's peak); VmHWM is this process's own
+    with open("/proc/self/status") as status:
+        peak_kb = next(int(line.split()[1]) for line in status if line.startswith("VmHWM:"))
+except (OSError, StopIteration):
+    pass
+print(json.dumps({"peak_rss_mb": peak_kb / 1024.0}))
 """
 
 
@@ -355,7 +364,8 @@ def markdown(results: dict[str, Any], command: str, figure_path: str) -> str:
     for stage in r["stages"]:
         lines += [f"`{stage['case']}` {stage['parameters']}, to t = {stage['stop_time']:g} "
                   f"({stage['steps']} steps, {stage['wall_s']:.2f} s). Command: `{command}` "
-                  f"(section stages; the same table as `hybrid run {stage['case']}` prints).", "",
+                  f"(section stages; the same table as `hybrid run {stage['case']}` prints; "
+                  "`sph.*` and `fv.*` stages run inside `sph` and `fv`).", "",
                   "```", stage["table"], "```", ""]
     lines += ["## Memory", "", f"Command: `{command}` (section memory): a fresh process "
               "builds the case and takes one step.", "",
@@ -435,6 +445,8 @@ def main(argv: list[str] | None = None) -> int:
     quick = args.quick
     repeats = 1 if quick else args.repeats
 
+    mem = [memory("taylor-green", {"resolution": 100 if quick else 400}),
+           memory("standing-wave-fv", {"resolution": 25 if quick else 100})]
     sph = sph_throughput(64 if quick else 160, repeats, 4 if quick else 10)
     numba.set_num_threads(threads)
     fv = fv_throughput(64 if quick else 256, repeats, 5 if quick else 20)
@@ -450,8 +462,6 @@ def main(argv: list[str] | None = None) -> int:
               stage_breakdown("standing-wave-fv", {"resolution": 25}, 0.3 if quick else 2.5)]
     for stage in stages:
         print(stage["case"], "\n" + stage["table"], flush=True)
-    mem = [memory("taylor-green", {"resolution": 100 if quick else 400}),
-           memory("standing-wave-fv", {"resolution": 25 if quick else 100})]
 
     flops_per_pair, bytes_per_pair = pair_cost(sph["candidates_per_pair"])
     flop_limit = flops["peak_gflops"] * 1e9 / flops_per_pair
