@@ -21,8 +21,8 @@ Rows (full run; ``--quick`` runs every row smaller and shorter):
   what the refusal prevents (expected: stopped with a diagnosis);
 * Taylor-Green from a lattice displaced at random by up to 10 % of dx (seeded);
 * Poiseuille between analytic inflow and outflow interfaces for 100 flow-through times
-  ``L / U_bulk`` (``U_bulk = 2 U0 / 3``): the inflow band drains into the fluid every step
-  and is seeded and packed.
+  ``L / U_bulk`` (``U_bulk = 2 U0 / 3``) at d/dx = 10 and 16: the inflow band drains into
+  the fluid every step and is seeded and packed.
 
 Columns: case, parameter, outcome, time reached, ``max_density_variation``
 (max over the run of ``max |rho / rho0 - 1|`` of the fluid particles; the standing waves'
@@ -78,7 +78,7 @@ def stress_rows(quick: bool, out: Path) -> list[dict[str, Any]]:
     decay_times = 1.0 if quick else 10.0
     wave_resolution = 25 if quick else 50
     periods = 1.0 if quick else 50.0
-    poiseuille_resolution = 8 if quick else 10
+    poiseuille_resolutions = (8,) if quick else (10, 16)
     flow_throughs = 2.0 if quick else 100.0
     rows: list[dict[str, Any]] = []
 
@@ -96,6 +96,10 @@ def stress_rows(quick: bool, out: Path) -> list[dict[str, Any]]:
         "wave_pair", periods=periods, resolution=wave_resolution, re=1500.0)
     add("standing-wave SPH-FV", f"{periods:g} periods, lambda/dx={wave_resolution}", "wave_fv",
         periods=periods, resolution=wave_resolution, re=500.0)
+    # long rows first: the sweep hands rows out in order
+    for resolution in poiseuille_resolutions:
+        add("poiseuille interfaces", f"{flow_throughs:g} flow-through times, d/dx={resolution}",
+            "poiseuille", flow_throughs=flow_throughs, resolution=resolution, re=20.0)
     for re in (50.0, 500.0, 5000.0):
         add("taylor-green", f"Re={re:g}", "taylor_green", tg_t, nx=tg_nx, re=re)
     for cfl in (0.5, 1.0, 1.5, 2.5, 4.0):
@@ -111,9 +115,6 @@ def stress_rows(quick: bool, out: Path) -> list[dict[str, Any]]:
         cfl=4.0, lift_cfl_check=True)
     add("taylor-green", "10% dx random displacement", "taylor_green", tg_t, nx=tg_nx, re=re_tg,
         perturbation=0.1, seed=12345)
-    add("poiseuille interfaces", f"{flow_throughs:g} flow-through times, d/dx="
-        f"{poiseuille_resolution}", "poiseuille", flow_throughs=flow_throughs,
-        resolution=poiseuille_resolution, re=20.0)
     return rows
 
 
