@@ -11,8 +11,11 @@ a different seed per case, ``--nx`` particles per side to ``--t-end``) run
 back to back in one run (the kernels are compiled or loaded from the cache first). Writes
 ``results.json`` with ``sweep_parallel_ratio`` (3 over 1, target < 0.6),
 ``sweep_serial_s`` (1), ``sweep_parallel_s`` (3), ``sweep_serial_one_thread_s`` (2),
-``sweep_parallel_ratio_one_thread`` (3 over 2) and ``sweep_results_identical`` (every
-final particle position, velocity and density of 3 equal to 1 and 2, bit for bit), plus
+``sweep_parallel_ratio_one_thread`` (3 over 2), ``sweep_results_identical`` (every
+final particle position, velocity and density of 3 equal to 1 and 2, bit for bit),
+``sweep_worker_startup_s`` (a sweep of two tiny cases on two processes: the fixed cost of
+starting them) and ``load_average_1min`` (before and after each round: the load others put
+on the same cores), plus
 ``bench_sweep.md/csv`` and ``bench_sweep.png``. Wall times on a shared 2-core machine: the
 ratio depends on what else runs (two busy processes on two cores measured about 1.2x
 slower each than alone); ``--repeats`` keeps the best of several rounds.
@@ -92,6 +95,7 @@ def main(argv: list[str] | None = None) -> int:
     default_threads = numba.get_num_threads()
     times: dict[str, list[float]] = {"serial": [], "serial_one_thread": [], "parallel": []}
     same = True
+    loads = [os.getloadavg()[0]]  # other users' work on the same cores shows here
     for _ in range(args.repeats):
         numba.set_num_threads(default_threads)
         seconds, serial = _timed(run_sweep, taylor_green_case, cases, workers=1)
@@ -103,9 +107,14 @@ def main(argv: list[str] | None = None) -> int:
         seconds, parallel = _timed(run_sweep, taylor_green_case, cases, workers=2)
         times["parallel"].append(seconds)
         same = same and identical(serial, parallel) and identical(serial_one, parallel)
+        loads.append(os.getloadavg()[0])
         print(f"serial {times['serial'][-1]:.2f} s ({default_threads} threads), serial one "
               f"thread {times['serial_one_thread'][-1]:.2f} s, 2 processes "
               f"{times['parallel'][-1]:.2f} s, identical {same}", flush=True)
+    # what starting two workers costs: the same sweep machinery on two tiny cases
+    tiny = [{"nx": 12, "re": 100.0, "t_end": 0.01, "seed": seed} for seed in range(2)]
+    startup = min(_timed(run_sweep, taylor_green_case, tiny, workers=2)[0]
+                  for _ in range(args.repeats))
     best = {key: min(values) for key, values in times.items()}
     results = {
         "sweep_parallel_ratio": best["parallel"] / best["serial"],
@@ -114,6 +123,8 @@ def main(argv: list[str] | None = None) -> int:
         "sweep_serial_one_thread_s": best["serial_one_thread"],
         "sweep_parallel_ratio_one_thread": best["parallel"] / best["serial_one_thread"],
         "sweep_results_identical": bool(same),
+        "sweep_worker_startup_s": startup,
+        "load_average_1min": loads,
         "serial_threads": default_threads,
         "cases": CASE_COUNT, "nx": nx, "t_end": t_end, "steps_per_case": serial[0]["steps"],
         "case_wall_s_serial": [r["case_wall_s"] for r in serial],
