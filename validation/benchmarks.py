@@ -336,6 +336,10 @@ def _other_results(name: str) -> dict[str, Any] | None:
     return None
 
 
+def _number(value: Any) -> str:
+    return f"{value:.4g}" if isinstance(value, (int, float)) else str(value)
+
+
 def markdown(results: dict[str, Any], command: str, figure_path: str) -> str:
     r = results
     sph = r["sph_throughput"]
@@ -384,7 +388,8 @@ def markdown(results: dict[str, Any], command: str, figure_path: str) -> str:
         f"**{r['flops_per_pair']:.0f} flops and {r['bytes_per_pair']:.0f} B per pair**.", "",
         "| quantity | value |", "|---|---|",
         f"| peak_gflops (vectorised multiply-add, {r['threads']} threads) | {r['peak_gflops']:.4g} |",
-        f"| scalar multiply-add GFLOP/s ({r['threads']} threads) | {r['peak_scalar_gflops']:.4g} |",
+        f"| eight scalar multiply-add chains, GFLOP/s (one thread x {r['threads']}) | "
+        f"{r['peak_scalar_gflops']:.4g} |",
         f"| bandwidth_gb_s (best of copy / triad) | {r['bandwidth_gb_s']:.4g} |",
         f"| flop limit, pairs/s | {r['flop_limit_per_s']:.4g} |",
         f"| bandwidth limit, pairs/s | {r['bandwidth_limit_per_s']:.4g} |",
@@ -421,6 +426,15 @@ def markdown(results: dict[str, Any], command: str, figure_path: str) -> str:
         lines += [f"| {k} | {other[k]:.4g} |" if isinstance(other.get(k), float) else
                   f"| {k} | {other.get(k)} |" for k in keys if k in other]
         lines.append("")
+        if name == "stability" and other.get("stress_rows"):
+            lines += ["| case | parameter | outcome | time reached | max drho/rho0 | energy drift "
+                      "| message |", "|---|---|---|---|---|---|---|"]
+            for row in other["stress_rows"]:
+                cells = [row["case"], row["parameter"], row["outcome"],
+                         _number(row["time_reached"]), _number(row["max_density_variation"]),
+                         _number(row["energy_drift"]), str(row["message"])[:110]]
+                lines.append("| " + " | ".join(cells) + " |")
+            lines.append("")
     return "\n".join(lines) + "\n"
 
 
