@@ -49,7 +49,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from hybrid._jit import njit, njit_parallel, prange
+from hybrid.machine_kernels import LANES, multiply_add_lanes, multiply_add_scalar, parallel_triad
 from hybrid.output.tables import write_results, write_table
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -86,46 +86,6 @@ def pair_cost(candidates_per_pair: float) -> tuple[float, float]:
 
 
 # ---- machine figures ----------------------------------------------------------------------------
-LANES = 256  # 2 KB of lanes per thread: in L1, enough independent vectors to hide latency
-
-
-@njit_parallel
-def _multiply_add_lanes(iterations: int, blocks: int, a: float, b: float, out: np.ndarray) -> None:
-    for t in prange(blocks):
-        lanes = np.empty(LANES)
-        for k in range(LANES):
-            lanes[k] = 1.0 + 1e-3 * k + t
-        for _ in range(iterations):
-            for k in range(LANES):
-                lanes[k] = lanes[k] * a + b
-        total = 0.0
-        for k in range(LANES):
-            total += lanes[k]
-        out[t] = total
-
-
-@njit
-def _multiply_add_scalar(iterations: int, a: float, b: float) -> float:
-    # eight independent dependency chains: the scalar rate of the floating-point ports
-    x0, x1, x2, x3, x4, x5, x6, x7 = 1.0, 1.1, 1.2, 1.3, 1.4, 1.5, 1.6, 1.7
-    for _ in range(iterations):
-        x0 = x0 * a + b
-        x1 = x1 * a + b
-        x2 = x2 * a + b
-        x3 = x3 * a + b
-        x4 = x4 * a + b
-        x5 = x5 * a + b
-        x6 = x6 * a + b
-        x7 = x7 * a + b
-    return x0 + x1 + x2 + x3 + x4 + x5 + x6 + x7
-
-
-@njit_parallel
-def _parallel_triad(a: np.ndarray, b: np.ndarray, c: np.ndarray, scale: float) -> None:
-    for i in prange(a.shape[0]):
-        a[i] = b[i] + scale * c[i]
-
-
 def best_time(function: Callable[[], Any], repeats: int) -> float:
     times = []
     for _ in range(repeats):
@@ -142,13 +102,13 @@ def peak_flops(threads: int, repeats: int, quick: bool) -> dict[str, float]:
     iterations = 20_000 if quick else 200_000
     out = np.zeros(threads)
     a, b = 0.999999, 1e-7
-    _multiply_add_lanes(10, threads, a, b, out)
+    multiply_add_lanes(10, threads, a, b, out)
     numba.set_num_threads(threads)
-    seconds = best_time(lambda: _multiply_add_lanes(iterations, threads, a, b, out), repeats)
+    seconds = best_time(lambda: multiply_add_lanes(iterations, threads, a, b, out), repeats)
     vector = 2.0 * LANES * iterations * threads / seconds
     scalar_iterations = 50 * iterations
-    _multiply_add_scalar(10, a, b)
-    seconds = best_time(lambda: _multiply_add_scalar(scalar_iterations, a, b), repeats)
+    multiply_add_scalar(10, a, b)
+    seconds = best_time(lambda: multiply_add_scalar(scalar_iterations, a, b), repeats)
     scalar = 2.0 * 8 * scalar_iterations / seconds
     return {"peak_gflops": vector / 1e9, "peak_scalar_gflops_one_thread": scalar / 1e9,
             "peak_scalar_gflops": scalar * threads / 1e9}
@@ -165,8 +125,8 @@ def bandwidth(threads: int, repeats: int, quick: bool) -> dict[str, float]:
     copy = best_time(lambda: np.copyto(a, b), repeats)
     triad = best_time(lambda: np.add(b, np.multiply(c, 3.0, out=a), out=a), repeats)
     numba.set_num_threads(threads)
-    _parallel_triad(a[:16], b[:16], c[:16], 3.0)
-    parallel = best_time(lambda: _parallel_triad(a, b, c, 3.0), repeats)
+    parallel_triad(a[:16], b[:16], c[:16], 3.0)
+    parallel = best_time(lambda: parallel_triad(a, b, c, 3.0), repeats)
     gb = 8.0 * n / 1e9
     figures = {"copy_numpy_gb_s": 2 * gb / copy, "triad_numpy_gb_s": 4 * gb / triad,
                "triad_parallel_gb_s": 3 * gb / parallel}
