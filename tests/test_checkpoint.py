@@ -338,3 +338,27 @@ def test_every_case_restarts_bit_for_bit(case, tmp_path):
     assert whole.step == split.step == 6 and whole.time == split.time
     assert_same_state(whole.model_states[0], split.model_states[0])
     assert_same_outputs(tmp_path / "whole", tmp_path / "split")
+
+
+class _FailingToy(ToyModel):
+    """A toy model whose step raises like a solver asked for a value it cannot give."""
+
+    def __init__(self, fail_at_step: int, **kwargs):
+        super().__init__(**kwargs)
+        self.fail_at_step = fail_at_step
+
+    def step(self, dt):
+        if self.step_count + 1 == self.fail_at_step:
+            raise ValueError("y must lie between the walls")
+        super().step(dt)
+
+
+def test_a_step_that_raises_stops_the_run_with_a_diagnosis_and_the_last_good_state(tmp_path):
+    sim = make_simulation(tmp_path, model=_FailingToy(fail_at_step=7, **TOY))
+    with pytest.raises(SimulationUnstable, match=r"model step failed \(ValueError: y must lie") as caught:
+        sim.run()
+    error = caught.value
+    assert error.step == 6 and "model 0 (_FailingToy)" in str(error)
+    assert isinstance(error.__cause__, ValueError)
+    saved = read_checkpoint(error.last_good_path)
+    assert saved.step == 4  # the last instability check before the failure

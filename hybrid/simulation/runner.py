@@ -467,8 +467,19 @@ class Simulation:
                     break
                 dt = self._next_dt()
                 with self.timers.stage("step"):
-                    for model in self.models:
-                        model.step(dt)
+                    for index, model in enumerate(self.models):
+                        try:
+                            model.step(dt)
+                        except SimulationUnstable:
+                            raise
+                        except (ValueError, ArithmeticError, IndexError) as error:
+                            # a model that cannot take the step (a particle through a wall
+                            # sampled outside its field, a singular solve, ...) stops the
+                            # run like an instability: where, when, and the last good state
+                            raise SimulationUnstable(
+                                f"model step failed ({type(error).__name__}: {error})",
+                                self.time, self.iteration,
+                                location=f"model {index} ({type(model).__name__})") from error
                 self.dt = dt
                 self._check_synchronised()
                 self._run_due_callbacks()
