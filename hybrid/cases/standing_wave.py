@@ -61,6 +61,12 @@ from hybrid.sph.model import MACH_FACTOR, SPHModel, SPHParameters
 from hybrid.sph.neighbours import Box
 from hybrid.sph.particles import ParticleKind, Particles
 
+STANDING_WAVE_CFL = 2.0
+"""Default acoustic CFL of the standing-wave domains (the package default is 1.5): on this
+wave the error is the same at 1.5 and 2.0 (Re = 500, lambda/dx = 50: 0.962 / 0.961 % for
+one domain; coupled with the FV solver 2.06 / 1.88 % at 50 and 1.46 / 1.55 % at 100) for
+3/4 of the steps; 2.5 is the largest stable value (:data:`hybrid.sph.model.CFL_MAX_STABLE`)."""
+
 DEFAULT_BAND_FRACTION = 0.1
 """Default band width in wavelengths: far more than the particle excursion (about A)."""
 
@@ -320,6 +326,7 @@ def make_standing_wave(
     if not (-depth <= y_lo < y_hi <= 0.0):
         raise ValueError(f"y_range={y_range!r} must satisfy -depth={-depth} <= lower < upper <= 0")
     c0 = setup.default_sound_speed if c0 is None else float(c0)
+    overrides.setdefault("cfl", STANDING_WAVE_CFL)
     dx, dy, ny = lattice_spacing(int(lambda_over_dx), wavelength, depth)
     tolerance = 1e-9 * depth
     holds_bottom = y_lo <= -depth + tolerance
