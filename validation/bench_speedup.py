@@ -40,13 +40,21 @@ resolution, t_end = int(sys.argv[1]), float(sys.argv[2])
 start = time.perf_counter()
 model = get_case("standing-wave-fv").build_model({"resolution": resolution})
 build = time.perf_counter() - start
-start = time.perf_counter()
+# E_k sampled every 0.05 outside the timed stepping, for the accuracy of each tree
+times, energies = [float(model.time)], [float(model.diagnostics()["kinetic_energy"])]
+wall = 0.0
+next_sample = 0.05
 while model.time < t_end - 1e-12:
+    start = time.perf_counter()
     model.step(min(model.stable_dt(), t_end - model.time))
-wall = time.perf_counter() - start
+    wall += time.perf_counter() - start
+    if model.time >= next_sample - 1e-12 or model.time >= t_end - 1e-12:
+        times.append(float(model.time))
+        energies.append(float(model.diagnostics()["kinetic_energy"]))
+        next_sample += 0.05
 import numba
 print(json.dumps({"wall_s": wall, "build_s": build, "steps": int(model.step_count),
-                  "time": float(model.time),
+                  "time": float(model.time), "times": times, "energies": energies,
                   "kinetic_energy": float(model.diagnostics()["kinetic_energy"]),
                   "package": os.path.dirname(hybrid.__file__),
                   "threads": int(numba.get_num_threads())}))
@@ -68,6 +76,20 @@ def run_driver(tree: Path, resolution: int, t_end: float) -> dict[str, Any]:
     if Path(result["package"]).resolve() != (tree / "hybrid").resolve():
         raise RuntimeError(f"the driver imported hybrid from {result['package']}, not from {tree}")
     return result
+
+
+def _kinetic_energy_error(record: dict[str, Any]) -> float:
+    """Relative L2 error (%) of E_k/E_k(0) against the linearised reference (Re = 500) over
+    the run: a tree is only faster if it is not less accurate."""
+    import numpy as np
+
+    from hybrid.cases.standing_wave_reference import standing_wave_history
+
+    times = np.asarray(record["times"])
+    values = np.asarray(record["energies"]) / record["energies"][0]
+    reference = standing_wave_history(500.0, times).kinetic_energy
+    reference = reference / reference[0]
+    return float(100.0 * np.sqrt(np.sum((values - reference) ** 2) / np.sum(reference ** 2)))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -116,11 +138,15 @@ def main(argv: list[str] | None = None) -> int:
 
     best = {label: min(values, key=lambda r: r["wall_s"]) for label, values in runs.items()}
     start, current = best["start"], best["current"]
+    for record in best.values():
+        record["ke_error_percent"] = _kinetic_energy_error(record)
     results = {
         "speedup_vs_start": start["wall_s"] / current["wall_s"],
         "start_wall_s": start["wall_s"], "current_wall_s": current["wall_s"],
         "start_kinetic_energy": start["kinetic_energy"],
         "current_kinetic_energy": current["kinetic_energy"],
+        "start_ke_error_percent": start["ke_error_percent"],
+        "current_ke_error_percent": current["ke_error_percent"],
         "kinetic_energy_relative_difference":
             abs(current["kinetic_energy"] - start["kinetic_energy"]) / abs(start["kinetic_energy"]),
         "start_build_s": start["build_s"], "current_build_s": current["build_s"],
@@ -139,6 +165,7 @@ def main(argv: list[str] | None = None) -> int:
              + ("+" if label == "current" and dirty else ""),
              "wall_s": best[label]["wall_s"], "build_s": best[label]["build_s"],
              "steps": best[label]["steps"], "kinetic_energy": best[label]["kinetic_energy"],
+             "ke_error_percent": best[label]["ke_error_percent"],
              "speedup": start["wall_s"] / best[label]["wall_s"]} for label in ("start", "current")]
     write_table(out, "speedup", rows,
                 title=f"standing-wave-fv, resolution {resolution}, t_end {t_end:g}: start vs current")

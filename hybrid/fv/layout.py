@@ -38,7 +38,7 @@ from hybrid.fv import stencil_kernels as sk
 from hybrid.fv.block import FVBlock
 from hybrid.fv.boundary import PrescribedVelocity
 from hybrid.fv.operators import gradient_matrix, pressure_matrix, velocity_laplacian
-from hybrid.fv.solvers import AMG_METHODS, HelmholtzSolver, PoissonSolver
+from hybrid.fv.solvers import AMG_METHODS, DIRECT_MAX_UNKNOWNS, HelmholtzSolver, PoissonSolver
 from hybrid.fv.topology import (CELL_ACTIVE, CELL_EXTERNAL, CELL_FRINGE, INTERPOLATIONS, SIDE_NAMES,
                                 BlockTopology, bilinear_stencil, build_topologies,
                                 WEIGHT_EPS, wrap_into_block)
@@ -137,6 +137,9 @@ class FVLayout:
         and then dominates the whole layout (measured in ``validation/fv_chimera.py``).
         Sampling by :meth:`sample` is always bilinear.
     amg: ``ruge_stuben`` or ``smoothed_aggregation``.
+    poisson_method: ``auto`` (a direct factorisation for blocks of at most
+        :data:`~hybrid.fv.solvers.DIRECT_MAX_UNKNOWNS` cells, AMG-preconditioned CG above),
+        ``amg`` or ``direct``.
     max_dt: cap of :meth:`stable_dt` (used when the flow is at rest); None for none.
     """
 
@@ -147,7 +150,7 @@ class FVLayout:
                  schwarz_tol: float = 1e-7, max_schwarz_iterations: int = 50,
                  overlap_cells: float = 2.0, overlap_fraction: float = 0.25,
                  interpolation: str = "biquadratic", amg: str = "ruge_stuben",
-                 max_dt: float | None = None) -> None:
+                 max_dt: float | None = None, poisson_method: str = "auto") -> None:
         if isinstance(blocks, FVBlock):
             blocks = [blocks]
         blocks = list(blocks)
@@ -177,6 +180,10 @@ class FVLayout:
                 raise ValueError(f"{label} = {count} must be an integer >= 1")
         if amg not in AMG_METHODS:
             raise ValueError(f"amg = {amg!r} must be one of {AMG_METHODS}")
+        if poisson_method not in ("auto", "amg", "direct"):
+            raise ValueError(f"poisson_method = {poisson_method!r} must be one of "
+                             "('auto', 'amg', 'direct')")
+        self.poisson_method = poisson_method
         overlap_cells = float(overlap_cells)
         if not (math.isfinite(overlap_cells) and overlap_cells >= 1.0):
             raise ValueError(f"overlap_cells = {overlap_cells} must be >= 1")
@@ -297,9 +304,11 @@ class FVLayout:
             helm = {c: HelmholtzSolver(lap[c], self.helmholtz_tol, self.helmholtz_max_iterations,
                                        name=f"{blk.name}.{c}") for c in ("u", "v")}
             matrix = pressure_matrix(topo.cells, topo.faces, blk.dx, blk.dy)
+            direct = self.poisson_method == "direct" or (
+                self.poisson_method == "auto" and matrix.shape[0] <= DIRECT_MAX_UNKNOWNS)
             poisson = PoissonSolver(matrix, topo.cells.component, topo.cells.n_components,
-                                    self.poisson_tol, self.poisson_max_iterations, self.amg,
-                                    name=blk.name)
+                                    self.poisson_tol, self.poisson_max_iterations,
+                                    "direct" if direct else self.amg, name=blk.name)
             self.poisson_setups += 1
             rt = _BlockRuntime(topo=topo, lap=lap, grad=grad, helmholtz=helm, poisson=poisson,
                                u=np.zeros(blk.array_shape("u")), v=np.zeros(blk.array_shape("v")),
@@ -1084,6 +1093,7 @@ class FVLayout:
             "overlap_fraction": self.overlap_fraction,
             "interpolation": self.interpolation,
             "amg": self.amg,
+            "poisson_method": self.poisson_method,
             "max_dt": self.max_dt,
             "blocks": [b.describe() for b in self.blocks],
             "external_fringes": {self.blocks[k].name: [type(e.source).__name__ for e in entries]

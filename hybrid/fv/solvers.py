@@ -5,6 +5,10 @@
   preconditioner of a conjugate-gradient iteration, warm-started from the previous
   solution. The Neumann problems are singular: the right-hand side is projected on zero
   mean in each connected active region, and so is every preconditioned residual.
+  ``method="direct"`` factorises the matrix once instead (sparse LU, one pinned cell per
+  region), which on small blocks is much cheaper per solve than the Python-level CG and
+  V-cycle (:data:`DIRECT_MAX_UNKNOWNS`: the layout's ``poisson_method="auto"`` picks it
+  up to that size).
 * :class:`HelmholtzSolver`: ``(I - c L) x = b`` for the Crank-Nicolson viscous step, by
   Jacobi-preconditioned CG (the operator is well conditioned at convective time steps:
   cond ~ 1 + 8 c / h^2). No hierarchy, so a change of dt only re-forms the matrix.
@@ -16,12 +20,20 @@ import logging
 import numpy as np
 import pyamg
 import scipy.sparse as sp
+import scipy.sparse.linalg as spla
 
 from hybrid.fv import stencil_kernels as sk
 
 logger = logging.getLogger(__name__)
 
 AMG_METHODS = ("ruge_stuben", "smoothed_aggregation")
+POISSON_METHODS = AMG_METHODS + ("direct",)
+
+DIRECT_MAX_UNKNOWNS = 20000
+"""Largest Poisson system ``poisson_method="auto"`` factorises directly. On the 50 x 35
+block of the SPH-FV standing wave a direct solve takes a small fraction of the 1.9 ms of
+the AMG-preconditioned CG; the LU fill of a 2-D grid grows like n log n, so large grids
+keep the AMG hierarchy."""
 
 ROUND_OFF = 1e-13
 """Relative size below which a Poisson right-hand side is rounding noise."""
@@ -35,8 +47,8 @@ class PoissonSolver:
 
     def __init__(self, matrix: sp.csr_matrix, regions: np.ndarray, n_regions: int, tol: float,
                  max_iterations: int = 100, method: str = "ruge_stuben", name: str = "") -> None:
-        if method not in AMG_METHODS:
-            raise ValueError(f"amg method {method!r} is not one of {AMG_METHODS}")
+        if method not in POISSON_METHODS:
+            raise ValueError(f"poisson method {method!r} is not one of {POISSON_METHODS}")
         self.matrix = matrix.tocsr()
         self.regions = regions
         self.n_regions = n_regions
@@ -44,17 +56,38 @@ class PoissonSolver:
         self.tol = tol
         self.max_iterations = max_iterations
         self.name = name
-        if method == "ruge_stuben":
+        self.method = method
+        self.lu = None
+        self.pinned = None
+        if method == "direct":
+            self._factorise()
+        elif method == "ruge_stuben":
             self.hierarchy = pyamg.ruge_stuben_solver(self.matrix, max_coarse=64)
         else:
             self.hierarchy = pyamg.smoothed_aggregation_solver(self.matrix, symmetry="symmetric",
                                                                max_coarse=64)
-        self.preconditioner = self.hierarchy.aspreconditioner(cycle="V")
+        if method != "direct":
+            self.preconditioner = self.hierarchy.aspreconditioner(cycle="V")
         PoissonSolver.setups_total += 1
         self.setups = 1
         self.last_iterations = 0
         self.last_residual = 0.0
         self.last_incompatibility = 0.0
+
+    def _factorise(self) -> None:
+        """LU of the matrix with the first cell of each region pinned (its row and column
+        replaced by the identity). For a right-hand side with zero mean in every region the
+        pinned row's equation follows from the others, so the pinned system's solution
+        solves the singular one up to the per-region constant removed afterwards."""
+        first = np.full(self.n_regions, -1, dtype=np.int64)
+        order = np.arange(self.regions.size)[::-1]
+        first[self.regions[order]] = order
+        self.pinned = first[first >= 0]
+        keep = np.ones(self.matrix.shape[0])
+        keep[self.pinned] = 0.0
+        mask = sp.diags(keep)
+        pinned = mask @ self.matrix @ mask + sp.diags(1.0 - keep)
+        self.lu = spla.splu(pinned.tocsc())
 
     def _remove_region_means(self, values: np.ndarray) -> np.ndarray:
         if self.n_regions == 1:
@@ -76,7 +109,14 @@ class PoissonSolver:
             self.last_iterations = 0
             self.last_residual = 0.0
             return np.zeros_like(compatible)
-        x, residuals = self._projected_cg(compatible, x0)
+        if self.lu is not None:
+            rhs_pinned = compatible.copy()
+            rhs_pinned[self.pinned] = 0.0
+            x = self.lu.solve(rhs_pinned)
+            residual = float(np.linalg.norm(compatible - self.matrix @ x))
+            residuals = [float(np.linalg.norm(compatible)), residual]
+        else:
+            x, residuals = self._projected_cg(compatible, x0)
         norm_b = float(np.linalg.norm(compatible)) or 1.0
         self.last_iterations = max(len(residuals) - 1, 0)
         self.last_residual = residuals[-1] / norm_b if residuals else 0.0

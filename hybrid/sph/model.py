@@ -97,7 +97,9 @@ class SPHParameters:
     U scales the particle shift. ``fixed_dt`` (optional) replaces the adaptive step and
     must respect the stability limits at U. ``stencil`` picks the cell size of the
     neighbour search (1: cells of one kernel radius, 2: half a radius); ``sort_interval``
-    how often (in steps) the particle storage is reordered by cell.
+    how often (in steps) the particle storage is reordered by cell (default 10: in ten steps
+    a particle moves a small fraction of a cell, so the storage stays nearly in cell order,
+    and the sort cost 6 % of the SPH-FV standing wave's wall time when done every step).
     """
 
     dx: float
@@ -123,7 +125,7 @@ class SPHParameters:
     delta_surface_taper: tuple[float, float] | None = (0.5, 0.75)
     box: Box = field(default_factory=Box)
     stencil: int = 2
-    sort_interval: int = 1
+    sort_interval: int = 10
 
     def __post_init__(self) -> None:
         _require(math.isfinite(self.dx) and self.dx > 0, f"dx={self.dx} must be a finite number > 0")

@@ -74,9 +74,11 @@ def test_kinetic_energy_decays_at_the_exact_rate():
     assert layout.diagnostics()["kinetic_energy"] == pytest.approx(expected, rel=2e-3)
 
 
-def test_amg_hierarchy_is_built_once_per_layout():
+@pytest.mark.parametrize("method", ["amg", "direct"])
+def test_poisson_solver_is_set_up_once_per_layout(method):
     before = PoissonSolver.setups_total
-    layout, exact, dt = _run(16, 0.1, 0.2)
+    layout, exact, dt = _run(16, 0.1, 0.2, poisson_method=method)
+    assert layout.runtime(0).poisson.method == ("direct" if method == "direct" else "ruge_stuben")
     after_first_run = PoissonSolver.setups_total
     assert after_first_run - before == 1
     for _ in range(25):
@@ -102,3 +104,17 @@ def test_restart_from_state_arrays_is_bit_for_bit():
     np.testing.assert_array_equal(solved_velocities(other), solved_velocities(layout))
     np.testing.assert_array_equal(other.runtime(0).p, layout.runtime(0).p)
     assert other.time == layout.time and other.step_count == layout.step_count
+
+
+def test_direct_and_amg_poisson_solves_give_the_same_flow():
+    # the same steps with both solvers, the CG run to 1e-12: the two agree to its tolerance,
+    # and the direct one's divergence is at round-off
+    direct, exact, _ = _run(24, 0.1, 0.3, poisson_method="direct")
+    amg, _, _ = _run(24, 0.1, 0.3, poisson_method="amg", poisson_tol=1e-12)
+    for name in ("u", "v"):
+        a = getattr(direct.runtime(0), name)
+        b = getattr(amg.runtime(0), name)
+        assert np.max(np.abs(a - b)) < 1e-9
+    assert direct.diagnostics()["max_div"] < 1e-11
+    with pytest.raises(ValueError, match="poisson_method"):
+        FVLayout([FVBlock("box", (0.0, 0.0), (L, L), (8, 8), PERIODIC)], nu=0.1, poisson_method="lu")
