@@ -76,6 +76,7 @@ class SPHDomainSolution:
         self.min_rcond = float(min_rcond)
         self.extrapolate = bool(extrapolate)
         self.levels: list[CapturedLevel] = []
+        self._memo: tuple | None = None
         self.samples = 0
         self.shepard_points = 0
         if capture_now:
@@ -169,6 +170,17 @@ class SPHDomainSolution:
         return [(oldest, 1.0 - theta), (newest, theta)]
 
     def _sample_level(self, level: CapturedLevel, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        # the same fixed points asked of the same level again (an FV fringe: the corrector
+        # of one coupled step and the predictor of the next both read the newest level)
+        memo = self._memo
+        if (memo is not None and memo[0] is level and memo[1].shape == x.shape
+                and np.array_equal(memo[1], x) and np.array_equal(memo[2], y)):
+            return memo[3]
+        values = self._interpolate_level(level, x, y)
+        self._memo = (level, x.copy(), y.copy(), values)
+        return values
+
+    def _interpolate_level(self, level: CapturedLevel, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         params = self.model.params
         result = mls_interpolate(level.cells, x, y, level.volume, level.values, params.h,
                                  params.kernel_id, self.min_rcond)

@@ -225,3 +225,21 @@ def test_exported_levels_sample_identically_after_import():
     with pytest.raises(ValueError, match="inconsistent shapes"):
         copy.import_levels({"level0.time": np.array([0.0]), "level0.x": np.zeros(3), "level0.y": np.zeros(3),
                             "level0.volume": np.zeros(3), "level0.values": np.zeros((3, 2))})
+
+
+def test_repeated_samples_of_a_level_are_reused_and_a_new_capture_is_read_afresh():
+    model = make_domain()
+    solution = SPHDomainSolution(model)
+    x, y = interior_points()
+    first = solution.sample(x, y, 0.0)
+    again = solution.sample(x.copy(), y.copy(), 0.0)
+    np.testing.assert_array_equal(first.u, again.u)
+    # other points are interpolated, not taken from the memo
+    other = solution.sample(x[::-1].copy(), y[::-1].copy(), 0.0)
+    np.testing.assert_allclose(other.u, first.u[::-1], rtol=1e-12)
+    # a new capture (the fields moved on in time) is sampled afresh at the same points
+    set_fields(model, 0.5)
+    solution.capture()
+    later = solution.sample(x, y, 0.5)
+    np.testing.assert_allclose(later.p, linear(x, y, 0.5)[0], rtol=1e-10)
+    assert not np.allclose(later.p, first.p)
