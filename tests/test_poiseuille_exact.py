@@ -117,7 +117,8 @@ def test_bad_parameters_raise(kwargs, message):
 def test_points_outside_the_channel_and_negative_times_raise(flow):
     with pytest.raises(ValueError, match="between the walls"):
         flow.velocity(flow.wall_y - 0.01, 1.0)
-    with pytest.raises(ValueError, match="between the walls"):
-        flow.sample([0.0], [flow.wall_y + 1.01 * WIDTH], 1.0)
+    # sampling (the ghost bands' source) continues the field into the walls as u = 0
+    beyond = flow.sample([0.0, 0.0], [flow.wall_y + 1.01 * WIDTH, flow.wall_y - 0.01 * WIDTH], 1.0)
+    np.testing.assert_allclose(beyond.u, 0.0, atol=1e-12 * flow.centreline_velocity)
     with pytest.raises(ValueError, match="t must be"):
         flow.velocity(flow.wall_y + 0.1, -1.0)

@@ -38,14 +38,17 @@ def build_pair(nx: int, re: float, band_over_radius: float, start: str = "packed
                viscosity_normalisation: bool = True):
     """A (periodic) and B (inside the pentagon) from the same particles and parameters.
 
-    Defaults: a packed start and the viscous term normalised by the discrete second moment
-    (``SPHParameters.viscosity_normalisation``). On packed (disordered) particles the plain
-    viscous term over-dissipates: A's decay rate comes out 1.4 % high at nx = 64 and its
-    velocity error grows to 1.4 % over the decay time; normalised, 1.0 %.
+    Defaults: a packed start and Morris's viscous term normalised by the discrete second
+    moment (``viscosity_form="morris"``, ``viscosity_normalisation``). On packed
+    (disordered) particles the plain Monaghan-Cleary term over-dissipates: A's decay rate
+    comes out 1.4 % high at nx = 64 and its velocity error grows to 1.4 % over the decay
+    time; normalised, 1.0 %; Morris's form normalised, 0.64 %. ``viscosity_normalisation=
+    False`` gives the plain Monaghan-Cleary term.
     """
     period = 2.0 * math.pi
     options = dict(period=period, shifting=True, start=start,
-                   viscosity_normalisation=viscosity_normalisation)
+                   viscosity_normalisation=viscosity_normalisation,
+                   viscosity_form="morris" if viscosity_normalisation else "monaghan")
     periodic = make_taylor_green(nx, re, **options)
     bounded = make_taylor_green(nx, re, **options)
     exact = periodic.exact
@@ -206,7 +209,8 @@ def main(argv: list[str] | None = None) -> int:
                         help="initial particles of both runs (default packed: the lattice's "
                              "break-up under the vortex strain dominates A's error)")
     parser.add_argument("--plain-viscosity", action="store_true",
-                        help="viscous term without the second-moment normalisation")
+                        help="the plain Monaghan-Cleary viscous term (default: Morris's, "
+                             "normalised by the second moment)")
     parser.add_argument("--quick", action="store_true", help="32 particles, 0.1 decay times")
     args = parser.parse_args(argv)
     if args.quick:

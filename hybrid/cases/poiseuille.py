@@ -43,6 +43,12 @@ def make_poiseuille(
     """The channel model and, with ``interfaces=True``, its interface bands.
 
     Lengths in units of d, velocities in units of U0 (d = U0 = 1).
+
+    The viscous term is Morris's component-wise Laplacian (``viscosity_form="morris"``,
+    override to change): on the particle lattice the Monaghan-Cleary form's viscosity is
+    4 % low for shear along the lattice axes (``tests/sph/test_rhs.py``), and the channel's
+    centre velocity then settles 2.2 % above U0 at any resolution (1.0201 / 1.0237 at d/dx =
+    20 / 40, t U0 / 2d = 10); with Morris's form 1.0046 / 1.0003.
     """
     if not (isinstance(d_over_dx, (int, np.integer)) and d_over_dx >= 8):
         raise ValueError(f"d_over_dx={d_over_dx} must be an integer >= 8")
@@ -54,6 +60,7 @@ def make_poiseuille(
         raise ValueError(f"packing_disorder={packing_disorder} must be in [0, 0.5)")
     width, length, u0 = 1.0, 2.0, 1.0
     dx = width / d_over_dx
+    overrides.setdefault("viscosity_form", "morris")
     exact = PoiseuilleStartup.from_reynolds(re, u0, width)
     probe = SPHParameters(dx=dx, c0=mach_factor * u0, velocity_scale=u0)
     radius = probe.radius

@@ -196,7 +196,13 @@ class PoiseuilleStartup:
         return 4.0 * self.centreline_velocity * s * (1.0 - s)
 
     def sample(self, x: Any, y: Any, t: float) -> FieldSample:
-        """p (uniform), u, v = 0 at the points (x, y) at time t."""
+        """p (uniform), u, v = 0 at the points (x, y) at time t.
+
+        Points beyond a wall (a ghost particle pushed a fraction of a spacing into the
+        wall layer at coarse resolution) take the wall's value, u = 0: the field continued
+        as the no-slip wall. :meth:`velocity` itself still refuses them.
+        """
         x_arr, y_arr = as_sample_points(x, y)
+        y_arr = np.clip(y_arr, self.wall_y, self.wall_y + self.width)
         u = self.velocity(y_arr, t)
         return FieldSample(np.full(x_arr.size, self.pressure), u, np.zeros(x_arr.size))

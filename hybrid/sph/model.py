@@ -119,6 +119,7 @@ class SPHParameters:
     shift_max_fraction: float = 0.1
     shift_correction: bool = True
     viscosity_normalisation: bool = False
+    viscosity_form: str = "monaghan"
     free_surface: bool = False
     surface_threshold: float = 0.75
     splash_threshold: float = 0.4
@@ -157,6 +158,8 @@ class SPHParameters:
             _require(len(taper) == 2 and 0 <= taper[0] < taper[1] <= 1,
                      f"delta_surface_taper={taper!r} must be None or (low, high) with "
                      "0 <= low < high <= 1")
+        _require(self.viscosity_form in ("monaghan", "morris"),
+                 f"viscosity_form={self.viscosity_form!r} must be 'monaghan' or 'morris'")
         _require(self.stencil in (1, 2), f"stencil={self.stencil} must be 1 or 2")
         _require(isinstance(self.sort_interval, int) and self.sort_interval >= 1,
                  f"sort_interval={self.sort_interval} must be an integer >= 1")
@@ -358,7 +361,8 @@ class SPHModel:
             rk.rhs_pass(cells.x_sorted, cells.y_sorted, work.u_s, work.v_s, visc_u, visc_v,
                         work.rho_s, work.p_s, work.vol_s, work.grad_rho_s, moment, work.kind_s,
                         *self._segments(), count, p.h, p.kernel_id, p.radius, p.rho0,
-                        p.delta * p.h * p.c0, lambda_s, *(taper or (0.0, 1.0)), p.viscosity_k, p.gravity[0], p.gravity[1],
+                        p.delta * p.h * p.c0, lambda_s, *(taper or (0.0, 1.0)), p.viscosity_k,
+                        p.viscosity_form == "morris", p.gravity[0], p.gravity[1],
                         work.drho_s, work.du_s, work.dv_s)
             n = pa.n
             if count < n:

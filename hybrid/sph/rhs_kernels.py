@@ -252,6 +252,7 @@ def rhs_pass(
     taper_low: float,
     taper_high: float,
     viscosity_k: float,
+    morris_viscosity: bool,
     gravity_x: float,
     gravity_y: float,
     drho_s: np.ndarray,
@@ -264,7 +265,9 @@ def rhs_pass(
     with ``psi_ij . grad_i W = -F [2 (rho_j - rho_i) + (G_i + G_j).(x_i - x_j)]``;
     ``du_i = -(1/rho_i) sum_j (p_i + p_j) grad_i W V_j + g
     + K (rho0/rho_i) sum_j pi_ij grad_i W V_j``,
-    ``pi_ij = (u_j - u_i).(x_j - x_i) / r2`` (with the wall velocity of dummy particles).
+    ``pi_ij = (u_j - u_i).(x_j - x_i) / r2`` (with the wall velocity of dummy particles;
+    Monaghan-Cleary). With ``morris_viscosity`` the viscous term is instead Morris's
+    component-wise Laplacian ``2 nu (rho0/rho_i) sum_j (u_i - u_j) F V_j``.
     ``delta_h_c0 = 0`` or ``viscosity_k = 0`` skip those terms.
 
     Free-surface taper of the delta term (``lambda_s`` of length ``count``; length 0: off):
@@ -343,11 +346,19 @@ def rhs_pass(
                             term *= weight_i * weight_j
                         diffusion -= term
                     if with_viscosity:
-                        pij = -((visc_u_s[j] - vui) * dx + (visc_v_s[j] - vvi) * dy) / (r2 + r2_floor)
-                        if normalise:
-                            pij *= 0.5 * (moment_s[i] + moment_s[j])
-                        viscous_x += pij * fv * dx
-                        viscous_y += pij * fv * dy
+                        if morris_viscosity:
+                            # sum_j (u_i - u_j) F V_j per component, times K / 4 = 2 nu
+                            scale = 0.25 * fv
+                            if normalise:
+                                scale *= 0.5 * (moment_s[i] + moment_s[j])
+                            viscous_x += (vui - visc_u_s[j]) * scale
+                            viscous_y += (vvi - visc_v_s[j]) * scale
+                        else:
+                            pij = -((visc_u_s[j] - vui) * dx + (visc_v_s[j] - vvi) * dy) / (r2 + r2_floor)
+                            if normalise:
+                                pij *= 0.5 * (moment_s[i] + moment_s[j])
+                            viscous_x += pij * fv * dx
+                            viscous_y += pij * fv * dy
         inv_rho = 1.0 / rhoi
         drho_s[i] = -rhoi * divergence + delta_h_c0 * diffusion
         du_s[i] = -pressure_x * inv_rho + gravity_x + viscosity_k * rho0 * inv_rho * viscous_x

@@ -90,8 +90,14 @@ def reference_rhs(particles, params):
         diffusion = np.sum(np.einsum("ja,ja->j", psi, gw) * vol)
         drho[i] = -rho[i] * div + params.delta * h * c0 * diffusion
         pressure = np.sum((p[i] + p)[:, None] * gw * vol[:, None], axis=0)
-        pij = ((visc_u - visc_u[i]) * (-dx[i]) + (visc_v - visc_v[i]) * (-dy[i])) / r2
-        viscous = np.sum(pij[:, None] * gw * vol[:, None], axis=0)
+        if getattr(params, "viscosity_form", "monaghan") == "morris":
+            # Morris: 2 nu sum_j (u_i - u_j) F V_j per component (= K/4 with K = 8 nu)
+            weight = f[i] * vol
+            viscous = 0.25 * np.array([np.sum((visc_u[i] - visc_u) * weight),
+                                       np.sum((visc_v[i] - visc_v) * weight)])
+        else:
+            pij = ((visc_u - visc_u[i]) * (-dx[i]) + (visc_v - visc_v[i]) * (-dy[i])) / r2
+            viscous = np.sum(pij[:, None] * gw * vol[:, None], axis=0)
         acc = -pressure / rho[i] + np.array([gx, gy]) + k_visc * rho0 / rho[i] * viscous
         du[i], dv[i] = acc
     return drho, du, dv, p, rho

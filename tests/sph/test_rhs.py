@@ -67,12 +67,21 @@ def _channel_cloud():
     return particles, params
 
 
+def _with(case, **changes):
+    import dataclasses
+
+    particles, params = case
+    return particles, dataclasses.replace(params, **changes)
+
+
 CASES = {
     "periodic_c2": lambda: _periodic_cloud(),
     "periodic_c2_stencil2": lambda: _periodic_cloud(stencil=2),
     "periodic_c4": lambda: _periodic_cloud(kernel="wendland_c4", h_over_dx=2.2),
     "periodic_gaussian": lambda: _periodic_cloud(kernel="gaussian", h_over_dx=1.3),
     "walls": _channel_cloud,
+    "walls_morris": lambda: _with(_channel_cloud(), viscosity_form="morris"),
+    "periodic_morris": lambda: _with(_periodic_cloud(), viscosity_form="morris"),
 }
 
 
@@ -110,3 +119,38 @@ def test_rhs_terms_switch_off():
     np.testing.assert_allclose(model._work.du[:n], reference[1], atol=1e-12 * np.abs(reference[1]).max())
     np.testing.assert_allclose(model._work.drho[:n], reference[0], atol=1e-12 * np.abs(reference[0]).max())
     assert "renormalisation" not in model.timers.seconds
+
+
+@pytest.mark.parametrize("form, axis_ratio, diagonal_ratio", [("morris", 1.0, 1.0)])
+def test_viscous_operator_is_isotropic_on_a_lattice(form, axis_ratio, diagonal_ratio):
+    """A shear wave along an axis and along the diagonal of a square lattice: Morris's
+    component-wise Laplacian gives nu k^2 in both directions (to the kernel's (kh)^2
+    smoothing); the Monaghan-Cleary form is 4 % low along the axes and 4 % high along the
+    diagonal at h = 2 dx (its lattice sum of dx^2 dy^2 / r^2 is not isotropic), the cause
+    of a lattice Poiseuille flow running 2 % fast."""
+    n, nu = 80, 0.05
+    dx = 1.0 / n
+    c = (np.arange(n) + 0.5) * dx
+    x, y = (a.ravel() for a in np.meshgrid(c, c))
+    k = 2 * np.pi
+    ratios = {}
+    for viscosity_form in ("monaghan", form):
+        for mode in ("axis", "diagonal"):
+            if mode == "axis":
+                u, v, kk = np.sin(k * y), 0 * x, k * k
+            else:
+                u = np.sin(k * (x + y)) / np.sqrt(2)
+                v, kk = -u, 2 * k * k
+            params = SPHParameters(dx=dx, c0=10.0, velocity_scale=1.0, nu=nu, delta=0.0,
+                                   viscosity_form=viscosity_form,
+                                   box=Box(0, 1, 0, 1, periodic_x=True, periodic_y=True))
+            particles = Particles.from_arrays(x=x.copy(), y=y.copy(), u=u, v=v, rho=np.ones_like(x),
+                                              m=np.full(x.size, dx * dx), kind=int(ParticleKind.FLUID))
+            model = SPHModel(particles, params)
+            model.evaluate_rhs(0.0)
+            exact = -nu * kk * model.particles.u
+            strong = np.abs(exact) > 0.5 * np.abs(exact).max()
+            ratios[viscosity_form, mode] = np.median(model._work.du[: x.size][strong] / exact[strong])
+    assert ratios[form, "axis"] == pytest.approx(axis_ratio, abs=0.005)
+    assert ratios[form, "diagonal"] == pytest.approx(diagonal_ratio, abs=0.005)
+    assert ratios["monaghan", "axis"] < 0.97 and ratios["monaghan", "diagonal"] > 1.03
