@@ -100,6 +100,13 @@ class SPHParameters:
     how often (in steps) the particle storage is reordered by cell (default 10: in ten steps
     a particle moves a small fraction of a cell, so the storage stays nearly in cell order,
     and the sort cost 6 % of the SPH-FV standing wave's wall time when done every step).
+
+    ``viscosity_form``: ``"monaghan"`` (Monaghan-Cleary, default) or ``"morris"``
+    (component-wise Laplacian). Morris's form is isotropic on a lattice (the Monaghan-Cleary
+    viscosity is 4 % low for shear along the lattice axes, 4 % high along the diagonal) but
+    misses the free surface's share of the dissipation: a standing wave at lambda/dx = 50,
+    Re = 500, ends with 3x the reference's energy envelope at t = 10. Use it for confined
+    flows; keep the default with a free surface.
     """
 
     dx: float
