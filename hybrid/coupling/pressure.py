@@ -35,32 +35,32 @@ def incompressible_pressure(p: np.ndarray, rho0: float, c0: float) -> np.ndarray
     return scale * np.log1p(np.asarray(p, dtype=float) / scale)
 
 
-class AsWeaklyCompressible:
+class _PressureView:
+    """Another solution's u, v as they are and its pressure through ``mapping``."""
+
+    mapping = staticmethod(weakly_compressible_pressure)
+
+    def __init__(self, source: ExternalSolution, rho0: float, c0: float) -> None:
+        if not (rho0 > 0 and c0 > 0):
+            raise ValueError(f"rho0={rho0} and c0={c0} must be > 0")
+        self.source = source
+        self.rho0 = float(rho0)
+        self.c0 = float(c0)
+
+    def sample(self, x: np.ndarray, y: np.ndarray, t: float) -> FieldSample:
+        s = self.source.sample(x, y, t)
+        return FieldSample(p=self.mapping(s.p, self.rho0, self.c0), u=s.u, v=s.v)
+
+
+class AsWeaklyCompressible(_PressureView):
     """An incompressible solution seen by an SPH domain (``rho0``, ``c0``): same u, v, the
     pressure mapped by :func:`weakly_compressible_pressure`."""
 
-    def __init__(self, source: ExternalSolution, rho0: float, c0: float) -> None:
-        if not (rho0 > 0 and c0 > 0):
-            raise ValueError(f"rho0={rho0} and c0={c0} must be > 0")
-        self.source = source
-        self.rho0 = float(rho0)
-        self.c0 = float(c0)
-
-    def sample(self, x: np.ndarray, y: np.ndarray, t: float) -> FieldSample:
-        s = self.source.sample(x, y, t)
-        return FieldSample(p=weakly_compressible_pressure(s.p, self.rho0, self.c0), u=s.u, v=s.v)
+    mapping = staticmethod(weakly_compressible_pressure)
 
 
-class AsIncompressible:
-    """An SPH (weakly compressible) solution seen by the incompressible solver."""
+class AsIncompressible(_PressureView):
+    """An SPH (weakly compressible) solution seen by the incompressible solver: the pressure
+    mapped by :func:`incompressible_pressure`."""
 
-    def __init__(self, source: ExternalSolution, rho0: float, c0: float) -> None:
-        if not (rho0 > 0 and c0 > 0):
-            raise ValueError(f"rho0={rho0} and c0={c0} must be > 0")
-        self.source = source
-        self.rho0 = float(rho0)
-        self.c0 = float(c0)
-
-    def sample(self, x: np.ndarray, y: np.ndarray, t: float) -> FieldSample:
-        s = self.source.sample(x, y, t)
-        return FieldSample(p=incompressible_pressure(s.p, self.rho0, self.c0), u=s.u, v=s.v)
+    mapping = staticmethod(incompressible_pressure)
