@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hybrid.cases.standing_wave import make_standing_wave
+from hybrid.cases.standing_wave import SPH_FV_CFL, make_standing_wave
 from hybrid.cases.standing_wave_fv import make_standing_wave_fv
 from hybrid.cases.standing_wave_reference import StandingWaveReference
 from hybrid.output.tables import write_results, write_table
@@ -109,7 +109,8 @@ def main(argv: list[str] | None = None) -> int:
         cells = max(8, int(round(args.cells_ratio * n)))
         runs = [("coupled", lambda n=n, cells=cells: make_standing_wave_fv(n, args.re, cells))]
         if not args.no_sph:
-            runs.append(("sph", lambda n=n: make_standing_wave(n, args.re).model))
+            # the same acoustic CFL as the coupled run's SPH domain
+            runs.append(("sph", lambda n=n: make_standing_wave(n, args.re, cfl=SPH_FV_CFL).model))
         for label, build in runs:
             start = time.perf_counter()
             model = build()

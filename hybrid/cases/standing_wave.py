@@ -61,11 +61,14 @@ from hybrid.sph.model import MACH_FACTOR, SPHModel, SPHParameters
 from hybrid.sph.neighbours import Box
 from hybrid.sph.particles import ParticleKind, Particles
 
-STANDING_WAVE_CFL = 2.0
-"""Default acoustic CFL of the standing-wave domains (the package default is 1.5): on this
-wave the error is the same at 1.5 and 2.0 (Re = 500, lambda/dx = 50: 0.962 / 0.961 % for
-one domain; coupled with the FV solver 2.06 / 1.88 % at 50 and 1.46 / 1.55 % at 100) for
-3/4 of the steps; 2.5 is the largest stable value (:data:`hybrid.sph.model.CFL_MAX_STABLE`)."""
+SPH_FV_CFL = 2.0
+"""Acoustic CFL of the SPH domain of the SPH-FV standing wave
+(:func:`hybrid.cases.standing_wave_fv.make_standing_wave_fv`; the package default is 1.5):
+there the error is the same at 1.5 and 2.0 (Re = 500: 2.06 / 1.88 % at lambda/dx = 50,
+1.46 / 1.55 % at 100; one SPH domain alone 0.962 / 0.961 % at 50) for 3/4 of the steps, and
+50 periods at lambda/dx = 50 run stable. The two-SPH-domain pair keeps 1.5: at 2.0 an
+interface mode grows from t ~ 30 and the run fails at t = 55-70 (lambda/dx = 50, Re = 1500;
+stable past t = 50 at 1.5)."""
 
 DEFAULT_BAND_FRACTION = 0.1
 """Default band width in wavelengths: far more than the particle excursion (about A)."""
@@ -326,7 +329,6 @@ def make_standing_wave(
     if not (-depth <= y_lo < y_hi <= 0.0):
         raise ValueError(f"y_range={y_range!r} must satisfy -depth={-depth} <= lower < upper <= 0")
     c0 = setup.default_sound_speed if c0 is None else float(c0)
-    overrides.setdefault("cfl", STANDING_WAVE_CFL)
     dx, dy, ny = lattice_spacing(int(lambda_over_dx), wavelength, depth)
     tolerance = 1e-9 * depth
     holds_bottom = y_lo <= -depth + tolerance

@@ -36,7 +36,7 @@ from typing import Any
 
 import numpy as np
 
-from hybrid.cases.standing_wave import StandingWaveSetup, make_standing_wave
+from hybrid.cases.standing_wave import SPH_FV_CFL, StandingWaveSetup, make_standing_wave
 from hybrid.cases.standing_wave_reference import standing_wave_initial_velocity
 from hybrid.coupling.sph_fv import CoupledSPHFV
 from hybrid.fv.block import FVBlock
@@ -83,7 +83,7 @@ def make_standing_wave_fv(
                         ("fv_steps_per_period", fv_steps_per_period)):
         if isinstance(value, bool) or int(value) != value or value < 1:
             raise ValueError(f"{name}={value!r} must be an integer >= 1")
-    overrides: dict[str, Any] = {} if sph_cfl is None else {"cfl": sph_cfl}
+    overrides: dict[str, Any] = {"cfl": SPH_FV_CFL if sph_cfl is None else sph_cfl}
     # the default band: the kernel radius plus the particle excursion, twice the amplitude
     band = radius + 2.0 * amplitude if band_width is None else float(band_width)
     if sph_c0 is None:
