@@ -41,15 +41,15 @@ from pathlib import Path
 import numpy as np
 
 from hybrid.cases.poiseuille import make_poiseuille
+from hybrid.coupling.mls import probe_velocity
 from hybrid.cases.poiseuille_exact import PoiseuilleStartup
-from hybrid.coupling.mls import mls_interpolate
 from hybrid.coupling.sph_sph import CoupledSPH
 from hybrid.interfaces.bands import Interface, InterfaceBands
 from hybrid.interfaces.geometry import Boundary, PeriodicBox
 from hybrid.output.tables import write_results, write_table
 from hybrid.sweeps import add_sweep_arguments, run_sweep, sweep_description, sweep_options
 from hybrid.sph.model import SPHModel, SPHParameters
-from hybrid.sph.neighbours import Box, CellList
+from hybrid.sph.neighbours import Box
 from hybrid.sph.particles import ParticleKind, Particles
 
 PAPER_TABLE_II = {"A": (25, 25, 0.90, 0.0021), "B": (50, 50, 0.97, 0.0015),
@@ -121,17 +121,6 @@ def make_pair(d_outer: int, d_inner: int, re: float, fill_threshold: float = 0.0
     inner_bands = InterfaceBands(inner, inner_interfaces,
                                  lattice_origin=(x0 + 0.5 * inner.params.dx, 0.5 * inner.params.dx))
     return CoupledSPH(outer, inner, outer_bands, inner_bands, names=("outer", "inner"))
-
-
-def probe_velocity(model, x: float, y: float) -> tuple[float, float]:
-    """MLS of the fluid and ghost particles of ``model`` at (x, y)."""
-    pa = model.particles
-    params = model.params
-    donors = ((pa.kind == ParticleKind.FLUID) | (pa.kind == ParticleKind.GHOST)).astype(np.int8)
-    cells = CellList.build(pa.x, pa.y, params.radius, params.box, active=donors)
-    values = mls_interpolate(cells, np.array([x]), np.array([y]), pa.m / pa.rho,
-                             np.vstack([pa.u, pa.v]), params.h, params.kernel_id).values
-    return float(values[0, 0]), float(values[1, 0])
 
 
 def run_row(name: str, d_outer: int, d_inner: int, args) -> dict:
