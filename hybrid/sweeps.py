@@ -227,8 +227,23 @@ def add_sweep_arguments(parser: argparse.ArgumentParser) -> None:
                              "(tcp://host:port) instead of local processes")
 
 
-def sweep_options(args: argparse.Namespace) -> dict[str, Any]:
-    """The ``run_sweep`` keyword arguments of parsed :func:`add_sweep_arguments` options."""
+def sweep_options(args: argparse.Namespace,
+                  parser: argparse.ArgumentParser | None = None) -> dict[str, Any]:
+    """The ``run_sweep`` keyword arguments of parsed :func:`add_sweep_arguments` options.
+
+    Bad options raise ``ValueError``, or with ``parser`` end the script through
+    ``parser.error`` (the usage line and the message, exit status 2).
+    """
+    try:
+        return _sweep_options(args)
+    except ValueError as error:
+        if parser is None:
+            raise
+        parser.error(str(error))
+        raise  # parser.error exits; this keeps type checkers content
+
+
+def _sweep_options(args: argparse.Namespace) -> dict[str, Any]:
     if args.scheduler is not None:
         if args.workers is not None:
             raise ValueError(f"--workers = {args.workers} and --scheduler = {args.scheduler!r} "

@@ -136,6 +136,10 @@ def test_script_options():
         sweep_options(parser.parse_args(["--workers", "2", "--scheduler", "tcp://h:1"]))
     with pytest.raises(ValueError, match="workers"):
         sweep_options(parser.parse_args(["--workers", "0"]))
+    # given the parser, a bad option ends the script the argparse way (exit status 2)
+    with pytest.raises(SystemExit) as stop:
+        sweep_options(parser.parse_args(["--workers", "0"]), parser)
+    assert stop.value.code == 2
 
 
 def test_dask_local_cluster_identical(serial_results):

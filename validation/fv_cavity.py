@@ -89,10 +89,7 @@ def main(argv: list[str] | None = None) -> int:
                "report": True} for re in reynolds_list]
              + [{"n": m, "re": 100, "cfl": args.cfl, "tol": args.tol,
                  "max_steps": args.max_steps, "report": False} for m in extra_grids])
-    try:
-        options = sweep_options(args)
-    except ValueError as error:
-        parser.error(str(error))
+    options = sweep_options(args, parser)
     print(f"{len(cases)} runs on {sweep_description(options)}", flush=True)
     outcomes = run_sweep(run_case, cases, **options)
 

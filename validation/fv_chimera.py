@@ -179,10 +179,7 @@ def main(argv: list[str] | None = None) -> int:
 
     cases = [{"n": n, "nu": args.nu, "t_end": t_end, "cfl": args.cfl,
               "schwarz_tol": args.schwarz_tol, "keep_error_map": n == grids[-1]} for n in grids]
-    try:
-        options = sweep_options(args)
-    except ValueError as error:
-        parser.error(str(error))
+    options = sweep_options(args, parser)
     print(f"{len(cases)} grids on {sweep_description(options)}", flush=True)
     outcomes = run_sweep(run_grid, cases, **options)
     rows = [o["row"] for o in outcomes]

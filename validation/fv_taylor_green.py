@@ -115,10 +115,7 @@ def main(argv: list[str] | None = None) -> int:
              + [{"study": "time", "n": time_grid, "nu": args.time_nu, "t_end": t_end,
                  "steps": steps, "poisson_tol": args.poisson_tol}
                 for steps in [reference_steps] + list(time_steps)])
-    try:
-        options = sweep_options(args)
-    except ValueError as error:
-        parser.error(str(error))
+    options = sweep_options(args, parser)
     print(f"{len(cases)} runs on {sweep_description(options)}", flush=True)
     outcomes = run_sweep(run_case, cases, **options)
     space_rows = [o["row"] for o in outcomes[:len(grids)]]

@@ -130,10 +130,7 @@ def main(argv: list[str] | None = None) -> int:
     for case in cases:
         if case not in PAPER_TABLE_I:
             parser.error(f"--cases: {case!r} is not one of {sorted(PAPER_TABLE_I)}")
-    try:
-        options = sweep_options(args)
-    except ValueError as error:
-        parser.error(str(error))
+    options = sweep_options(args, parser)
     print(f"{len(cases)} cases on {sweep_description(options)}", file=sys.stderr)
     runs = run_sweep(run_sweep_case,
                      [(case, args.d_over_dx, args.re, args.t_end, args.sample_every, args.initial,

@@ -230,10 +230,7 @@ def main(argv: list[str] | None = None) -> int:
         args.t_end, args.cost_time = 0.5, 0.1
     args.out.mkdir(parents=True, exist_ok=True)
 
-    try:
-        options = sweep_options(args)
-    except ValueError as error:
-        parser.error(str(error))
+    options = sweep_options(args, parser)
     print(f"{len(configurations)} rows on {sweep_description(options)}", file=sys.stderr)
     row_arguments = argparse.Namespace(re=args.re, t_end=args.t_end, sample_dt=args.sample_dt)
     runs = run_sweep(run_sweep_row, [(name, d_outer, d_inner, row_arguments)

@@ -410,10 +410,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--quick", action="store_true", help="every row small and short (< 1 min)")
     add_sweep_arguments(parser)
     args = parser.parse_args(argv)
-    try:
-        options = sweep_options(args)
-    except ValueError as error:
-        parser.error(str(error))
+    options = sweep_options(args, parser)
     out = args.out
     out.mkdir(parents=True, exist_ok=True)
     rows = stress_rows(args.quick, out)

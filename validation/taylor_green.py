@@ -306,10 +306,7 @@ def main(argv: list[str] | None = None) -> dict:
     add_sweep_arguments(parser)
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s")
-    try:
-        options = sweep_options(args)
-    except ValueError as error:
-        parser.error(str(error))
+    options = sweep_options(args, parser)
     if args.nx <= 0:
         parser.error(f"--nx={args.nx} must be > 0")
     if args.quick:
