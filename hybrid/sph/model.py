@@ -107,6 +107,15 @@ class SPHParameters:
     misses the free surface's share of the dissipation: a standing wave at lambda/dx = 50,
     Re = 500, ends with 3x the reference's energy envelope at t = 10. Use it for confined
     flows; keep the default with a free surface.
+
+    ``bulk_viscosity`` (kinematic, zeta >= 0, default 0) adds ``zeta grad(div u)`` through
+    a bulk-viscous pressure ``-rho zeta div u`` (renormalised divergence). It damps the
+    compressive (acoustic) noise of a weakly compressible flow and leaves a
+    divergence-free one alone. The Monaghan-Cleary term carries ``zeta = 2 nu``
+    implicitly (its continuum limit is ``nu lap u + 2 nu grad div u``); Morris's form
+    carries none, so with it ``bulk_viscosity = 2 nu`` restores the same acoustic damping
+    while the shear stays isotropic. The time-step limit uses ``max(nu, zeta / 2)``, the
+    bound the Monaghan-Cleary term runs stably under.
     """
 
     dx: float
@@ -127,6 +136,7 @@ class SPHParameters:
     shift_correction: bool = True
     viscosity_normalisation: bool = False
     viscosity_form: str = "monaghan"
+    bulk_viscosity: float = 0.0
     free_surface: bool = False
     surface_threshold: float = 0.75
     splash_threshold: float = 0.4
@@ -148,6 +158,8 @@ class SPHParameters:
                  f"c0={self.c0} must be >= {MACH_FACTOR:g} x velocity_scale = "
                  f"{MACH_FACTOR * self.velocity_scale:g}")
         _require(math.isfinite(self.nu) and self.nu >= 0, f"nu={self.nu} must be >= 0")
+        _require(math.isfinite(self.bulk_viscosity) and self.bulk_viscosity >= 0,
+                 f"bulk_viscosity={self.bulk_viscosity} must be a finite number >= 0")
         _require(len(self.gravity) == 2 and all(math.isfinite(g) for g in self.gravity),
                  f"gravity={self.gravity} must be two finite numbers")
         _require(0 <= self.delta <= 1, f"delta={self.delta} must be in [0, 1]")
@@ -209,8 +221,9 @@ class SPHParameters:
         cfl = self.cfl if cfl is None else cfl
         h = self.h
         dt = cfl * h / (self.c0 + max_speed)
-        if self.nu > 0:
-            dt = min(dt, VISCOUS_DT_FACTOR * h * h / self.nu)
+        diffusivity = max(self.nu, 0.5 * self.bulk_viscosity)
+        if diffusivity > 0:
+            dt = min(dt, VISCOUS_DT_FACTOR * h * h / diffusivity)
         if max_acceleration > 0:
             dt = min(dt, ACCELERATION_DT_FACTOR * math.sqrt(h / max_acceleration))
         return dt
@@ -246,6 +259,7 @@ class _Work:
         self.grad_rho_s = np.zeros((capacity, 2))
         self.moment_s = np.ones(capacity)
         self.lambda_s = np.ones(capacity)
+        self.bulk_s = np.zeros(capacity)
         self.capacity = capacity
 
     def nbytes(self) -> int:
@@ -359,14 +373,17 @@ class SPHModel:
         moment = work.moment_s if normalise else _EMPTY
         taper = p.delta_surface_taper if (p.free_surface and p.delta > 0) else None
         lambda_s = work.lambda_s[:count] if taper is not None else _EMPTY
-        if p.delta > 0 or normalise:
+        bulk = work.bulk_s[:count] if p.bulk_viscosity > 0 else _EMPTY
+        if p.delta > 0 or normalise or p.bulk_viscosity > 0:
             with self.timers.stage("renormalisation"):
-                rk.renormalisation_pass(cells.x_sorted, cells.y_sorted, work.rho_s, work.vol_s,
-                                        *self._segments(), count, p.h, p.kernel_id, p.radius,
-                                        p.delta > 0, work.l_s, work.grad_rho_s, lambda_s, moment)
+                rk.renormalisation_pass(cells.x_sorted, cells.y_sorted, work.u_s, work.v_s,
+                                        work.rho_s, work.vol_s, *self._segments(), count, p.h,
+                                        p.kernel_id, p.radius, p.delta > 0, work.l_s,
+                                        work.grad_rho_s, lambda_s, moment, p.bulk_viscosity, bulk)
         with self.timers.stage("rhs"):
             rk.rhs_pass(cells.x_sorted, cells.y_sorted, work.u_s, work.v_s, visc_u, visc_v,
-                        work.rho_s, work.p_s, work.vol_s, work.grad_rho_s, moment, work.kind_s,
+                        work.rho_s, work.p_s, work.vol_s, work.grad_rho_s, moment, bulk,
+                        work.kind_s,
                         *self._segments(), count, p.h, p.kernel_id, p.radius, p.rho0,
                         p.delta * p.h * p.c0, lambda_s, *(taper or (0.0, 1.0)), p.viscosity_k,
                         p.viscosity_form == "morris", p.gravity[0], p.gravity[1],

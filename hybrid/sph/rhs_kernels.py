@@ -148,6 +148,8 @@ def wall_extrapolation(
 def renormalisation_pass(
     xs: np.ndarray,
     ys: np.ndarray,
+    u_s: np.ndarray,
+    v_s: np.ndarray,
     rho_s: np.ndarray,
     vol_s: np.ndarray,
     cell_s: np.ndarray,
@@ -164,11 +166,18 @@ def renormalisation_pass(
     grad_rho_s: np.ndarray,
     lambda_s: np.ndarray,
     moment_s: np.ndarray,
+    bulk_viscosity: float,
+    bulk_s: np.ndarray,
 ) -> None:
     """L_i (stored xx, xy, yy), G_i and the smallest eigenvalue of B_i = L_i^-1.
 
     ``moment_s`` (length 0 if not wanted) gets ``2 / trace(B_i)``, the factor that makes
     the discrete second moment of the kernel gradient exact.
+
+    ``bulk_s`` (length 0 if not wanted) gets the bulk-viscous pressure
+    ``-rho_i zeta D_i``, ``D_i = tr(L_i sum_j (u_j - u_i) (x) grad_i W_ij V_j)`` the
+    renormalised velocity divergence (exact for a linear field even in a truncated
+    support, as at the outer rows of a ghost band) and ``zeta = bulk_viscosity``.
 
     ``lambda_s`` may have length 0 (not wanted); ``with_density_gradient`` False skips
     G (a scene without the delta term).
@@ -179,16 +188,23 @@ def renormalisation_pass(
     value_norm, gradient_norm = kernel_norms(h, kernel_kind)
     want_lambda = lambda_s.shape[0] > 0
     want_moment = moment_s.shape[0] > 0
+    want_bulk = bulk_s.shape[0] > 0
     for i in prange(count):
         c = cell_s[i]
         xi = xs[i]
         yi = ys[i]
+        ui = u_s[i]
+        vi = v_s[i]
         rhoi = rho_s[i]
         bxx = 0.0
         bxy = 0.0
         byy = 0.0
         gx = 0.0
         gy = 0.0
+        gux = 0.0
+        guy = 0.0
+        gvx = 0.0
+        gvy = 0.0
         for s in range(nseg):
             sx = seg_shift_x[c, s]
             sy = seg_shift_y[c, s]
@@ -205,7 +221,17 @@ def renormalisation_pass(
                         drho = (rho_s[j] - rhoi) * fv
                         gx += drho * dx
                         gy += drho * dy
+                    if want_bulk:
+                        du = (u_s[j] - ui) * fv
+                        dv = (v_s[j] - vi) * fv
+                        gux += du * dx
+                        guy += du * dy
+                        gvx += dv * dx
+                        gvy += dv * dy
         lxx, lxy, lyy, regular = invert_symmetric(bxx, bxy, byy)
+        if want_bulk:
+            divergence = lxx * gux + lxy * guy + lxy * gvx + lyy * gvy if regular else 0.0
+            bulk_s[i] = -rhoi * bulk_viscosity * divergence
         l_s[i, 0] = lxx
         l_s[i, 1] = lxy
         l_s[i, 2] = lyy
@@ -236,6 +262,7 @@ def rhs_pass(
     vol_s: np.ndarray,
     grad_rho_s: np.ndarray,
     moment_s: np.ndarray,
+    bulk_s: np.ndarray,
     kind_s: np.ndarray,
     cell_s: np.ndarray,
     seg_start: np.ndarray,
@@ -270,6 +297,11 @@ def rhs_pass(
     component-wise Laplacian ``2 nu (rho0/rho_i) sum_j (u_i - u_j) F V_j``.
     ``delta_h_c0 = 0`` or ``viscosity_k = 0`` skip those terms.
 
+    Bulk viscosity (``bulk_s`` of length ``count`` from :func:`renormalisation_pass`;
+    length 0: off): the bulk-viscous pressure joins ``p`` in the pressure sum,
+    ``(p_i + q_i + p_j + q_j)``, which keeps the pair antisymmetric (momentum conserved);
+    a dummy wall particle borrows ``q_i`` (its velocity is the wall's, not a field's).
+
     Free-surface taper of the delta term (``lambda_s`` of length ``count``; length 0: off):
     each pair's diffusion is weighted by ``w_i w_j``, ``w`` rising linearly from 0 at
     ``lambda = taper_low`` to 1 at ``taper_high`` (``lambda`` the smallest eigenvalue of
@@ -285,6 +317,7 @@ def rhs_pass(
     with_delta = delta_h_c0 != 0.0
     with_viscosity = viscosity_k != 0.0
     normalise = moment_s.shape[0] > 0
+    with_bulk = bulk_s.shape[0] > 0
     taper = lambda_s.shape[0] > 0
     inv_taper_span = 1.0 / (taper_high - taper_low) if taper else 0.0
     # makes the self pair 0 / r2_floor = 0 (its gradient is zero anyway); far below the
@@ -305,6 +338,7 @@ def rhs_pass(
         vvi = visc_v_s[i]
         rhoi = rho_s[i]
         pi = p_s[i]
+        qi = bulk_s[i] if with_bulk else 0.0
         gxi = grad_rho_s[i, 0]
         gyi = grad_rho_s[i, 1]
         weight_i = 1.0
@@ -326,7 +360,10 @@ def rhs_pass(
                 if r2 < r2max:
                     fv = gradient_factor_q(math.sqrt(r2) * inv_h, gradient_norm, kernel_kind) * vol_s[j]
                     divergence += ((u_s[j] - ui) * dx + (v_s[j] - vi) * dy) * fv
-                    pressure = (pi + p_s[j]) * fv
+                    pressure = pi + p_s[j]
+                    if with_bulk:
+                        pressure += qi + (qi if kind_s[j] == WALL else bulk_s[j])
+                    pressure *= fv
                     pressure_x += pressure * dx
                     pressure_y += pressure * dy
                     if with_delta:

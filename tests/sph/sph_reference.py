@@ -67,6 +67,8 @@ def reference_rhs(particles, params):
     vol = np.where(wall, m / rho0, m / rho)
     n = len(x)
     grad_rho = np.zeros((n, 2))
+    bulk = np.zeros(n)
+    zeta = getattr(params, "bulk_viscosity", 0.0)
     for i in np.flatnonzero(active):
         # B_i = sum_j r_ji (x) grad_i W_ij V_j with r_ji = x_j - x_i = -(dx, dy)
         gw = np.stack([f[i] * dx[i], f[i] * dy[i]], axis=1)  # grad_i W_ij
@@ -74,6 +76,9 @@ def reference_rhs(particles, params):
         b = np.einsum("ja,jb,j->ab", rji, gw, vol)
         raw = np.einsum("j,ja,j->a", rho - rho[i], gw, vol)
         grad_rho[i] = np.linalg.solve(b, raw)
+        # velocity gradient G_ab = sum_j (u_j - u_i)_a (grad_i W)_c V_j (B^-1)_cb
+        raw_u = np.einsum("ja,jc,j->ac", np.stack([u - u[i], v - v[i]], axis=1), gw, vol)
+        bulk[i] = -rho[i] * zeta * np.trace(raw_u @ np.linalg.inv(b))
     drho = np.zeros(n)
     du = np.zeros(n)
     dv = np.zeros(n)
@@ -89,7 +94,9 @@ def reference_rhs(particles, params):
         psi = psi_scalar[:, None] * rji / r2[:, None]
         diffusion = np.sum(np.einsum("ja,ja->j", psi, gw) * vol)
         drho[i] = -rho[i] * div + params.delta * h * c0 * diffusion
-        pressure = np.sum((p[i] + p)[:, None] * gw * vol[:, None], axis=0)
+        # bulk-viscous pressure q = -rho zeta div u; a wall neighbour borrows q_i
+        q = np.where(wall, bulk[i], bulk)
+        pressure = np.sum((p[i] + bulk[i] + p + q)[:, None] * gw * vol[:, None], axis=0)
         if getattr(params, "viscosity_form", "monaghan") == "morris":
             # Morris: 2 nu sum_j (u_i - u_j) F V_j per component (= K/4 with K = 8 nu)
             weight = f[i] * vol

@@ -82,6 +82,8 @@ CASES = {
     "walls": _channel_cloud,
     "walls_morris": lambda: _with(_channel_cloud(), viscosity_form="morris"),
     "periodic_morris": lambda: _with(_periodic_cloud(), viscosity_form="morris"),
+    "walls_morris_bulk": lambda: _with(_channel_cloud(), viscosity_form="morris", bulk_viscosity=0.1),
+    "periodic_bulk": lambda: _with(_periodic_cloud(), bulk_viscosity=0.1),
 }
 
 
@@ -154,3 +156,48 @@ def test_viscous_operator_is_isotropic_on_a_lattice(form, axis_ratio, diagonal_r
     assert ratios[form, "axis"] == pytest.approx(axis_ratio, abs=0.005)
     assert ratios[form, "diagonal"] == pytest.approx(diagonal_ratio, abs=0.005)
     assert ratios["monaghan", "axis"] < 0.97 and ratios["monaghan", "diagonal"] > 1.03
+
+
+def _lattice_wave_rhs(u, v, x, dx, **params):
+    """du, dv of a periodic unit-square lattice carrying (u, v), uniform density."""
+    box = Box(0, 1, 0, 1, periodic_x=True, periodic_y=True)
+    particles = Particles.from_arrays(x=x[0].copy(), y=x[1].copy(), u=u, v=v, rho=np.ones_like(u),
+                                      m=np.full(u.size, dx * dx), kind=int(ParticleKind.FLUID))
+    model = SPHModel(particles, SPHParameters(dx=dx, c0=10.0, velocity_scale=1.0, delta=0.0,
+                                              box=box, **params))
+    model.evaluate_rhs(0.0)
+    return model._work.du[: u.size].copy(), model._work.dv[: u.size].copy()
+
+
+def test_bulk_viscosity_acts_on_divergence_only():
+    """Bulk viscosity zeta adds zeta grad(div u): on a compressive wave u = sin(k x) that is
+    -zeta k^2 u (to the kernel's smoothing), on a divergence-free shear wave nothing; and
+    Morris's form with zeta = 2 nu responds to compression as the Monaghan-Cleary form
+    does, whose continuum limit is nu lap u + 2 nu grad div u."""
+    n, nu, zeta = 80, 0.05, 0.1
+    dx = 1.0 / n
+    c = (np.arange(n) + 0.5) * dx
+    xy = [a.ravel() for a in np.meshgrid(c, c)]
+    k = 2 * np.pi
+    compressive = np.sin(k * xy[0])
+    zero = 0 * compressive
+    bare, _ = _lattice_wave_rhs(compressive, zero, xy, dx)
+    with_bulk, _ = _lattice_wave_rhs(compressive, zero, xy, dx, bulk_viscosity=zeta)
+    strong = np.abs(compressive) > 0.5
+    ratio = np.median((with_bulk - bare)[strong] / (-zeta * k * k * compressive[strong]))
+    assert ratio == pytest.approx(1.0, abs=0.01)
+    shear = np.sin(k * xy[1])
+    du_bare, dv_bare = _lattice_wave_rhs(shear, zero, xy, dx)
+    du_bulk, dv_bulk = _lattice_wave_rhs(shear, zero, xy, dx, bulk_viscosity=zeta)
+    assert np.abs(du_bulk - du_bare).max() < 1e-10 and np.abs(dv_bulk - dv_bare).max() < 1e-10
+    morris, _ = _lattice_wave_rhs(compressive, zero, xy, dx, nu=nu, viscosity_form="morris",
+                                  bulk_viscosity=2 * nu)
+    monaghan, _ = _lattice_wave_rhs(compressive, zero, xy, dx, nu=nu)
+    exact = -3 * nu * k * k * compressive
+    assert np.median(morris[strong] / exact[strong]) == pytest.approx(1.0, abs=0.01)
+    assert np.median(monaghan[strong] / exact[strong]) == pytest.approx(1.0, abs=0.02)
+
+
+def test_bulk_viscosity_parameter_is_checked():
+    with pytest.raises(ValueError, match="bulk_viscosity"):
+        SPHParameters(dx=0.1, c0=10.0, velocity_scale=1.0, bulk_viscosity=-1.0)
