@@ -74,7 +74,8 @@ def make_inner(d_over_dx: int, re: float, x_range: tuple[float, float]) -> SPHMo
     dx = 1.0 / d_over_dx
     params = SPHParameters(dx=dx, c0=MACH_FACTOR * 1.0, velocity_scale=1.0, nu=exact.nu,
                            gravity=(exact.body_force, 0.0), box=Box(),
-                           viscosity_form="morris")  # as the outer channel (make_poiseuille)
+                           viscosity_form="morris", bulk_viscosity=2.0 * exact.nu,
+                           shifting=True)  # as make_poiseuille
     radius = params.radius
     margin = int(math.ceil(2 * radius / dx - 1e-9))  # band (width R) and frozen layer (R)
     columns = int(round((x_range[1] - x_range[0]) / dx))

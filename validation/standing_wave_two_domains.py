@@ -126,7 +126,8 @@ def _advance(model, energy, t_end: float, label: str, sample_dt: float) -> dict:
 
 
 def run_single(n: int, args) -> dict:
-    domain = make_standing_wave(n, args.re, amplitude=args.amplitude, cfl=args.cfl)
+    domain = make_standing_wave(n, args.re, amplitude=args.amplitude, cfl=args.cfl,
+                                h_over_dx=args.h_over_dx)
     result = _advance(domain.model, lambda: fluid_kinetic_energy(domain.model), args.t_end,
                       f"single {n}", args.sample_dt)
     result["particles"] = int(domain.model.particles.n)
@@ -136,7 +137,7 @@ def run_single(n: int, args) -> dict:
 def run_pair(n_upper: int, n_lower: int, manage_filling: bool, args) -> dict:
     pair = make_standing_wave_pair(n_upper, n_lower, args.re, args.interface_level,
                                    manage_filling=manage_filling, amplitude=args.amplitude,
-                                   cfl=args.cfl)
+                                   cfl=args.cfl, h_over_dx=args.h_over_dx)
     table = 4 if manage_filling else 3
     result = _advance(pair.coupled, pair.kinetic_energy, args.t_end,
                       f"table{table} {n_upper}x{n_lower}", args.sample_dt)
@@ -190,6 +191,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--interface-level", type=float, default=-0.25)
     parser.add_argument("--t-end", type=float, default=10.0)
     parser.add_argument("--cfl", type=float, default=1.5)
+    parser.add_argument("--h-over-dx", type=float, default=2.0,
+                        help="smoothing length over particle spacing (default 2.0; 2.5 removes the "
+                             "lattice's pressure-induced shear stiffness, see the module docstring)")
     parser.add_argument("--sample-dt", type=float, default=0.02, help="history CSV spacing")
     parser.add_argument("--quick", action="store_true", help="lambda/dx = 16, t <= 1")
     args = parser.parse_args(argv)
@@ -206,7 +210,7 @@ def main(argv: list[str] | None = None) -> int:
 
     runs: dict = {}
     results: dict = {"re": args.re, "amplitude": args.amplitude, "t_end": args.t_end,
-                     "rows": [f"{a}x{b}" for a, b in rows]}
+                     "h_over_dx": args.h_over_dx, "rows": [f"{a}x{b}" for a, b in rows]}
     if not args.no_single:
         for n in sorted({n for row in rows for n in row}):
             runs[("single", n)] = run_single(n, args)

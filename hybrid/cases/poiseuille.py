@@ -48,7 +48,15 @@ def make_poiseuille(
     override to change): on the particle lattice the Monaghan-Cleary form's viscosity is
     4 % low for shear along the lattice axes (``tests/sph/test_rhs.py``), and the channel's
     centre velocity then settles 2.2 % above U0 at any resolution (1.0201 / 1.0237 at d/dx =
-    20 / 40, t U0 / 2d = 10); with Morris's form 1.0046 / 1.0003.
+    20 / 40, t U0 / 2d = 10); with Morris's form 1.0046 / 1.0003. Morris's form carries
+    no bulk viscosity, so ``bulk_viscosity = 2 nu`` puts back the acoustic damping the
+    Monaghan-Cleary form has (std V at mid-channel over [5, 20], d/dx = 50: periodic
+    0.00028 -> 0.00019, interfaces 0.00219 -> 0.00204).
+
+    Particle shifting is on (``shifting=True``): the particles seeded and packed in the
+    inflow band reach the fluid off the lattice, and without shifting that disorder
+    travels down the channel as a transverse-velocity noise at the advective time scale
+    (std V over [5, 20] with interfaces 0.00204 without shifting, 0.00007 with it).
     """
     if not (isinstance(d_over_dx, (int, np.integer)) and d_over_dx >= 8):
         raise ValueError(f"d_over_dx={d_over_dx} must be an integer >= 8")
@@ -60,8 +68,10 @@ def make_poiseuille(
         raise ValueError(f"packing_disorder={packing_disorder} must be in [0, 0.5)")
     width, length, u0 = 1.0, 2.0, 1.0
     dx = width / d_over_dx
-    overrides.setdefault("viscosity_form", "morris")
     exact = PoiseuilleStartup.from_reynolds(re, u0, width)
+    overrides.setdefault("viscosity_form", "morris")
+    overrides.setdefault("bulk_viscosity", 2.0 * exact.nu)
+    overrides.setdefault("shifting", True)
     probe = SPHParameters(dx=dx, c0=mach_factor * u0, velocity_scale=u0)
     radius = probe.radius
     wall_layers = int(math.ceil(radius / dx - 1e-9))
