@@ -59,6 +59,10 @@ CHANNEL_LENGTH = 2.0
 SLAB = (0.5, 1.5)
 PROBE = (1.0, 0.5)
 MACH_FACTOR = 10.0
+# Particle shifting, on in the single channel, is off here: with it in either domain the
+# pair degrades (row A, t* <= 20: mean U 0.89 / std V 0.0027 without shifting; 0.87 / 0.0040
+# with it in the outer domain only, 0.83 / 0.0066 in the inner only, 0.69 / 0.023 in both)
+SHIFTING = False
 
 
 def slab_range(d_over_dx_outer: int) -> tuple[float, float]:
@@ -75,7 +79,7 @@ def make_inner(d_over_dx: int, re: float, x_range: tuple[float, float]) -> SPHMo
     params = SPHParameters(dx=dx, c0=MACH_FACTOR * 1.0, velocity_scale=1.0, nu=exact.nu,
                            gravity=(exact.body_force, 0.0), box=Box(),
                            viscosity_form="morris", bulk_viscosity=2.0 * exact.nu,
-                           shifting=True)  # as make_poiseuille
+                           shifting=SHIFTING)  # as the outer channel
     radius = params.radius
     margin = int(math.ceil(2 * radius / dx - 1e-9))  # band (width R) and frozen layer (R)
     columns = int(round((x_range[1] - x_range[0]) / dx))
@@ -98,7 +102,7 @@ def make_inner(d_over_dx: int, re: float, x_range: tuple[float, float]) -> SPHMo
 
 def make_pair(d_outer: int, d_inner: int, re: float, fill_threshold: float = 0.03) -> CoupledSPH:
     x0, x1 = slab_range(d_outer)
-    outer, _ = make_poiseuille(d_outer, re)
+    outer, _ = make_poiseuille(d_outer, re, shifting=SHIFTING)
     inner = make_inner(d_inner, re, (x0, x1))
     exact = outer.exact  # zero at t = 0: the bands' values until the coupling takes over
     outer_band = outer.params.radius
@@ -175,7 +179,7 @@ def _time_stepping(model, duration: float) -> tuple[float, int]:
 def subcycling_cost(d_outer: int, d_inner: int, re: float, duration: float) -> dict:
     """Wall time of the coupled pair against one channel at the inner spacing everywhere."""
     coupled_time, coupled_steps = _time_stepping(make_pair(d_outer, d_inner, re), duration)
-    single, _ = make_poiseuille(d_inner, re)
+    single, _ = make_poiseuille(d_inner, re, shifting=SHIFTING)
     single_time, single_steps = _time_stepping(single, duration)
     return {"d_outer": d_outer, "d_inner": d_inner, "simulated_time": duration,
             "coupled_wall_time_s": coupled_time, "coupled_steps": coupled_steps,
