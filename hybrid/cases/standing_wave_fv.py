@@ -20,6 +20,11 @@ history drifts in phase (30 % error over 0 <= t <= 4), with 0.24 it stays within
 (the layer then holds the part of the wave where the flow is strongest).
 
 ``cells_per_lambda`` FV cells per wavelength (default: the SPH ``lambda_over_dx``).
+``sph_h_over_dx`` the SPH smoothing length over its spacing (default 2). h/dx = 2.5 removes
+the lattice's pressure stiffness that makes pure SPH lose accuracy past lambda/dx = 50
+(pure SPH at 100, Re = 500: 3.2 % -> 0.84 %), but the coupled run is worse with it
+(1.6 % -> 3.9 %, period +0.7 %): its SPH layer holds only low pressures, and the wider
+kernel reaches deeper into the band.
 
 Time step. The FV step is at most ``period / fv_steps_per_period`` (default 80), cut to a
 whole number of SPH steps. The SPH sub-cycles inside it against the FV field predicted with
@@ -60,6 +65,7 @@ def make_standing_wave_fv(
     fv_cfl: float = 0.5,
     sph_cfl: float | None = None,
     sph_c0: float | None = None,
+    sph_h_over_dx: float = 2.0,
 ) -> CoupledSPHFV:
     """The coupled standing wave (see the module docstring). Re = lambda sqrt(g lambda) / nu."""
     wavelength = 1.0
@@ -68,7 +74,7 @@ def make_standing_wave_fv(
     if isinstance(cells_per_lambda, bool) or int(cells_per_lambda) != cells_per_lambda or cells_per_lambda < 8:
         raise ValueError(f"cells_per_lambda={cells_per_lambda!r} must be an integer >= 8")
     dx = wavelength / int(lambda_over_dx)
-    radius = 4.0 * dx  # Wendland C2 with h = 2 dx
+    radius = 2.0 * float(sph_h_over_dx) * dx  # Wendland C2: R = 2 h
     dy = wavelength / int(cells_per_lambda)
     if sph_level is None:
         sph_level = -min(0.6 * depth, max(0.24, 2.0 * radius + 2.0 * amplitude + 3.0 * dy))
@@ -83,7 +89,8 @@ def make_standing_wave_fv(
                         ("fv_steps_per_period", fv_steps_per_period)):
         if isinstance(value, bool) or int(value) != value or value < 1:
             raise ValueError(f"{name}={value!r} must be an integer >= 1")
-    overrides: dict[str, Any] = {"cfl": SPH_FV_CFL if sph_cfl is None else sph_cfl}
+    overrides: dict[str, Any] = {"cfl": SPH_FV_CFL if sph_cfl is None else sph_cfl,
+                                 "h_over_dx": float(sph_h_over_dx)}
     # the default band: the kernel radius plus the particle excursion, twice the amplitude
     band = radius + 2.0 * amplitude if band_width is None else float(band_width)
     if sph_c0 is None:
