@@ -14,8 +14,9 @@ Passes per right-hand side:
 1. :func:`wall_extrapolation` (only with wall particles): pressure and velocity of the
    dummy wall particles from the surrounding fluid (Adami, Hu, Adams 2012).
 2. :func:`renormalisation_pass`: ``B_i = sum_j r_ji (x) grad_i W_ij V_j`` (symmetric here),
-   ``L_i = B_i^-1`` and the renormalised density gradient
-   ``G_i = L_i sum_j (rho_j - rho_i) grad_i W_ij V_j``.
+   ``L_i = B_i^-1``, the renormalised density gradient
+   ``G_i = L_i sum_j (rho_j - rho_i) grad_i W_ij V_j`` and (with bulk viscosity) the
+   bulk-viscous pressure from the renormalised velocity divergence.
 3. :func:`rhs_pass`: continuity with the delta term, momentum with viscosity.
 """
 from __future__ import annotations
