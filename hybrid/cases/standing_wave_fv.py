@@ -19,7 +19,7 @@ Why 0.24 at least: with the SPH layer 0.13 deep at lambda/dx = 100 the coupled e
 history drifts in phase (30 % error over 0 <= t <= 4), with 0.24 it stays within 1.7 %
 (the layer then holds the part of the wave where the flow is strongest). Deeper is not
 safer: at lambda/dx = 100 a layer down to -0.28 ... -0.32 lets a uniform vertical (m = 0)
-oscillation of the SPH water grow from t ~ 4 on (E_k 5x the reference at t = 8.5, no NaN;
+oscillation of the SPH water grow from t ~ 4 on (E_k 11x the reference at t = 8.5, no NaN;
 the incompressible FV column cannot take part in that mode, so only the coupling damps
 it), with 80 or 160 FV steps per period alike; the default layout follows the
 reference to t = 20 at lambda/dx = 100 (and 50 periods at 25).
