@@ -40,7 +40,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hybrid.cases.poiseuille import make_poiseuille
+from hybrid.cases.poiseuille import channel_viscous_options, make_poiseuille
 from hybrid.coupling.mls import probe_velocity
 from hybrid.cases.poiseuille_exact import PoiseuilleStartup
 from hybrid.coupling.sph_sph import CoupledSPH
@@ -78,8 +78,7 @@ def make_inner(d_over_dx: int, re: float, x_range: tuple[float, float]) -> SPHMo
     dx = 1.0 / d_over_dx
     params = SPHParameters(dx=dx, c0=MACH_FACTOR * 1.0, velocity_scale=1.0, nu=exact.nu,
                            gravity=(exact.body_force, 0.0), box=Box(),
-                           viscosity_form="morris", bulk_viscosity=2.0 * exact.nu,
-                           shifting=SHIFTING)  # as the outer channel
+                           shifting=SHIFTING, **channel_viscous_options(exact.nu))
     radius = params.radius
     margin = int(math.ceil(2 * radius / dx - 1e-9))  # band (width R) and frozen layer (R)
     columns = int(round((x_range[1] - x_range[0]) / dx))

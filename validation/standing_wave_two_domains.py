@@ -17,6 +17,11 @@ domains) from the linearised Navier-Stokes reference over 0 <= t <= t_end (10):
     ..._period_error_percent, ..._envelope_error_percent   (phase and damping parts)
     ..._wall_time_s                                   (wall time of each run)
 
+``--h-over-dx`` (default 2) sets h / dx in both domains: at 2 the particle lattice under
+the hydrostatic pressure stiffens against shear and shortens the period by ~0.5 % at every
+resolution (``tests/sph/test_lattice_stiffness.py``); 2.5 removes that stiffness
+(validation/RESULTS.md has both tables).
+
 Rows are ``--rows 25x25,50x50,100x100,200x200,100x200`` (dom1 x dom2); a row whose
 resolutions do not share the interface line is refused. Timings are wall-clock on a shared
 machine: compare them within one run only.

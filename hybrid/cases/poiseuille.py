@@ -16,6 +16,7 @@ packing algorithm (a test shows it), so it *is* the packed distribution of this 
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -26,6 +27,12 @@ from hybrid.interfaces.packing import PackingParameters, pack_particles
 from hybrid.sph.model import SPHModel, SPHParameters
 from hybrid.sph.neighbours import Box
 from hybrid.sph.particles import ParticleKind, Particles
+
+
+def channel_viscous_options(nu: float) -> dict[str, Any]:
+    """The viscous model of the Poiseuille channels (see :func:`make_poiseuille`): Morris's
+    term with bulk viscosity 2 nu, as :class:`SPHParameters` keywords."""
+    return {"viscosity_form": "morris", "bulk_viscosity": 2.0 * nu}
 
 
 def make_poiseuille(
@@ -69,8 +76,8 @@ def make_poiseuille(
     width, length, u0 = 1.0, 2.0, 1.0
     dx = width / d_over_dx
     exact = PoiseuilleStartup.from_reynolds(re, u0, width)
-    overrides.setdefault("viscosity_form", "morris")
-    overrides.setdefault("bulk_viscosity", 2.0 * exact.nu)
+    for name, value in channel_viscous_options(exact.nu).items():
+        overrides.setdefault(name, value)
     overrides.setdefault("shifting", True)
     probe = SPHParameters(dx=dx, c0=mach_factor * u0, velocity_scale=u0)
     radius = probe.radius
