@@ -91,6 +91,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--dt-out", type=float, default=0.05, help="sampling interval")
     parser.add_argument("--long-periods", type=float, default=50.0,
                         help="wave periods of the long coarsest coupled run (0: skip)")
+    parser.add_argument("--sph-h-over-dx", type=float, default=2.0,
+                        help="SPH smoothing length over spacing, coupled and pure SPH alike (default 2)")
     parser.add_argument("--no-sph", action="store_true", help="skip the pure-SPH runs")
     parser.add_argument("--quick", action="store_true", help="resolutions 25,32 to t = 1.5")
     args = parser.parse_args(argv)
@@ -103,14 +105,17 @@ def main(argv: list[str] | None = None) -> int:
     ref_enstrophy = reference.enstrophy(times)
 
     rows, histories = [], {}
-    results: dict = {"re": args.re, "t_end": args.t_end, "resolutions": resolutions}
+    results: dict = {"re": args.re, "t_end": args.t_end, "resolutions": resolutions,
+                     "sph_h_over_dx": args.sph_h_over_dx}
     finest_stages = None
     for n in resolutions:
         cells = max(8, int(round(args.cells_ratio * n)))
-        runs = [("coupled", lambda n=n, cells=cells: make_standing_wave_fv(n, args.re, cells))]
+        runs = [("coupled", lambda n=n, cells=cells: make_standing_wave_fv(
+            n, args.re, cells, sph_h_over_dx=args.sph_h_over_dx))]
         if not args.no_sph:
-            # the same acoustic CFL as the coupled run's SPH domain
-            runs.append(("sph", lambda n=n: make_standing_wave(n, args.re, cfl=SPH_FV_CFL).model))
+            # the same acoustic CFL and smoothing length as the coupled run's SPH domain
+            runs.append(("sph", lambda n=n: make_standing_wave(
+                n, args.re, cfl=SPH_FV_CFL, h_over_dx=args.sph_h_over_dx).model))
         for label, build in runs:
             start = time.perf_counter()
             model = build()
@@ -153,7 +158,8 @@ def main(argv: list[str] | None = None) -> int:
         results["sph_wall_time_at_coupled_error_s"] = needed
 
     if args.long_periods > 0:
-        model = make_standing_wave_fv(resolutions[0], args.re, max(8, int(round(args.cells_ratio * resolutions[0]))))
+        model = make_standing_wave_fv(resolutions[0], args.re, max(8, int(round(args.cells_ratio * resolutions[0]))),
+                                      sph_h_over_dx=args.sph_h_over_dx)
         period = 2.0 * math.pi / model.setup.frequency
         target = args.long_periods * period
         start = time.perf_counter()

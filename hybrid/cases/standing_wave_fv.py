@@ -12,30 +12,35 @@ Geometry (lengths in wavelengths, default depth H = 0.5):
 * FV: one block over the whole width, from the free-slip bottom to ``fv_top`` (default
   ``sph_level + overlap``); its cells above ``fringe_level`` and its top ghost row form an
   external fringe fed by MLS from the SPH particles. The FV computes up to
-  ``fringe_level``, ``overlap_cells`` cells (default: a kernel radius plus one cell) above
-  the SPH interface line: the two overlap there.
+  ``fringe_level``, ``overlap_cells`` cells above the SPH interface line (default: a kernel
+  radius plus one cell, and at least ``MIN_OVERLAP_WAVELENGTHS`` wavelengths): the two
+  overlap there.
 
-Why 0.24 at least: with the SPH layer 0.13 deep at lambda/dx = 100 the coupled energy
-history drifts in phase (30 % error over 0 <= t <= 4), with 0.24 it stays within 1.7 %
-(the layer then holds the part of the wave where the flow is strongest). Deeper is not
-safer: at lambda/dx = 100 a layer down to -0.28 ... -0.32 lets a uniform vertical (m = 0)
-oscillation of the SPH water grow from t ~ 4 on (E_k 11x the reference at t = 8.5, no NaN;
-the incompressible FV column cannot take part in that mode, so only the coupling damps
-it), with 80 or 160 FV steps per period alike; the default layout follows the
-reference to t = 20 at lambda/dx = 100 (and 50 periods at 25).
+Why the overlap has a floor in wavelengths: the exchange closes a loop (FV pressure in the
+band -> ghosts -> SPH next to the band -> MLS sample at the fringe -> FV pressure) whose
+gain falls as exp(-k d) with the overlap d (:mod:`hybrid.coupling.sph_fv`). Measured at
+lambda/dx = 100, Re = 500, h/dx = 2: d = 0.05 grows from step to step and blows up at
+t = 0.9, d = 0.09 at t = 4.8, d = 0.13 and 0.17 run to t = 10 (0.13 to t = 30); at 50,
+d = 0.10 runs to t = 40.
+
+Why 0.24 at least (measured with the predictor-corrector time coupling, before the
+extrapolated one became the default): with the SPH layer 0.13 deep at lambda/dx = 100 the
+coupled energy history drifted in phase (30 % error over 0 <= t <= 4), with 0.24 it stayed
+within 1.7 %; layers down to -0.28 ... -0.32 let a uniform vertical (m = 0) oscillation of
+the SPH water grow from t ~ 4 on (E_k 11x the reference at t = 8.5, no NaN).
 
 ``cells_per_lambda`` FV cells per wavelength (default: the SPH ``lambda_over_dx``).
 ``sph_h_over_dx`` the SPH smoothing length over its spacing (default 2). h/dx = 2.5 removes
 the lattice's pressure stiffness that makes pure SPH lose accuracy past lambda/dx = 50
-(pure SPH at 100, Re = 500: 3.2 % -> 0.84 %), but the coupled run is worse with it
-(1.6 % -> 3.9 %, period +0.7 %): its SPH layer holds only low pressures, and the wider
-kernel reaches deeper into the band.
+(the square lattice resists shear under pressure; ``tests/sph/test_lattice_stiffness.py``):
+at lambda/dx = 100, Re = 500 the coupled run's E_k error over 0 <= t <= 10 is 3.3 % with
+h/dx = 2 (period -0.5 %, as pure SPH's) and 0.71 % with 2.5 (pure SPH: 3.2 % and 0.84 %).
+At coarse spacings the wider kernel smooths the wave more (50: 0.60 % with 2, 6.9 % with
+2.5), and at 25 its band does not fit the tank; so 2 stays the default.
 
 Time step. The FV step is at most ``period / fv_steps_per_period`` (default 80), cut to a
-whole number of SPH steps. The SPH sub-cycles inside it against the FV field predicted with
-the fringe one step behind, so the coupling error is first order in the FV step: at
-lambda/dx = 50, Re = 500, the kinetic-energy error over 0 <= t <= 10 is 4.6 / 2.1 / 2.0 %
-with 40 / 80 / 160 steps per period (1.0 % for SPH alone). The SPH sound speed is
+whole number of SPH steps. The SPH sub-cycles inside it against the FV field extrapolated
+in time (``time_coupling``, :mod:`hybrid.coupling.sph_fv`). The SPH sound speed is
 ``10 sqrt(g d)`` with ``d`` the depth of the SPH water and band (``sph_c0``), not the tank's. Both
 sides start from the linear potential-flow velocity and the hydrostatic total pressure.
 """
@@ -52,6 +57,9 @@ from hybrid.coupling.sph_fv import CoupledSPHFV
 from hybrid.fv.block import FVBlock
 from hybrid.fv.layout import FVLayout
 from hybrid.sph.model import MACH_FACTOR
+
+MIN_OVERLAP_WAVELENGTHS = 0.13
+"""Smallest default distance between the SPH interface and the FV fringe, in wavelengths."""
 
 
 def make_standing_wave_fv(
@@ -71,6 +79,7 @@ def make_standing_wave_fv(
     sph_cfl: float | None = None,
     sph_c0: float | None = None,
     sph_h_over_dx: float = 2.0,
+    time_coupling: str = "extrapolated",
 ) -> CoupledSPHFV:
     """The coupled standing wave (see the module docstring). Re = lambda sqrt(g lambda) / nu."""
     wavelength = 1.0
@@ -87,7 +96,8 @@ def make_standing_wave_fv(
         # the FV fringe sits a kernel radius above the SPH interface, where the SPH fluid
         # no longer feels the ghosts that carry the FV field: with a thinner overlap the
         # two solvers drive each other towards rest (measured at lambda/dx = 50)
-        overlap_cells = int(math.ceil(radius / dy - 1e-9)) + 1
+        overlap_cells = max(int(math.ceil(radius / dy - 1e-9)) + 1,
+                            int(math.ceil(MIN_OVERLAP_WAVELENGTHS * wavelength / dy - 1e-9)))
     if not -depth < sph_level < 0:
         raise ValueError(f"sph_level={sph_level} must be in (-depth, 0) = ({-depth}, 0)")
     for name, value in (("fringe_rows", fringe_rows), ("overlap_cells", overlap_cells),
@@ -135,7 +145,7 @@ def make_standing_wave_fv(
     region = np.zeros((ny + 2, block.nx + 2), dtype=bool)
     region[ny_active + 1:, 1:-1] = True  # the fringe rows and the top ghost row
     coupled = CoupledSPHFV(sph, domain.bands, fv, "bulk", region, split_level=level,
-                           fv_velocity=velocity, fv_pressure=pressure)
+                           fv_velocity=velocity, fv_pressure=pressure, time_coupling=time_coupling)
     coupled.setup = setup
     coupled.layout_levels = {"sph_interface": level, "band_bottom": level - band,
                              "fringe_level": -depth + ny_active * dy, "fv_top": -depth + height}

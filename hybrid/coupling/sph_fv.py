@@ -10,22 +10,42 @@ a body force, the hydrostatic part included); each side sees the other's pressur
 to its own equation of state (:mod:`hybrid.coupling.pressure`, ``match_pressure``), so a
 column at rest is at rest on both sides of the overlap.
 
-Order of operations in one coupled step [t^n, t^{n+1}], dt = dt_FV (a predictor and a
-corrector FV step around the SPH sub-cycles; the FV step is cheap next to the SPH ones):
+Order of operations in one coupled step [t^n, t^{n+1}], dt = dt_FV (``time_coupling``):
 
-1. **FV predictor.** The FV state at t^n is kept; one FV step runs with its external
-   fringe at the SPH state captured at t^n (the SPH has not reached t^{n+1} yet).
-   Extrapolating the SPH in time from t^{n-1} and t^n instead was tried and is unstable:
-   on the standing wave at lambda/dx = 25 the energy grows from t = 4 on.
-2. **SPH sub-cycles** from t^n to t^{n+1} in k = ceil(dt / dt_SPH) equal steps. At every
-   RK4 stage its ghosts take p, u, v from the predicted FV field at the stage time,
-   interpolated linearly between t^n and t^{n+1} (:meth:`FVLayout.sample`), and move with
-   that velocity.
-3. **Capture** the SPH state at t^{n+1}.
-4. **FV corrector.** The FV state goes back to t^n and the step is taken again, its fringe
-   now reading the SPH state at t^{n+1}, as the paper's scheme has it. Without this step
-   the fringe lags by one FV step, a first-order error in dt_FV that does not fall with
-   resolution (``corrector=False`` keeps the lagged scheme).
+``"extrapolated"`` (the default):
+
+1. **SPH sub-cycles** from t^n to t^{n+1} in k = ceil(dt / dt_SPH) equal steps. At every
+   RK4 stage its ghosts take u, v from the FV field extrapolated linearly in time from its
+   states at t^{n-1} and t^n (:meth:`FVLayout.sample`; the first step holds the initial
+   state) and move with that velocity; their pressure is the FV's at t^n, held through
+   the step. Extrapolating the pressure as well raises the gain of the loop described
+   below: at lambda/dx = 100 with h/dx = 2.5 the energy then climbs to 1.32 times the
+   reference by t = 3, where the held pressure tracks it (error 0.5 % over 0 <= t <= 3).
+2. **Capture** the SPH state at t^{n+1}.
+3. **FV step** from t^n to t^{n+1} with its fringe at the SPH state at t^{n+1}, as the
+   paper's scheme has it.
+
+``"predictor-corrector"`` (the scheme before it, kept for comparison): an FV predictor step
+with the fringe held at the SPH state of t^n, the SPH sub-cycles against the predicted field
+interpolated between t^n and t^{n+1}, then the FV step is taken again from t^n with the
+fringe at t^{n+1} (``"lagged"``: without that corrector step). Why it is not the default:
+holding the fringe velocity makes the predicted fringe acceleration zero, and the pressure
+of an incompressible solver is the answer to that acceleration, so the ghosts' wave
+pressure swings from its value at t^n to about -1.25 times it at t^{n+1}: on average they
+carry almost none of it. That error damps the wave (energy envelope -5 % over 0 <= t <= 10
+at lambda/dx = 100, Re = 500; -10 % in the FV part at 50) and, by luck, also a coupling
+instability (below). The extrapolated scheme gives the ghosts the FV pressure to second
+order (the velocity; the held pressure lags by half an FV step on average) and takes one FV
+step per coupled step instead of two.
+
+The loop that can go unstable: the FV pressure in the band answers the acceleration of
+the fringe velocity, the ghosts hand it to the SPH next to the band, and the SPH's answer
+reaches the fringe again through the MLS sample (the explicit exchange between an
+incompressible and a compressible solver behaves like the added-mass effect of
+partitioned fluid-structure coupling: it does not go away with a shorter step). Its gain
+falls with the distance between the SPH interface and the FV fringe as exp(-k d) for the
+wave's mode; the layout keeps that overlap at least ``MIN_OVERLAP_WAVELENGTHS`` wavelengths
+(:mod:`hybrid.cases.standing_wave_fv`).
 
 The FV time step is limited by its convective CFL only (capped by ``max_dt``), so one FV
 step spans many SPH steps at fine SPH resolution.
@@ -44,9 +64,23 @@ from hybrid.sph.neighbours import CellList
 from hybrid.sph.particles import ParticleKind
 from hybrid.timing import StageTimers
 
+TIME_COUPLINGS = ("extrapolated", "predictor-corrector", "lagged")
+
+
 def _level_arrays(level: CapturedLevel, prefix: str) -> dict[str, np.ndarray]:
     return {prefix + "time": np.array([level.time]), prefix + "x": level.x, prefix + "y": level.y,
             prefix + "volume": level.volume, prefix + "values": level.values}
+
+
+class _GhostView:
+    """The FV field as the ghosts see it in the extrapolated scheme: u, v at t (extrapolated
+    ahead of the FV time), p at the FV's current time at the latest."""
+
+    def __init__(self, fv) -> None:
+        self.fv = fv
+
+    def sample(self, x: np.ndarray, y: np.ndarray, t: float):
+        return self.fv.sample(x, y, t, pressure_time=min(float(t), self.fv.time))
 
 
 class CoupledSPHFV:
@@ -58,30 +92,34 @@ class CoupledSPHFV:
     height below which the FV layout, and above which the SPH domain, counts in the
     combined kinetic energy and enstrophy (the SPH interface line). ``fv_velocity(x, y)``
     and ``fv_pressure(x, y)`` give the FV initial state (see :meth:`FVLayout.set_initial`).
+    ``time_coupling`` is one of :data:`TIME_COUPLINGS` (see the module docstring).
     """
 
     def __init__(self, sph, sph_bands, fv, fringe_block: int | str, fringe_region: Any,
                  split_level: float, interfaces: Sequence[int] | None = None,
-                 fv_velocity: Any = None, fv_pressure: Any = None, corrector: bool = True,
-                 match_pressure: bool = True) -> None:
+                 fv_velocity: Any = None, fv_pressure: Any = None,
+                 time_coupling: str = "extrapolated", match_pressure: bool = True) -> None:
         if sph_bands is None:
             raise ValueError("sph_bands: the SPH domain needs an interface band fed by the FV layout")
         if not math.isfinite(split_level):
             raise ValueError(f"split_level={split_level} must be finite")
+        if time_coupling not in TIME_COUPLINGS:
+            raise ValueError(f"time_coupling={time_coupling!r} must be one of {TIME_COUPLINGS}")
         self.sph = sph
         self.sph_bands = sph_bands
         self.fv = fv
         self.split_level = float(split_level)
-        self.corrector = bool(corrector)
+        self.time_coupling = time_coupling
         self.timers = StageTimers()
         self.step_count = 0
         self.sph_substeps = 0
         indices = range(len(sph_bands.interfaces)) if interfaces is None else interfaces
+        ghost_view = _GhostView(fv) if time_coupling == "extrapolated" else fv
         for k in indices:
             if not 0 <= k < len(sph_bands.interfaces):
                 raise ValueError(f"interfaces: index {k} is not in [0, {len(sph_bands.interfaces) - 1}]")
-            sph_bands.interfaces[k].source = (AsWeaklyCompressible(fv, sph.params.rho0, sph.params.c0)
-                                              if match_pressure else fv)
+            sph_bands.interfaces[k].source = (AsWeaklyCompressible(ghost_view, sph.params.rho0, sph.params.c0)
+                                              if match_pressure else ghost_view)
         self.match_pressure = bool(match_pressure)
         self.fringe_source = SPHDomainSolution(sph, capture_now=True)
         fringe_view = (AsIncompressible(self.fringe_source, sph.params.rho0, sph.params.c0)
@@ -117,9 +155,12 @@ class CoupledSPHFV:
             raise ValueError(f"dt={dt} must be a finite number > 0")
         t_old, fv_steps = self.fv.time, self.fv.step_count
         t_new = t_old + dt
-        with self.timers.stage("fv"):
-            saved = {k: v.copy() for k, v in self.fv.state_arrays().items()} if self.corrector else None
-            self.fv.step(dt)
+        saved = None
+        if self.time_coupling != "extrapolated":
+            with self.timers.stage("fv"):
+                if self.time_coupling == "predictor-corrector":
+                    saved = {k: v.copy() for k, v in self.fv.state_arrays().items()}
+                self.fv.step(dt)
         substeps = self.substeps_for(dt)
         with self.timers.stage("sph"):
             for i in range(substeps):
@@ -129,9 +170,10 @@ class CoupledSPHFV:
         self.sph.time = t_new
         with self.timers.stage("exchange"):
             self.fringe_source.capture()
-        if saved is not None:
+        if self.time_coupling != "lagged":
             with self.timers.stage("fv"):
-                self.fv.load_state(saved, t_old, fv_steps)
+                if saved is not None:
+                    self.fv.load_state(saved, t_old, fv_steps)
                 self.fv.step(dt)
         self.sph_substeps += substeps
         self.step_count += 1
@@ -227,7 +269,7 @@ class CoupledSPHFV:
         self.step_count = int(step_count)
 
     def parameters(self) -> dict[str, Any]:
-        return {"model": "sph-fv", "split_level": self.split_level, "corrector": self.corrector,
+        return {"model": "sph-fv", "split_level": self.split_level, "time_coupling": self.time_coupling,
                 "match_pressure": self.match_pressure,
                 "sph": self.sph.parameters(), "fv": self.fv.parameters()}
 

@@ -51,6 +51,12 @@ logger = logging.getLogger(__name__)
 CFL_LIMIT = 1.0
 """Largest convective CFL number ``dt max(|u|/dx + |v|/dy)`` a step accepts."""
 
+EXTRAPOLATION_STEPS = 1.5
+"""How far ahead of its current time the layout may be sampled, in units of the longer of
+its last step and ``max_dt``: a coupled SPH domain sub-cycles through the next FV step
+against the extrapolated field, and that step may be longer than the last one (a caller
+landing on an output time takes a short step, then a full one)."""
+
 VelocityField = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
 ScalarField = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
@@ -848,14 +854,17 @@ class FVLayout:
             self._fill_pressure_ghosts(rt, rt.p_new, external_p.get(k))
 
     # -- sampling (ExternalSolution) ------------------------------------------------------
-    def sample(self, x: np.ndarray, y: np.ndarray, t: float) -> FieldSample:
+    def sample(self, x: np.ndarray, y: np.ndarray, t: float,
+               pressure_time: float | None = None) -> FieldSample:
         """p, u, v at points by bilinear interpolation, linear in time between steps.
 
         Each value comes from the finest block whose own solution covers the bilinear
         stencil; points covered only through fringe values use them (with the weights of
         entries that hold no value, next to block corners, renormalised away). ``t`` may lie
-        between the previous and the current time, or up to one step beyond (linear
+        between the previous and the current time, or ahead of the current time by up to
+        ``EXTRAPOLATION_STEPS`` times the longer of the last step and ``max_dt`` (linear
         extrapolation); before the first step the current state is returned.
+        ``pressure_time`` (default ``t``) is the time of the pressure, within the same range.
         """
         self._require_initialised()
         x = np.asarray(x, dtype=float)
@@ -864,10 +873,12 @@ class FVLayout:
         x = np.broadcast_to(x, shape).ravel()
         y = np.broadcast_to(y, shape).ravel()
         t = float(t)
-        theta = self._time_weight(t)
+        velocity_theta = self._time_weight(t)
+        pressure_theta = velocity_theta if pressure_time is None else self._time_weight(float(pressure_time))
         out = {}
         wrapped = {}
         for comp in ("u", "v", "p"):
+            theta = pressure_theta if comp == "p" else velocity_theta
             values = np.full(x.size, np.nan)
             done = np.zeros(x.size, dtype=bool)
             # first pass, compiled: the finest block whose own entries cover the stencil
@@ -934,9 +945,10 @@ class FVLayout:
             return 1.0
         span = self.time - self.time_old
         theta = (t - self.time_old) / span
-        if theta < -1e-9 or theta > 2.0 + 1e-9:
-            raise ValueError(f"t = {t} outside [{self.time_old}, {self.time + span}] "
-                             f"(previous step to one step ahead)")
+        ahead = EXTRAPOLATION_STEPS * max(span, self.max_dt or 0.0)
+        if theta < -1e-9 or t > self.time + ahead * (1.0 + 1e-9):
+            raise ValueError(f"t = {t} outside [{self.time_old}, {self.time + ahead}] (previous step "
+                             f"to {EXTRAPOLATION_STEPS} times the longer of the last step and max_dt ahead)")
         return theta
 
     def _time_arrays(self, rt: _BlockRuntime, comp: str) -> tuple[np.ndarray, np.ndarray | None]:

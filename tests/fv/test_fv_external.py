@@ -7,6 +7,7 @@ import pytest
 from hybrid.coupling.protocol import ExternalSolution, FieldSample
 from hybrid.fv import FVBlock, FVLayout, TaylorGreenField
 from hybrid.fv.analysis import fitted_order, pressure_errors, velocity_errors
+from hybrid.fv.layout import EXTRAPOLATION_STEPS
 
 
 class _Hydrostatic:
@@ -137,6 +138,38 @@ def test_sampling_is_linear_in_time_between_steps():
                                    0.75 * getattr(before, name) + 0.25 * getattr(after, name), rtol=1e-12)
     with pytest.raises(ValueError, match="outside"):
         layout.sample(x, y, t0 - 0.05)
+
+
+def test_sampling_extrapolates_ahead_and_holds_the_pressure_on_request():
+    """A coupled SPH domain samples the layout through its next step: linear extrapolation
+    from the last two states, up to EXTRAPOLATION_STEPS of the last step ahead; the
+    pressure may be taken at another time than the velocity."""
+    exact = TaylorGreenField(0.1)
+    periodic = {s: "periodic" for s in ("left", "right", "bottom", "top")}
+    layout = FVLayout([FVBlock("box", (0, 0), (2 * math.pi, 2 * math.pi), (16, 16), periodic)], nu=0.1)
+    layout.set_initial(velocity=lambda x, y: exact.velocity(x, y, 0.0),
+                       pressure=lambda x, y: exact.pressure(x, y, 0.0))
+    x = np.array([0.3, 2.0, 5.5])
+    y = np.array([1.1, 4.0, 0.2])
+    layout.step(0.1)
+    before = layout.sample(x, y, layout.time)
+    layout.step(0.1)
+    now = layout.sample(x, y, layout.time)
+    ahead = layout.time + 0.13
+    got = layout.sample(x, y, ahead)
+    held = layout.sample(x, y, ahead, pressure_time=layout.time)
+    for name in ("p", "u", "v"):
+        np.testing.assert_allclose(getattr(got, name),
+                                   2.3 * getattr(now, name) - 1.3 * getattr(before, name), rtol=1e-12)
+    np.testing.assert_allclose(held.u, got.u, rtol=0, atol=0)
+    np.testing.assert_allclose(held.p, now.p, rtol=1e-13)
+    assert np.max(np.abs(held.p - got.p)) > 1e-6  # the pressure does change in time
+    limit = layout.time + EXTRAPOLATION_STEPS * 0.1
+    layout.sample(x, y, limit - 1e-9)
+    with pytest.raises(ValueError, match="outside"):
+        layout.sample(x, y, limit + 1e-3)
+    with pytest.raises(ValueError, match="outside"):
+        layout.sample(x, y, layout.time, pressure_time=limit + 1e-3)
 
 
 def test_sampling_outside_every_block_raises():
