@@ -19,6 +19,13 @@ their observed orders, the wall times, and the time-to-accuracy comparison:
 * ``long_run_periods``: wave periods the coarsest coupled run completes without blowing
   up when run for ``--long-periods`` periods (skipped with ``--long-periods 0``).
 
+Why h/dx = 2.5 and lambda/dx = 50, 70, 100 by default (both runs alike): with the package's
+default h/dx = 2 the square lattice's shear stiffness under pressure shortens the period
+of any SPH wave in deep water by ~0.5 % past lambda/dx = 50 (coupled at 100: 3.3 %, pure
+SPH 3.2 %; ``tests/sph/test_lattice_stiffness.py``), so the error stops falling there;
+h/dx = 2.5 has no such stiffness but smooths more, and its band does not fit the tank at
+lambda/dx = 25 (``--sph-h-over-dx 2 --resolutions 25,50,100`` runs the other setting).
+
     python validation/standing_wave_fv.py --out out/standing_wave_fv
     python validation/standing_wave_fv.py --quick --out out/standing_wave_fv_quick
 """
@@ -82,8 +89,8 @@ def sph_time_at_error(errors: list[float], times: list[float], target: float) ->
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", type=Path, default=Path("out/standing_wave_fv"))
-    parser.add_argument("--resolutions", default="25,50,100",
-                        help="SPH lambda/dx values, comma-separated (default 25,50,100)")
+    parser.add_argument("--resolutions", default="50,70,100",
+                        help="SPH lambda/dx values, comma-separated (default 50,70,100)")
     parser.add_argument("--cells-ratio", type=float, default=1.0,
                         help="FV cells per lambda over SPH lambda/dx (default 1)")
     parser.add_argument("--re", type=float, default=500.0, help="Re = lambda sqrt(g lambda) / nu")
@@ -91,13 +98,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--dt-out", type=float, default=0.05, help="sampling interval")
     parser.add_argument("--long-periods", type=float, default=50.0,
                         help="wave periods of the long coarsest coupled run (0: skip)")
-    parser.add_argument("--sph-h-over-dx", type=float, default=2.0,
-                        help="SPH smoothing length over spacing, coupled and pure SPH alike (default 2)")
+    parser.add_argument("--sph-h-over-dx", type=float, default=2.5,
+                        help="SPH smoothing length over spacing, coupled and pure SPH alike (default 2.5)")
     parser.add_argument("--no-sph", action="store_true", help="skip the pure-SPH runs")
-    parser.add_argument("--quick", action="store_true", help="resolutions 25,32 to t = 1.5")
+    parser.add_argument("--quick", action="store_true", help="resolutions 40,48 to t = 1.5")
     args = parser.parse_args(argv)
     if args.quick:
-        args.resolutions, args.t_end, args.long_periods = "25,32", 1.5, 2.0
+        args.resolutions, args.t_end, args.long_periods = "40,48", 1.5, 2.0
     resolutions = sorted(int(r) for r in args.resolutions.split(","))
     times = np.arange(0.0, args.t_end + 1e-9, args.dt_out)
     reference = StandingWaveReference(args.re)
