@@ -27,7 +27,9 @@ Why 0.24 at least (measured with the predictor-corrector time coupling, before t
 extrapolated one became the default): with the SPH layer 0.13 deep at lambda/dx = 100 the
 coupled energy history drifted in phase (30 % error over 0 <= t <= 4), with 0.24 it stayed
 within 1.7 %; layers down to -0.28 ... -0.32 let a uniform vertical (m = 0) oscillation of
-the SPH water grow from t ~ 4 on (E_k 11x the reference at t = 8.5, no NaN).
+the SPH water grow from t ~ 4 on (E_k 11x the reference at t = 8.5, no NaN). With the
+extrapolated coupling the layer down to -0.30 follows the reference at lambda/dx = 100
+(envelope -0.1 % at t ~ 9; E_k error 3.2 %, the lattice's period error at h/dx = 2).
 
 ``cells_per_lambda`` FV cells per wavelength (default: the SPH ``lambda_over_dx``).
 ``sph_h_over_dx`` the SPH smoothing length over its spacing (default 2). h/dx = 2.5 removes
