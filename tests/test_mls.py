@@ -132,3 +132,59 @@ def test_second_order_convergence_on_a_smooth_field():
         spacings.append(dx)
     order = np.polyfit(np.log(spacings), np.log(errors), 1)[0]
     assert order == pytest.approx(rate, abs=tolerance)
+
+
+def _reference_quadratic(px, py, x, y, volume, values, h):
+    """Plain Python second-order fit at each point, with numpy's solver."""
+    out = np.empty((values.shape[0], px.size))
+    for i in range(px.size):
+        a = np.zeros((6, 6))
+        b = np.zeros((values.shape[0], 6))
+        for j in range(x.size):
+            w = kernel_value(math.hypot(px[i] - x[j], py[i] - y[j]), h, WENDLAND_C2) * volume[j]
+            if w == 0.0:
+                continue
+            rx, ry = (x[j] - px[i]) / h, (y[j] - py[i]) / h
+            pj = np.array([1.0, rx, ry, rx * rx, rx * ry, ry * ry])
+            a += w * np.outer(pj, pj)
+            b += w * values[:, j, None] * pj[None, :]
+        out[:, i] = np.linalg.solve(a, b.T)[0]
+    return out
+
+
+def test_second_order_reproduces_quadratic_fields_and_matches_the_reference():
+    x, y, dx = _disordered_lattice(30, 0.3, seed=4)
+    h = 2 * dx
+    cells = CellList.build(x, y, 2 * h, Box())
+    volume = np.full(x.size, dx * dx) * np.random.default_rng(5).uniform(0.7, 1.3, x.size)
+    quadratic = 1.0 + 2.0 * x - 3.0 * y + 4.0 * x * x - 5.0 * x * y + 6.0 * y * y
+    values = np.vstack([quadratic, np.sin(3.0 * x) * np.cos(2.0 * y)])
+    rng = np.random.default_rng(6)
+    # inside, and on the edge of the cloud (a one-sided support, still well posed)
+    px = np.concatenate([rng.uniform(0.2, 0.8, 100), rng.uniform(0.2, 0.8, 20)])
+    py = np.concatenate([rng.uniform(0.2, 0.8, 100), np.full(20, 0.5 * dx)])
+    first = mls_interpolate(cells, px, py, volume, values, h, WENDLAND_C2)
+    second = mls_interpolate(cells, px, py, volume, values, h, WENDLAND_C2, order=2)
+    assert second.quadratic.all()
+    exact = 1.0 + 2.0 * px - 3.0 * py + 4.0 * px * px - 5.0 * px * py + 6.0 * py * py
+    np.testing.assert_allclose(second.values[0], exact, rtol=0, atol=1e-11)
+    # the first-order fit misses the curvature by about sigma^2 laplacian / 2
+    assert np.max(np.abs(first.values[0] - exact)) > 1e-3
+    reference = _reference_quadratic(px[:15], py[:15], x, y, volume, values, h)
+    np.testing.assert_allclose(second.values[:, :15], reference, rtol=1e-10, atol=1e-12)
+
+
+def test_second_order_falls_back_to_first_order_outside_the_donors():
+    x, y, dx = _disordered_lattice(20, 0.0)
+    h = 2 * dx
+    cells = CellList.build(x, y, 2 * h, Box())
+    volume = np.full(x.size, dx * dx)
+    values = np.vstack([2.0 + x - y])
+    # two spacings below the lowest row: the quadratic fit is singular there
+    px, py = np.array([0.5, 0.5]), np.array([0.5, 0.5 * dx - 2.0 * dx])
+    first = mls_interpolate(cells, px, py, volume, values, h, WENDLAND_C2)
+    second = mls_interpolate(cells, px, py, volume, values, h, WENDLAND_C2, order=2)
+    assert second.quadratic.tolist() == [True, False]
+    np.testing.assert_array_equal(second.values[0, 1], first.values[0, 1])
+    with pytest.raises(ValueError, match="order=3 must be 1 or 2"):
+        mls_interpolate(cells, px, py, volume, values, h, WENDLAND_C2, order=3)

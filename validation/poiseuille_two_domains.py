@@ -63,6 +63,12 @@ MACH_FACTOR = 10.0
 # pair degrades (row A, t* <= 20: mean U 0.89 / std V 0.0027 without shifting; 0.87 / 0.0040
 # with it in the outer domain only, 0.83 / 0.0066 in the inner only, 0.69 / 0.023 in both)
 SHIFTING = False
+# The ghosts take the other domain's field by second-order MLS: the first-order fit smooths
+# the parabolic profile by (sigma^2 / 2) u'' (sigma^2 the kernel's second moment per
+# direction), 0.7 % of the centre speed at d/dx = 25, and the slow ghost bands then hold
+# the whole channel back. Row A over 5 < t* < 20: mean U 0.892 with first order, 0.996 with
+# second; std V 0.0027 and 0.0034 (the quadratic fit passes on more of the particle noise).
+MLS_ORDER = 2
 
 
 def slab_range(d_over_dx_outer: int) -> tuple[float, float]:
@@ -99,7 +105,8 @@ def make_inner(d_over_dx: int, re: float, x_range: tuple[float, float]) -> SPHMo
     return model
 
 
-def make_pair(d_outer: int, d_inner: int, re: float, fill_threshold: float = 0.03) -> CoupledSPH:
+def make_pair(d_outer: int, d_inner: int, re: float, fill_threshold: float = 0.03,
+              mls_order: int = MLS_ORDER) -> CoupledSPH:
     x0, x1 = slab_range(d_outer)
     outer, _ = make_poiseuille(d_outer, re, shifting=SHIFTING)
     inner = make_inner(d_inner, re, (x0, x1))
@@ -124,7 +131,8 @@ def make_pair(d_outer: int, d_inner: int, re: float, fill_threshold: float = 0.0
     ]
     inner_bands = InterfaceBands(inner, inner_interfaces,
                                  lattice_origin=(x0 + 0.5 * inner.params.dx, 0.5 * inner.params.dx))
-    return CoupledSPH(outer, inner, outer_bands, inner_bands, names=("outer", "inner"))
+    return CoupledSPH(outer, inner, outer_bands, inner_bands, names=("outer", "inner"),
+                      mls_order=mls_order)
 
 
 def run_row(name: str, d_outer: int, d_inner: int, args) -> dict:
@@ -248,7 +256,7 @@ def main(argv: list[str] | None = None) -> int:
     cost_config = configurations.get(cost_row) or PAPER_TABLE_II[cost_row][:2]
     cost = subcycling_cost(*cost_config, args.re, args.cost_time)
 
-    results: dict = {"re": args.re, "t_end_star": args.t_end, "probe": list(PROBE),
+    results: dict = {"re": args.re, "mls_order": MLS_ORDER, "t_end_star": args.t_end, "probe": list(PROBE),
                      "subcycling_cost_ratio": cost["ratio"], "subcycling_cost": cost,
                      "subcycling_cost_row": cost_row}
     table = []

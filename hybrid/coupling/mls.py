@@ -10,6 +10,12 @@ import numpy as np
 from hybrid.coupling import mls_kernels as mk
 from hybrid.sph.neighbours import CellList
 
+DEFAULT_MIN_RCOND_QUADRATIC = 1e-3
+"""The same threshold for the second-order (6 x 6) moment matrix; below it the first-order
+estimate is used. On a lattice with h = 2 dx: 0.045 inside, 0.005 on the edge of a
+half-plane of donors, 0.003 at a corner, 2e-4 one spacing outside the donors (an
+extrapolation, rejected), 0 two spacings outside."""
+
 DEFAULT_MIN_RCOND = 1e-3
 """Below this reciprocal condition number of the (h-scaled) moment matrix, Shepard is used.
 On a full lattice the value is about 0.1; near a free surface or a one-sided cloud it falls
@@ -22,6 +28,7 @@ class MLSResult:
     def __init__(self, values: np.ndarray, method: np.ndarray) -> None:
         self.values = values
         self.method = method
+        self.quadratic = np.zeros(method.shape, dtype=bool)
 
     @property
     def shepard_count(self) -> int:
@@ -41,17 +48,26 @@ def mls_interpolate(
     h: float,
     kernel_kind: int,
     min_rcond: float = DEFAULT_MIN_RCOND,
+    order: int = 1,
+    min_rcond_quadratic: float = DEFAULT_MIN_RCOND_QUADRATIC,
 ) -> MLSResult:
     """Interpolate ``values`` (n_fields, n_particles) of the particles in ``cells`` at points.
 
     ``volume`` and ``values`` are indexed like the particles the cell list was built from;
     inactive particles of the cell list are not donors. Points with no donor within the
-    kernel radius get NaN and ``method == NO_DONOR``.
+    kernel radius get NaN and ``method == NO_DONOR``. ``order`` 2 fits quadratics (exact
+    for quadratic fields) where the 6 x 6 moment matrix is conditioned
+    (``min_rcond_quadratic``), first order elsewhere (``method`` then tells MLS, Shepard
+    or no donor as for ``order`` 1; :attr:`MLSResult.quadratic` marks the second-order points).
     """
     if not h > 0:
         raise ValueError(f"h={h} must be > 0")
     if not 0 <= min_rcond < 1:
         raise ValueError(f"min_rcond={min_rcond} must be in [0, 1)")
+    if order not in (1, 2):
+        raise ValueError(f"order={order!r} must be 1 or 2")
+    if not 0 <= min_rcond_quadratic < 1:
+        raise ValueError(f"min_rcond_quadratic={min_rcond_quadratic} must be in [0, 1)")
     values = np.ascontiguousarray(np.atleast_2d(values), dtype=np.float64)
     volume = np.ascontiguousarray(volume, dtype=np.float64)
     if values.shape[1] != cells.n or volume.shape[0] != cells.n:
@@ -65,7 +81,17 @@ def mls_interpolate(
     method = np.empty(n_points, np.int8)
     mk.mls_interpolate(offsets, indices, dx, dy, volume, values, float(h), int(kernel_kind),
                        float(min_rcond), out, method)
-    return MLSResult(out, method)
+    result = MLSResult(out, method)
+    if order == 2:
+        second = np.empty_like(out)
+        second_method = np.empty(n_points, np.int8)
+        mk.mls_interpolate_quadratic(offsets, indices, dx, dy, volume, values, float(h),
+                                     int(kernel_kind), float(min_rcond_quadratic), second,
+                                     second_method)
+        quadratic = second_method == mk.MLS_USED
+        out[:, quadratic] = second[:, quadratic]
+        result.quadratic = quadratic
+    return result
 
 
 def probe_velocity(model, x: float, y: float) -> tuple[float, float]:

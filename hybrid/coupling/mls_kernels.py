@@ -107,3 +107,110 @@ def mls_interpolate(
             weight = w * (b0 + b1 * rx + b2 * ry)
             for f in range(n_fields):
                 out[f, i] += weight * values[f, j]
+
+
+@njit_parallel
+def mls_interpolate_quadratic(
+    offsets: np.ndarray,
+    indices: np.ndarray,
+    dx: np.ndarray,
+    dy: np.ndarray,
+    volume: np.ndarray,
+    values: np.ndarray,
+    h: float,
+    kernel_kind: int,
+    min_rcond: float,
+    out: np.ndarray,
+    method: np.ndarray,
+) -> None:
+    """Second-order MLS: ``P_j = [1, rx, ry, rx^2, rx ry, ry^2]`` (offsets over h), exact for
+    quadratic fields. Points whose 6 x 6 moment matrix has a reciprocal condition number (1-norm)
+    below ``min_rcond`` are left with ``method = NO_DONOR`` and NaN, for the caller to take
+    from the first-order estimate."""
+    n_points = offsets.shape[0] - 1
+    n_fields = values.shape[0]
+    inv_h = 1.0 / h
+    for i in prange(n_points):
+        a = np.zeros((6, 6))
+        basis = np.empty(6)
+        for k in range(offsets[i], offsets[i + 1]):
+            rx = -dx[k] * inv_h
+            ry = -dy[k] * inv_h
+            w = kernel_value(math.sqrt(dx[k] * dx[k] + dy[k] * dy[k]), h, kernel_kind) * volume[indices[k]]
+            basis[0] = 1.0
+            basis[1] = rx
+            basis[2] = ry
+            basis[3] = rx * rx
+            basis[4] = rx * ry
+            basis[5] = ry * ry
+            for r in range(6):
+                for c in range(r, 6):
+                    a[r, c] += w * basis[r] * basis[c]
+        for r in range(6):
+            for c in range(r):
+                a[r, c] = a[c, r]
+        norm_a = 0.0
+        for c in range(6):
+            s = 0.0
+            for r in range(6):
+                s += abs(a[r, c])
+            norm_a = max(norm_a, s)
+        # Gauss-Jordan inverse with partial pivoting
+        inv = np.eye(6)
+        work = a.copy()
+        singular = norm_a == 0.0
+        for c in range(6):
+            if singular:
+                break
+            pivot = c
+            for r in range(c + 1, 6):
+                if abs(work[r, c]) > abs(work[pivot, c]):
+                    pivot = r
+            if work[pivot, c] == 0.0:
+                singular = True
+                break
+            if pivot != c:
+                for q in range(6):
+                    t = work[c, q]
+                    work[c, q] = work[pivot, q]
+                    work[pivot, q] = t
+                    t = inv[c, q]
+                    inv[c, q] = inv[pivot, q]
+                    inv[pivot, q] = t
+            scale = 1.0 / work[c, c]
+            for q in range(6):
+                work[c, q] *= scale
+                inv[c, q] *= scale
+            for r in range(6):
+                if r != c:
+                    factor = work[r, c]
+                    if factor != 0.0:
+                        for q in range(6):
+                            work[r, q] -= factor * work[c, q]
+                            inv[r, q] -= factor * inv[c, q]
+        usable = False
+        if not singular:
+            norm_inv = 0.0
+            for c in range(6):
+                s = 0.0
+                for r in range(6):
+                    s += abs(inv[r, c])
+                norm_inv = max(norm_inv, s)
+            usable = 1.0 / (norm_a * norm_inv) >= min_rcond
+        if not usable:
+            for f in range(n_fields):
+                out[f, i] = np.nan
+            method[i] = NO_DONOR
+            continue
+        method[i] = MLS_USED
+        for f in range(n_fields):
+            out[f, i] = 0.0
+        for k in range(offsets[i], offsets[i + 1]):
+            j = indices[k]
+            rx = -dx[k] * inv_h
+            ry = -dy[k] * inv_h
+            w = kernel_value(math.sqrt(dx[k] * dx[k] + dy[k] * dy[k]), h, kernel_kind) * volume[j]
+            weight = w * (inv[0, 0] + inv[0, 1] * rx + inv[0, 2] * ry + inv[0, 3] * rx * rx
+                          + inv[0, 4] * rx * ry + inv[0, 5] * ry * ry)
+            for f in range(n_fields):
+                out[f, i] += weight * values[f, j]

@@ -62,16 +62,21 @@ class SPHDomainSolution:
     """An ``ExternalSolution`` reading a donor SPH domain (see the module docstring).
 
     ``capture_now`` stores the donor's current state at once. ``min_rcond`` is the MLS
-    conditioning threshold below which the Shepard estimate is used.
+    conditioning threshold below which the Shepard estimate is used. ``mls_order`` 2 fits
+    quadratics where the donors allow it (:func:`hybrid.coupling.mls.mls_interpolate`).
     """
 
     def __init__(self, model, *, capture_now: bool = True,
-                 min_rcond: float = DEFAULT_MIN_RCOND, extrapolate: bool = False) -> None:
+                 min_rcond: float = DEFAULT_MIN_RCOND, extrapolate: bool = False,
+                 mls_order: int = 1) -> None:
         params = getattr(model, "params", None)
         if params is None or not hasattr(model, "particles"):
             raise ValueError(f"model must be an SPHModel, got {type(model).__name__}")
         if not 0 <= min_rcond < 1:
             raise ValueError(f"min_rcond={min_rcond} must be in [0, 1)")
+        if mls_order not in (1, 2):
+            raise ValueError(f"mls_order={mls_order!r} must be 1 or 2")
+        self.mls_order = int(mls_order)
         self.model = model
         self.min_rcond = float(min_rcond)
         self.extrapolate = bool(extrapolate)
@@ -183,7 +188,7 @@ class SPHDomainSolution:
     def _interpolate_level(self, level: CapturedLevel, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         params = self.model.params
         result = mls_interpolate(level.cells, x, y, level.volume, level.values, params.h,
-                                 params.kernel_id, self.min_rcond)
+                                 params.kernel_id, self.min_rcond, order=self.mls_order)
         if result.empty_count:
             missing = np.flatnonzero(np.isnan(result.values[0]))
             i = int(missing[0])

@@ -76,6 +76,7 @@ class CoupledSPH:
         names: tuple[str, str] = ("coarse", "fine"),
         max_substeps: int = 256,
         extrapolate_fine: bool = True,
+        mls_order: int = 1,
     ) -> None:
         if coarse is fine:
             raise ValueError("coarse and fine must be two different SPH domains")
@@ -106,9 +107,10 @@ class CoupledSPH:
         self.step_count = 0
         self.timers = StageTimers()
         self.last_substeps = 0
-        self.coarse_solution = SPHDomainSolution(coarse, capture_now=False)
+        self.coarse_solution = SPHDomainSolution(coarse, capture_now=False, mls_order=mls_order)
         self.fine_solution = SPHDomainSolution(fine, capture_now=False,
-                                               extrapolate=bool(extrapolate_fine))
+                                               extrapolate=bool(extrapolate_fine), mls_order=mls_order)
+        self.mls_order = self.coarse_solution.mls_order
         self.coarse_links = self._connect(coarse_bands, coarse_interfaces, self.fine_solution,
                                           "coarse_interfaces")
         self.fine_links = self._connect(fine_bands, fine_interfaces, self.coarse_solution,
@@ -232,7 +234,8 @@ class CoupledSPH:
     def parameters(self) -> dict[str, Any]:
         out: dict[str, Any] = {"model": "coupled_sph", "names": list(self.names),
                                "max_substeps": self.max_substeps,
-                               "extrapolate_fine": self.fine_solution.extrapolate}
+                               "extrapolate_fine": self.fine_solution.extrapolate,
+                               "mls_order": self.mls_order}
         for (name, model), bands, links in ((self.domains[0], self.coarse_bands, self.coarse_links),
                                             (self.domains[1], self.fine_bands, self.fine_links)):
             out[name] = model.parameters()

@@ -243,3 +243,19 @@ def test_repeated_samples_of_a_level_are_reused_and_a_new_capture_is_read_afresh
     later = solution.sample(x, y, 0.5)
     np.testing.assert_allclose(later.p, linear(x, y, 0.5)[0], rtol=1e-10)
     assert not np.allclose(later.p, first.p)
+
+
+def test_second_order_sampling_takes_the_curvature_of_a_channel_profile():
+    """u = 4 y (1 - y) on the donor: the first-order fit is low by about sigma^2 |u''| / 2,
+    the second-order one exact (the Poiseuille pair's ghosts)."""
+    model = make_domain(ghost_patch=False)
+    pa = model.particles
+    pa.u[:] = 4.0 * pa.y * (1.0 - pa.y)
+    x, y = interior_points(50)
+    exact = 4.0 * y * (1.0 - y)
+    first = SPHDomainSolution(model).sample(x, y, 0.0).u
+    second = SPHDomainSolution(model, mls_order=2).sample(x, y, 0.0).u
+    np.testing.assert_allclose(second, exact, rtol=0, atol=1e-11)
+    assert np.all(first < exact - 1e-3)
+    with pytest.raises(ValueError, match="mls_order=3 must be 1 or 2"):
+        SPHDomainSolution(model, mls_order=3)
