@@ -34,17 +34,17 @@ of an incompressible solver is the answer to that acceleration, so the ghosts' w
 pressure swings from its value at t^n to about -1.25 times it at t^{n+1}: on average they
 carry almost none of it. That error damps the wave (energy envelope -5 % over 0 <= t <= 10
 at lambda/dx = 100, Re = 500; -10 % in the FV part at 50) and, by luck, also a coupling
-instability (below). The extrapolated scheme gives the ghosts the FV pressure to second
-order (the velocity; the held pressure lags by half an FV step on average) and takes one FV
-step per coupled step instead of two.
+instability (below). The extrapolated scheme gives the ghosts the FV velocity to second
+order in time and the FV pressure of t^n (half an FV step behind on average), and takes one
+FV step per coupled step instead of two.
 
 The loop that can go unstable: the FV pressure in the band answers the acceleration of
 the fringe velocity, the ghosts hand it to the SPH next to the band, and the SPH's answer
 reaches the fringe again through the MLS sample (the explicit exchange between an
 incompressible and a compressible solver behaves like the added-mass effect of
 partitioned fluid-structure coupling: it does not go away with a shorter step). Its gain
-falls with the distance between the SPH interface and the FV fringe as exp(-k d) for the
-wave's mode; the layout keeps that overlap at least ``MIN_OVERLAP_WAVELENGTHS`` wavelengths
+falls with the distance d between the SPH interface and the FV fringe (for the wave's mode
+as a potential field decays, roughly exp(-k d)); the layout keeps that overlap at least ``MIN_OVERLAP_WAVELENGTHS`` wavelengths
 (:mod:`hybrid.cases.standing_wave_fv`).
 
 The FV time step is limited by its convective CFL only (capped by ``max_dt``), so one FV
