@@ -63,12 +63,13 @@ MACH_FACTOR = 10.0
 # pair degrades (row A, t* <= 20: mean U 0.89 / std V 0.0027 without shifting; 0.87 / 0.0040
 # with it in the outer domain only, 0.83 / 0.0066 in the inner only, 0.69 / 0.023 in both)
 SHIFTING = False
-# The ghosts take the other domain's field by second-order MLS: the first-order fit smooths
-# the parabolic profile by (sigma^2 / 2) u'' (sigma^2 the kernel's second moment per
-# direction), 0.7 % of the centre speed at d/dx = 25, and the slow ghost bands then hold
-# the whole channel back. Row A over 5 < t* < 20: mean U 0.892 with first order, 0.996 with
-# second; std V 0.0027 and 0.0034 (the quadratic fit passes on more of the particle noise).
-MLS_ORDER = 2
+# The ghosts take the other domain's field by first-order MLS (``--mls-order 2``: quadratic).
+# The first-order fit smooths the parabolic profile by (sigma^2 / 2) u'' (sigma^2 the
+# kernel's second moment per direction), 0.7 % of the centre speed at d/dx = 25, and the
+# slow ghost bands hold the channel back; the quadratic fit removes that but is not better
+# overall. Over 5 < t* < 20: row A mean U 0.892 (first order) / 0.996 (second), std V
+# 0.0027 / 0.0034; row B mean U 0.997 / 1.044 (the probe climbing to 1.06 by t* = 17).
+MLS_ORDER = 1
 
 
 def slab_range(d_over_dx_outer: int) -> tuple[float, float]:
@@ -136,7 +137,7 @@ def make_pair(d_outer: int, d_inner: int, re: float, fill_threshold: float = 0.0
 
 
 def run_row(name: str, d_outer: int, d_inner: int, args) -> dict:
-    coupled = make_pair(d_outer, d_inner, args.re)
+    coupled = make_pair(d_outer, d_inner, args.re, mls_order=args.mls_order)
     t_end = 2.0 * args.t_end  # t* = t U0 / 2d
     samples = []
     next_sample = 0.0
@@ -183,9 +184,11 @@ def _time_stepping(model, duration: float) -> tuple[float, int]:
     return time.perf_counter() - start, model.step_count
 
 
-def subcycling_cost(d_outer: int, d_inner: int, re: float, duration: float) -> dict:
+def subcycling_cost(d_outer: int, d_inner: int, re: float, duration: float,
+                    mls_order: int = MLS_ORDER) -> dict:
     """Wall time of the coupled pair against one channel at the inner spacing everywhere."""
-    coupled_time, coupled_steps = _time_stepping(make_pair(d_outer, d_inner, re), duration)
+    coupled_time, coupled_steps = _time_stepping(
+        make_pair(d_outer, d_inner, re, mls_order=mls_order), duration)
     single, _ = make_poiseuille(d_inner, re, shifting=SHIFTING)
     single_time, single_steps = _time_stepping(single, duration)
     return {"d_outer": d_outer, "d_inner": d_inner, "simulated_time": duration,
@@ -229,6 +232,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--cost-row", default=None, help="row whose configuration the cost ratio uses "
                         "(default: the finest row run)")
     parser.add_argument("--cost-time", type=float, default=0.5, help="simulated time of the cost runs")
+    parser.add_argument("--mls-order", type=int, default=MLS_ORDER, choices=(1, 2),
+                        help=f"order of the MLS fit the ghosts take (default {MLS_ORDER})")
     parser.add_argument("--quick", action="store_true", help="outer 16, inner 32, t* <= 0.5")
     add_sweep_arguments(parser)
     args = parser.parse_args(argv)
@@ -244,7 +249,8 @@ def main(argv: list[str] | None = None) -> int:
 
     options = sweep_options(args, parser)
     print(f"{len(configurations)} rows on {sweep_description(options)}", file=sys.stderr)
-    row_arguments = argparse.Namespace(re=args.re, t_end=args.t_end, sample_dt=args.sample_dt)
+    row_arguments = argparse.Namespace(re=args.re, t_end=args.t_end, sample_dt=args.sample_dt,
+                                       mls_order=args.mls_order)
     runs = run_sweep(run_sweep_row, [(name, d_outer, d_inner, row_arguments)
                                      for name, (d_outer, d_inner) in configurations.items()],
                      **options)
@@ -254,9 +260,9 @@ def main(argv: list[str] | None = None) -> int:
     if cost_row not in configurations and cost_row not in PAPER_TABLE_II:
         parser.error(f"--cost-row: {cost_row!r} is not a row")
     cost_config = configurations.get(cost_row) or PAPER_TABLE_II[cost_row][:2]
-    cost = subcycling_cost(*cost_config, args.re, args.cost_time)
+    cost = subcycling_cost(*cost_config, args.re, args.cost_time, args.mls_order)
 
-    results: dict = {"re": args.re, "mls_order": MLS_ORDER, "t_end_star": args.t_end, "probe": list(PROBE),
+    results: dict = {"re": args.re, "mls_order": args.mls_order, "t_end_star": args.t_end, "probe": list(PROBE),
                      "subcycling_cost_ratio": cost["ratio"], "subcycling_cost": cost,
                      "subcycling_cost_row": cost_row}
     table = []
