@@ -70,6 +70,11 @@ SHIFTING = False
 # overall. Over 5 < t* < 20: row A mean U 0.892 (first order) / 0.996 (second), std V
 # 0.0027 / 0.0034; row B mean U 0.997 / 1.044 (the probe climbing to 1.06 by t* = 17).
 MLS_ORDER = 1
+# Both domains integrate density with the renormalised velocity divergence
+# (SPHParameters.continuity_form): with the plain sum the disordered particles the bands
+# seed and pass on read the shear as compression, and the mean density of both domains
+# climbed 1.1 % by t* = 5 (row A), so the pressure ramped up along each domain.
+CONTINUITY_FORM = "renormalised"
 
 
 def slab_range(d_over_dx_outer: int) -> tuple[float, float]:
@@ -78,14 +83,16 @@ def slab_range(d_over_dx_outer: int) -> tuple[float, float]:
     return tuple(round(x / dx) * dx for x in SLAB)
 
 
-def make_inner(d_over_dx: int, re: float, x_range: tuple[float, float]) -> SPHModel:
+def make_inner(d_over_dx: int, re: float, x_range: tuple[float, float],
+               continuity_form: str = "renormalised") -> SPHModel:
     """The inner channel slab: fluid over x_range plus room for the bands and frozen layers
     on both sides, no-slip walls under all of it, fluid at rest."""
     exact = PoiseuilleStartup.from_reynolds(re, 1.0, 1.0)
     dx = 1.0 / d_over_dx
     params = SPHParameters(dx=dx, c0=MACH_FACTOR * 1.0, velocity_scale=1.0, nu=exact.nu,
                            gravity=(exact.body_force, 0.0), box=Box(),
-                           shifting=SHIFTING, **channel_viscous_options(exact.nu))
+                           shifting=SHIFTING, continuity_form=continuity_form,
+                           **channel_viscous_options(exact.nu))
     radius = params.radius
     margin = int(math.ceil(2 * radius / dx - 1e-9))  # band (width R) and frozen layer (R)
     columns = int(round((x_range[1] - x_range[0]) / dx))
@@ -107,10 +114,10 @@ def make_inner(d_over_dx: int, re: float, x_range: tuple[float, float]) -> SPHMo
 
 
 def make_pair(d_outer: int, d_inner: int, re: float, fill_threshold: float = 0.03,
-              mls_order: int = MLS_ORDER) -> CoupledSPH:
+              mls_order: int = MLS_ORDER, continuity_form: str = CONTINUITY_FORM) -> CoupledSPH:
     x0, x1 = slab_range(d_outer)
-    outer, _ = make_poiseuille(d_outer, re, shifting=SHIFTING)
-    inner = make_inner(d_inner, re, (x0, x1))
+    outer, _ = make_poiseuille(d_outer, re, shifting=SHIFTING, continuity_form=continuity_form)
+    inner = make_inner(d_inner, re, (x0, x1), continuity_form)
     exact = outer.exact  # zero at t = 0: the bands' values until the coupling takes over
     outer_band = outer.params.radius
     inner_band = inner.params.radius
@@ -137,7 +144,8 @@ def make_pair(d_outer: int, d_inner: int, re: float, fill_threshold: float = 0.0
 
 
 def run_row(name: str, d_outer: int, d_inner: int, args) -> dict:
-    coupled = make_pair(d_outer, d_inner, args.re, mls_order=args.mls_order)
+    coupled = make_pair(d_outer, d_inner, args.re, mls_order=args.mls_order,
+                        continuity_form=args.continuity)
     t_end = 2.0 * args.t_end  # t* = t U0 / 2d
     samples = []
     next_sample = 0.0
@@ -185,11 +193,12 @@ def _time_stepping(model, duration: float) -> tuple[float, int]:
 
 
 def subcycling_cost(d_outer: int, d_inner: int, re: float, duration: float,
-                    mls_order: int = MLS_ORDER) -> dict:
+                    mls_order: int = MLS_ORDER, continuity_form: str = CONTINUITY_FORM) -> dict:
     """Wall time of the coupled pair against one channel at the inner spacing everywhere."""
     coupled_time, coupled_steps = _time_stepping(
-        make_pair(d_outer, d_inner, re, mls_order=mls_order), duration)
-    single, _ = make_poiseuille(d_inner, re, shifting=SHIFTING)
+        make_pair(d_outer, d_inner, re, mls_order=mls_order, continuity_form=continuity_form),
+        duration)
+    single, _ = make_poiseuille(d_inner, re, shifting=SHIFTING, continuity_form=continuity_form)
     single_time, single_steps = _time_stepping(single, duration)
     return {"d_outer": d_outer, "d_inner": d_inner, "simulated_time": duration,
             "coupled_wall_time_s": coupled_time, "coupled_steps": coupled_steps,
@@ -234,6 +243,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--cost-time", type=float, default=0.5, help="simulated time of the cost runs")
     parser.add_argument("--mls-order", type=int, default=MLS_ORDER, choices=(1, 2),
                         help=f"order of the MLS fit the ghosts take (default {MLS_ORDER})")
+    parser.add_argument("--continuity", default=CONTINUITY_FORM, choices=("plain", "renormalised"),
+                        help=f"continuity form of both domains (default {CONTINUITY_FORM})")
     parser.add_argument("--quick", action="store_true", help="outer 16, inner 32, t* <= 0.5")
     add_sweep_arguments(parser)
     args = parser.parse_args(argv)
@@ -250,7 +261,7 @@ def main(argv: list[str] | None = None) -> int:
     options = sweep_options(args, parser)
     print(f"{len(configurations)} rows on {sweep_description(options)}", file=sys.stderr)
     row_arguments = argparse.Namespace(re=args.re, t_end=args.t_end, sample_dt=args.sample_dt,
-                                       mls_order=args.mls_order)
+                                       mls_order=args.mls_order, continuity=args.continuity)
     runs = run_sweep(run_sweep_row, [(name, d_outer, d_inner, row_arguments)
                                      for name, (d_outer, d_inner) in configurations.items()],
                      **options)
@@ -260,9 +271,10 @@ def main(argv: list[str] | None = None) -> int:
     if cost_row not in configurations and cost_row not in PAPER_TABLE_II:
         parser.error(f"--cost-row: {cost_row!r} is not a row")
     cost_config = configurations.get(cost_row) or PAPER_TABLE_II[cost_row][:2]
-    cost = subcycling_cost(*cost_config, args.re, args.cost_time, args.mls_order)
+    cost = subcycling_cost(*cost_config, args.re, args.cost_time, args.mls_order, args.continuity)
 
-    results: dict = {"re": args.re, "mls_order": args.mls_order, "t_end_star": args.t_end, "probe": list(PROBE),
+    results: dict = {"re": args.re, "mls_order": args.mls_order, "continuity_form": args.continuity,
+                     "t_end_star": args.t_end, "probe": list(PROBE),
                      "subcycling_cost_ratio": cost["ratio"], "subcycling_cost": cost,
                      "subcycling_cost_row": cost_row}
     table = []

@@ -116,6 +116,15 @@ class SPHParameters:
     carries none, so with it ``bulk_viscosity = 2 nu`` restores the same acoustic damping
     while the shear stays isotropic. The time-step limit uses ``max(nu, zeta / 2)``, the
     bound the Monaghan-Cleary term runs stably under.
+
+    ``continuity_form``: ``"plain"`` (default, ``-rho_i sum_j (u_j - u_i).grad_i W V_j``) or
+    ``"renormalised"`` (``-rho_i tr(L_i sum_j (u_j - u_i) (x) grad_i W V_j)``, exact for a
+    linear velocity field on any particle arrangement). The plain sum of a shear flow is
+    not zero where the arrangement is tilted the way the shear tilts it: it reads the tilt
+    as compression (``tests/sph/test_rhs.py``). A lattice whose rows slide past each other
+    only wobbles about zero; the disordered particles a channel's interface bands seed and
+    pass on are tilted for good (two-domain channel, d/dx = 25: the mean density climbs
+    1.1 % by t U0 / 2d = 5 with the plain form, less than 0.01 % renormalised).
     """
 
     dx: float
@@ -137,6 +146,7 @@ class SPHParameters:
     viscosity_normalisation: bool = False
     viscosity_form: str = "monaghan"
     bulk_viscosity: float = 0.0
+    continuity_form: str = "plain"
     free_surface: bool = False
     surface_threshold: float = 0.75
     splash_threshold: float = 0.4
@@ -179,6 +189,8 @@ class SPHParameters:
                      "0 <= low < high <= 1")
         _require(self.viscosity_form in ("monaghan", "morris"),
                  f"viscosity_form={self.viscosity_form!r} must be 'monaghan' or 'morris'")
+        _require(self.continuity_form in ("plain", "renormalised"),
+                 f"continuity_form={self.continuity_form!r} must be 'plain' or 'renormalised'")
         _require(self.stencil in (1, 2), f"stencil={self.stencil} must be 1 or 2")
         _require(isinstance(self.sort_interval, int) and self.sort_interval >= 1,
                  f"sort_interval={self.sort_interval} must be an integer >= 1")
@@ -260,6 +272,7 @@ class _Work:
         self.moment_s = np.ones(capacity)
         self.lambda_s = np.ones(capacity)
         self.bulk_s = np.zeros(capacity)
+        self.div_s = np.zeros(capacity)
         self.capacity = capacity
 
     def nbytes(self) -> int:
@@ -374,12 +387,14 @@ class SPHModel:
         taper = p.delta_surface_taper if (p.free_surface and p.delta > 0) else None
         lambda_s = work.lambda_s[:count] if taper is not None else _EMPTY
         bulk = work.bulk_s[:count] if p.bulk_viscosity > 0 else _EMPTY
-        if p.delta > 0 or normalise or p.bulk_viscosity > 0:
+        divergence = work.div_s[:count] if p.continuity_form == "renormalised" else _EMPTY
+        if p.delta > 0 or normalise or p.bulk_viscosity > 0 or divergence.shape[0] > 0:
             with self.timers.stage("renormalisation"):
                 rk.renormalisation_pass(cells.x_sorted, cells.y_sorted, work.u_s, work.v_s,
                                         work.rho_s, work.vol_s, *self._segments(), count, p.h,
                                         p.kernel_id, p.radius, p.delta > 0, work.l_s,
-                                        work.grad_rho_s, lambda_s, moment, p.bulk_viscosity, bulk)
+                                        work.grad_rho_s, lambda_s, moment, p.bulk_viscosity, bulk,
+                                        divergence)
         with self.timers.stage("rhs"):
             rk.rhs_pass(cells.x_sorted, cells.y_sorted, work.u_s, work.v_s, visc_u, visc_v,
                         work.rho_s, work.p_s, work.vol_s, work.grad_rho_s, moment, bulk,
@@ -387,7 +402,7 @@ class SPHModel:
                         *self._segments(), count, p.h, p.kernel_id, p.radius, p.rho0,
                         p.delta * p.h * p.c0, lambda_s, *(taper or (0.0, 1.0)), p.viscosity_k,
                         p.viscosity_form == "morris", p.gravity[0], p.gravity[1],
-                        work.drho_s, work.du_s, work.dv_s)
+                        work.drho_s, work.du_s, work.dv_s, divergence)
             n = pa.n
             if count < n:
                 # FROZEN particles are outside the sort: no derivative

@@ -169,6 +169,7 @@ def renormalisation_pass(
     moment_s: np.ndarray,
     bulk_viscosity: float,
     bulk_s: np.ndarray,
+    div_s: np.ndarray,
 ) -> None:
     """L_i (stored xx, xy, yy), G_i and the smallest eigenvalue of B_i = L_i^-1.
 
@@ -179,6 +180,8 @@ def renormalisation_pass(
     ``-rho_i zeta D_i``, ``D_i = tr(L_i sum_j (u_j - u_i) (x) grad_i W_ij V_j)`` the
     renormalised velocity divergence (exact for a linear field even in a truncated
     support, as at the outer rows of a ghost band) and ``zeta = bulk_viscosity``.
+    ``div_s`` (length 0 if not wanted) gets ``D_i`` itself (the plain sum where ``B_i`` is
+    singular), for the renormalised continuity equation.
 
     ``lambda_s`` may have length 0 (not wanted); ``with_density_gradient`` False skips
     G (a scene without the delta term).
@@ -190,6 +193,8 @@ def renormalisation_pass(
     want_lambda = lambda_s.shape[0] > 0
     want_moment = moment_s.shape[0] > 0
     want_bulk = bulk_s.shape[0] > 0
+    want_div = div_s.shape[0] > 0
+    want_velocity = want_bulk or want_div
     for i in prange(count):
         c = cell_s[i]
         xi = xs[i]
@@ -222,7 +227,7 @@ def renormalisation_pass(
                         drho = (rho_s[j] - rhoi) * fv
                         gx += drho * dx
                         gy += drho * dy
-                    if want_bulk:
+                    if want_velocity:
                         du = (u_s[j] - ui) * fv
                         dv = (v_s[j] - vi) * fv
                         gux += du * dx
@@ -233,6 +238,8 @@ def renormalisation_pass(
         if want_bulk:
             divergence = lxx * gux + lxy * guy + lxy * gvx + lyy * gvy if regular else 0.0
             bulk_s[i] = -rhoi * bulk_viscosity * divergence
+        if want_div:
+            div_s[i] = lxx * gux + lxy * guy + lxy * gvx + lyy * gvy if regular else gux + gvy
         l_s[i, 0] = lxx
         l_s[i, 1] = lxy
         l_s[i, 2] = lyy
@@ -286,6 +293,7 @@ def rhs_pass(
     drho_s: np.ndarray,
     du_s: np.ndarray,
     dv_s: np.ndarray,
+    div_s: np.ndarray,
 ) -> None:
     """Time derivatives of density and velocity of FLUID particles (others get 0).
 
@@ -296,7 +304,9 @@ def rhs_pass(
     ``pi_ij = (u_j - u_i).(x_j - x_i) / r2`` (with the wall velocity of dummy particles;
     Monaghan-Cleary). With ``morris_viscosity`` the viscous term is instead Morris's
     component-wise Laplacian ``2 nu (rho0/rho_i) sum_j (u_i - u_j) F V_j``.
-    ``delta_h_c0 = 0`` or ``viscosity_k = 0`` skip those terms.
+    ``delta_h_c0 = 0`` or ``viscosity_k = 0`` skip those terms. ``div_s`` (length
+    ``count`` from :func:`renormalisation_pass`; length 0: the plain sum above) replaces the
+    velocity divergence by the renormalised one, ``drho_i = -rho_i D_i + ...``.
 
     Bulk viscosity (``bulk_s`` of length ``count`` from :func:`renormalisation_pass`;
     length 0: off): the bulk-viscous pressure joins ``p`` in the pressure sum,
@@ -319,6 +329,7 @@ def rhs_pass(
     with_viscosity = viscosity_k != 0.0
     normalise = moment_s.shape[0] > 0
     with_bulk = bulk_s.shape[0] > 0
+    renormalised = div_s.shape[0] > 0
     taper = lambda_s.shape[0] > 0
     inv_taper_span = 1.0 / (taper_high - taper_low) if taper else 0.0
     # makes the self pair 0 / r2_floor = 0 (its gradient is zero anyway); far below the
@@ -398,6 +409,8 @@ def rhs_pass(
                             viscous_x += pij * fv * dx
                             viscous_y += pij * fv * dy
         inv_rho = 1.0 / rhoi
+        if renormalised:
+            divergence = div_s[i]
         drho_s[i] = -rhoi * divergence + delta_h_c0 * diffusion
         du_s[i] = -pressure_x * inv_rho + gravity_x + viscosity_k * rho0 * inv_rho * viscous_x
         dv_s[i] = -pressure_y * inv_rho + gravity_y + viscosity_k * rho0 * inv_rho * viscous_y

@@ -68,6 +68,7 @@ def reference_rhs(particles, params):
     n = len(x)
     grad_rho = np.zeros((n, 2))
     bulk = np.zeros(n)
+    renormalised_div = np.zeros(n)
     zeta = getattr(params, "bulk_viscosity", 0.0)
     for i in np.flatnonzero(active):
         # B_i = sum_j r_ji (x) grad_i W_ij V_j with r_ji = x_j - x_i = -(dx, dy)
@@ -78,7 +79,8 @@ def reference_rhs(particles, params):
         grad_rho[i] = np.linalg.solve(b, raw)
         # velocity gradient G_ab = sum_j (u_j - u_i)_a (grad_i W)_c V_j (B^-1)_cb
         raw_u = np.einsum("ja,jc,j->ac", np.stack([u - u[i], v - v[i]], axis=1), gw, vol)
-        bulk[i] = -rho[i] * zeta * np.trace(raw_u @ np.linalg.inv(b))
+        renormalised_div[i] = np.trace(raw_u @ np.linalg.inv(b))
+        bulk[i] = -rho[i] * zeta * renormalised_div[i]
     drho = np.zeros(n)
     du = np.zeros(n)
     dv = np.zeros(n)
@@ -89,6 +91,8 @@ def reference_rhs(particles, params):
         r2 = r[i] ** 2
         r2[i] = 1.0  # self pair: its gradient is zero
         div = np.sum(((u - u[i]) * gw[:, 0] + (v - v[i]) * gw[:, 1]) * vol)
+        if getattr(params, "continuity_form", "plain") == "renormalised":
+            div = renormalised_div[i]
         grad_j = np.where(wall[:, None], grad_rho[i][None, :], grad_rho)
         psi_scalar = 2 * (rho - rho[i]) - np.einsum("ja,ja->j", grad_rho[i] + grad_j, rji)
         psi = psi_scalar[:, None] * rji / r2[:, None]

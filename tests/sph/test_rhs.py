@@ -84,6 +84,9 @@ CASES = {
     "periodic_morris": lambda: _with(_periodic_cloud(), viscosity_form="morris"),
     "walls_morris_bulk": lambda: _with(_channel_cloud(), viscosity_form="morris", bulk_viscosity=0.1),
     "periodic_bulk": lambda: _with(_periodic_cloud(), bulk_viscosity=0.1),
+    "walls_renormalised_continuity": lambda: _with(_channel_cloud(), continuity_form="renormalised"),
+    "periodic_renormalised_continuity_bulk": lambda: _with(
+        _periodic_cloud(), continuity_form="renormalised", bulk_viscosity=0.1, delta=0.0),
 }
 
 
@@ -201,3 +204,33 @@ def test_bulk_viscosity_acts_on_divergence_only():
 def test_bulk_viscosity_parameter_is_checked():
     with pytest.raises(ValueError, match="bulk_viscosity"):
         SPHParameters(dx=0.1, c0=10.0, velocity_scale=1.0, bulk_viscosity=-1.0)
+
+
+def test_renormalised_continuity_reads_no_compression_in_a_shear_flow():
+    """u = gamma y on a sheared lattice (rows tilted the way the flow tilts them) is
+    divergence-free: the renormalised continuity gives drho/dt = 0 to round-off, the plain
+    sum reads the tilt as compression at every particle."""
+    import dataclasses
+
+    rng = np.random.default_rng(7)
+    dx = 0.05
+    x, y = _perturbed_lattice(rng, 20, 24, dx, amount=0.0)
+    x = x + 0.4 * (y - y.mean())  # a lattice sheared as a shear flow leaves it
+    n = len(x)
+    particles = Particles.from_arrays(x=x % (20 * dx), y=y, u=2.0 * y, v=np.zeros(n),
+                                      rho=np.ones(n), m=np.full(n, dx * dx))
+    base = SPHParameters(dx=dx, c0=10.0, velocity_scale=1.0, nu=0.0, delta=0.0,
+                         box=Box(0.0, 20 * dx, None, None, periodic_x=True))
+    # the rows within a kernel radius of the open top and bottom are not looked at
+    inner = (y > y.min() + base.radius) & (y < y.max() - base.radius)
+    rates = {}
+    for form in ("plain", "renormalised"):
+        model = SPHModel(particles.copy(), dataclasses.replace(base, continuity_form=form))
+        model.evaluate_rhs(0.0)
+        rates[form] = model._work.drho[:n][inner]
+    assert np.max(np.abs(rates["renormalised"])) < 1e-12
+    # compression at every particle, the same everywhere (2.7e-4 = 1.4e-4 gamma here)
+    assert np.min(rates["plain"]) > 1e-4
+    assert np.ptp(rates["plain"]) < 1e-6 * np.min(rates["plain"]) + 1e-12
+    with pytest.raises(ValueError, match="continuity_form='mass' must be 'plain' or 'renormalised'"):
+        SPHParameters(dx=dx, c0=10.0, velocity_scale=1.0, continuity_form="mass")
