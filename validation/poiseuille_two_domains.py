@@ -63,13 +63,17 @@ MACH_FACTOR = 10.0
 # pair degrades (row A, t* <= 20: mean U 0.89 / std V 0.0027 without shifting; 0.87 / 0.0040
 # with it in the outer domain only, 0.83 / 0.0066 in the inner only, 0.69 / 0.023 in both)
 SHIFTING = False
-# The ghosts take the other domain's field by first-order MLS (``--mls-order 2``: quadratic).
-# The first-order fit smooths the parabolic profile by (sigma^2 / 2) u'' (sigma^2 the
-# kernel's second moment per direction), 0.7 % of the centre speed at d/dx = 25, and the
-# slow ghost bands hold the channel back; the quadratic fit removes that but is not better
-# overall. Over 5 < t* < 20: row A mean U 0.892 (first order) / 0.996 (second), std V
-# 0.0027 / 0.0034; row B mean U 0.997 / 1.044 (the probe climbing to 1.06 by t* = 17).
-MLS_ORDER = 1
+# The ghosts take the other domain's field by second-order MLS (``--mls-order``): the
+# first-order fit smooths the parabolic profile by (sigma^2 / 2) u'' (sigma^2 the kernel's
+# second moment per direction), 0.7 % of the centre speed at d/dx = 25, and the slow ghost
+# bands hold the channel back. Both fixes together (this and CONTINUITY_FORM), over
+# 5 < t* < 20, mean U / std V:
+#   row A  plain + first order 0.892 / 0.0027, plain + second 0.996 / 0.0034,
+#          renormalised + first 0.942 / 0.0046, renormalised + second 1.007 / 0.0043;
+#   row B  plain + first 0.997 / 0.0023, plain + second 1.044 / 0.0024 (climbing with the
+#          density), renormalised + second 1.026 / 0.0034.
+# Only the last puts both rows' mean U within the paper's; the noise grows with it.
+MLS_ORDER = 2
 # Both domains integrate density with the renormalised velocity divergence
 # (SPHParameters.continuity_form): with the plain sum the disordered particles the bands
 # seed and pass on read the shear as compression, and the mean density of both domains
