@@ -18,10 +18,10 @@ Geometry (lengths in wavelengths, default depth H = 0.5):
 
 Why the overlap has a floor in wavelengths: the exchange closes a loop (FV pressure in the
 band -> ghosts -> SPH next to the band -> MLS sample at the fringe -> FV pressure) whose
-gain falls as exp(-k d) with the overlap d (:mod:`hybrid.coupling.sph_fv`). Measured at
-lambda/dx = 100, Re = 500, h/dx = 2: d = 0.05 grows from step to step and blows up at
-t = 0.9, d = 0.09 at t = 4.8, d = 0.13 and 0.17 run to t = 10 (0.13 to t = 30); at 50,
-d = 0.10 runs to t = 40.
+gain falls with the overlap d (:mod:`hybrid.coupling.sph_fv`). Measured at lambda/dx =
+100, Re = 500, h/dx = 2: with d = 0.05 the energy passes twice its start by t = 1.4, with
+d = 0.09 by t = 1.9; d = 0.13 and 0.17 follow the reference to t = 10 (0.13 to t = 30);
+at 50, d = 0.10 runs to t = 40.
 
 Why 0.24 at least (measured with the predictor-corrector time coupling, before the
 extrapolated one became the default): with the SPH layer 0.13 deep at lambda/dx = 100 the

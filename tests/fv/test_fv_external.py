@@ -117,14 +117,17 @@ def test_sampling_reproduces_linear_fields():
     assert isinstance(layout, ExternalSolution)
 
 
-def test_sampling_is_linear_in_time_between_steps():
+def _periodic_taylor_green_layout():
     exact = TaylorGreenField(0.1)
     periodic = {s: "periodic" for s in ("left", "right", "bottom", "top")}
     layout = FVLayout([FVBlock("box", (0, 0), (2 * math.pi, 2 * math.pi), (16, 16), periodic)], nu=0.1)
     layout.set_initial(velocity=lambda x, y: exact.velocity(x, y, 0.0),
                        pressure=lambda x, y: exact.pressure(x, y, 0.0))
-    x = np.array([0.3, 2.0, 5.5])
-    y = np.array([1.1, 4.0, 0.2])
+    return layout, np.array([0.3, 2.0, 5.5]), np.array([1.1, 4.0, 0.2])
+
+
+def test_sampling_is_linear_in_time_between_steps():
+    layout, x, y = _periodic_taylor_green_layout()
     layout.step(0.1)
     before = layout.sample(x, y, layout.time)
     t0 = layout.time
@@ -144,13 +147,7 @@ def test_sampling_extrapolates_ahead_and_holds_the_pressure_on_request():
     """A coupled SPH domain samples the layout through its next step: linear extrapolation
     from the last two states, up to EXTRAPOLATION_STEPS of the last step ahead; the
     pressure may be taken at another time than the velocity."""
-    exact = TaylorGreenField(0.1)
-    periodic = {s: "periodic" for s in ("left", "right", "bottom", "top")}
-    layout = FVLayout([FVBlock("box", (0, 0), (2 * math.pi, 2 * math.pi), (16, 16), periodic)], nu=0.1)
-    layout.set_initial(velocity=lambda x, y: exact.velocity(x, y, 0.0),
-                       pressure=lambda x, y: exact.pressure(x, y, 0.0))
-    x = np.array([0.3, 2.0, 5.5])
-    y = np.array([1.1, 4.0, 0.2])
+    layout, x, y = _periodic_taylor_green_layout()
     layout.step(0.1)
     before = layout.sample(x, y, layout.time)
     layout.step(0.1)
