@@ -59,10 +59,12 @@ CHANNEL_LENGTH = 2.0
 SLAB = (0.5, 1.5)
 PROBE = (1.0, 0.5)
 MACH_FACTOR = 10.0
-# Particle shifting, on in the single channel, is off here: with it in either domain the
-# pair degrades (row A, t* <= 20: mean U 0.89 / std V 0.0027 without shifting; 0.87 / 0.0040
-# with it in the outer domain only, 0.83 / 0.0066 in the inner only, 0.69 / 0.023 in both)
-SHIFTING = False
+# Particle shifting in both domains, as in the single channel. With the plain continuity
+# sum it made the pair worse (row A, t* <= 20: mean U 0.89 / std V 0.0027 without shifting;
+# 0.87 / 0.0040 with it in the outer domain only, 0.83 / 0.0066 in the inner only, 0.69 /
+# 0.023 in both); with the renormalised continuity (CONTINUITY_FORM) and second-order
+# ghosts it takes row A's std V from 0.0043 to 0.00027 (mean U 1.007 -> 0.993).
+SHIFTING = True
 # The ghosts take the other domain's field by second-order MLS (``--mls-order``): the
 # first-order fit smooths the parabolic profile by (sigma^2 / 2) u'' (sigma^2 the kernel's
 # second moment per direction), 0.7 % of the centre speed at d/dx = 25, and the slow ghost
