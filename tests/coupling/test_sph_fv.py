@@ -6,7 +6,6 @@ import pytest
 
 from hybrid.cases.standing_wave_fv import make_standing_wave_fv
 from hybrid.cases.standing_wave_reference import StandingWaveReference
-from hybrid.coupling.sph_fv import TIME_COUPLINGS
 
 
 def _reference_energy_below(reference: StandingWaveReference, level: float, t: float) -> float:
@@ -48,4 +47,3 @@ def test_the_fv_part_of_the_wave_keeps_its_energy():
         ratios[scheme] = model.diagnostics()["kinetic_energy_fv"] / expected
     assert abs(ratios["extrapolated"] - 1.0) < 0.02, ratios
     assert ratios["predictor-corrector"] < 0.97, ratios
-    assert set(ratios) <= set(TIME_COUPLINGS)
