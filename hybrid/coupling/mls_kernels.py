@@ -20,12 +20,18 @@ import math
 
 import numpy as np
 
-from hybrid._jit import njit_parallel, prange
+from hybrid._jit import njit, njit_parallel, prange
 from hybrid.sph.kernels import kernel_value
 
 MLS_USED = 0
 SHEPARD_USED = 1
 NO_DONOR = 2
+
+
+@njit
+def donor_weight(dx: float, dy: float, h: float, kernel_kind: int, volume: float) -> float:
+    """W(|x - x_j|) V_j, the weight of one donor in both fits."""
+    return kernel_value(math.sqrt(dx * dx + dy * dy), h, kernel_kind) * volume
 
 
 @njit_parallel
@@ -57,7 +63,7 @@ def mls_interpolate(
             j = indices[k]
             rx = -dx[k] * inv_h
             ry = -dy[k] * inv_h
-            w = kernel_value(math.sqrt(dx[k] * dx[k] + dy[k] * dy[k]), h, kernel_kind) * volume[j]
+            w = donor_weight(dx[k], dy[k], h, kernel_kind, volume[j])
             a00 += w
             a01 += w * rx
             a02 += w * ry
@@ -103,7 +109,7 @@ def mls_interpolate(
             j = indices[k]
             rx = -dx[k] * inv_h
             ry = -dy[k] * inv_h
-            w = kernel_value(math.sqrt(dx[k] * dx[k] + dy[k] * dy[k]), h, kernel_kind) * volume[j]
+            w = donor_weight(dx[k], dy[k], h, kernel_kind, volume[j])
             weight = w * (b0 + b1 * rx + b2 * ry)
             for f in range(n_fields):
                 out[f, i] += weight * values[f, j]
@@ -136,7 +142,7 @@ def mls_interpolate_quadratic(
         for k in range(offsets[i], offsets[i + 1]):
             rx = -dx[k] * inv_h
             ry = -dy[k] * inv_h
-            w = kernel_value(math.sqrt(dx[k] * dx[k] + dy[k] * dy[k]), h, kernel_kind) * volume[indices[k]]
+            w = donor_weight(dx[k], dy[k], h, kernel_kind, volume[indices[k]])
             basis[0] = 1.0
             basis[1] = rx
             basis[2] = ry
@@ -209,7 +215,7 @@ def mls_interpolate_quadratic(
             j = indices[k]
             rx = -dx[k] * inv_h
             ry = -dy[k] * inv_h
-            w = kernel_value(math.sqrt(dx[k] * dx[k] + dy[k] * dy[k]), h, kernel_kind) * volume[j]
+            w = donor_weight(dx[k], dy[k], h, kernel_kind, volume[j])
             weight = w * (inv[0, 0] + inv[0, 1] * rx + inv[0, 2] * ry + inv[0, 3] * rx * rx
                           + inv[0, 4] * rx * ry + inv[0, 5] * ry * ry)
             for f in range(n_fields):
