@@ -45,7 +45,7 @@ from hybrid.coupling.mls import probe_velocity
 from hybrid.cases.poiseuille_exact import PoiseuilleStartup
 from hybrid.coupling.sph_sph import CoupledSPH
 from hybrid.interfaces.bands import Interface, InterfaceBands
-from hybrid.interfaces.geometry import Boundary, PeriodicBox
+from hybrid.interfaces.geometry import Boundary
 from hybrid.output.tables import write_results, write_table
 from hybrid.sweeps import add_sweep_arguments, run_sweep, sweep_description, sweep_options
 from hybrid.sph.model import SPHModel, SPHParameters
@@ -134,8 +134,7 @@ def make_pair(d_outer: int, d_inner: int, re: float, fill_threshold: float = 0.0
         Interface(Boundary([(x1, 0.0), (x1, 1.0)]), exact, outer_band, fill_threshold=fill_threshold,
                   seed_region=(x0, x1, 0.0, 1.0), name="slab_right"),
     ]
-    outer_bands = InterfaceBands(outer, outer_interfaces,
-                                 periodic_box=PeriodicBox(x_range=(0.0, CHANNEL_LENGTH)))
+    outer_bands = InterfaceBands(outer, outer_interfaces)
     reach = 2 * inner_band + inner.params.dx
     inner_interfaces = [
         Interface(Boundary([(x0, 0.0), (x0, 1.0)]), exact, inner_band, fill_threshold=fill_threshold,

@@ -25,7 +25,7 @@ import numpy as np
 from hybrid.cases.taylor_green import make_taylor_green
 from hybrid.coupling.mls import mls_interpolate
 from hybrid.interfaces.bands import Interface, InterfaceBands
-from hybrid.interfaces.geometry import Boundary, PeriodicBox
+from hybrid.interfaces.geometry import Boundary
 from hybrid.output.tables import write_results, write_table
 from hybrid.sph.neighbours import CellList
 from hybrid.sph.particles import ParticleKind
@@ -58,8 +58,7 @@ def build_pair(nx: int, re: float, band_over_radius: float, start: str = "packed
         for k in range(5)
     ]
     bounded.exact = exact
-    bands = InterfaceBands(bounded, interfaces, fluid_inside=True,
-                           periodic_box=PeriodicBox((0.0, period), (0.0, period)))
+    bands = InterfaceBands(bounded, interfaces, fluid_inside=True)
     return periodic, bounded, bands
 
 

@@ -56,7 +56,7 @@ import numpy as np
 from hybrid.coupling.protocol import ExternalSolution, FieldSample
 from hybrid.cases.standing_wave_reference import inviscid_frequency, standing_wave_initial_velocity
 from hybrid.interfaces.bands import Interface, InterfaceBands
-from hybrid.interfaces.geometry import Boundary, PeriodicBox
+from hybrid.interfaces.geometry import Boundary
 from hybrid.sph.model import MACH_FACTOR, SPHModel, SPHParameters
 from hybrid.sph.neighbours import Box
 from hybrid.sph.particles import ParticleKind, Particles
@@ -393,8 +393,7 @@ def make_standing_wave(
                                         source, band, fill_threshold=fill_threshold,
                                         manage_filling=manage_filling,
                                         seed_region=(0.0, wavelength, -depth, 0.0), name="upper"))
-        bands = InterfaceBands(model, interfaces, periodic_box=PeriodicBox(x_range=(0.0, wavelength)),
-                               lattice_origin=(0.5 * dx, -depth + 0.5 * dy))
+        bands = InterfaceBands(model, interfaces, lattice_origin=(0.5 * dx, -depth + 0.5 * dy))
     model.standing_wave = setup
     return StandingWaveDomain(model=model, bands=bands, setup=setup, y_range=(y_lo, y_hi),
                               interface_levels=levels, holds_surface=holds_surface,

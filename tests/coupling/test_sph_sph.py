@@ -8,7 +8,7 @@ from hybrid.cases.standing_wave import make_standing_wave_pair
 from hybrid.coupling.protocol import FieldSample, Model, ParticleOutput
 from hybrid.coupling.sph_sph import CoupledSPH
 from hybrid.interfaces.bands import Interface, InterfaceBands
-from hybrid.interfaces.geometry import Boundary, PeriodicBox
+from hybrid.interfaces.geometry import Boundary
 from hybrid.sph.model import SPHModel, SPHParameters
 from hybrid.sph.neighbours import Box
 from hybrid.sph.particles import ParticleKind, Particles
@@ -47,8 +47,7 @@ def make_half(n: int, lower: bool, flow=FLOW):
     else:
         lines = [Boundary([(1.0, 0.5), (0.0, 0.5)]), Boundary([(0.0, 1.0), (1.0, 1.0)])]
     interfaces = [Interface(b, Uniform(flow), params.radius, manage_filling=False) for b in lines]
-    periodic = PeriodicBox(x_range=(0.0, 1.0), y_range=(0.0, 1.0))
-    bands = InterfaceBands(model, interfaces, periodic_box=periodic)
+    bands = InterfaceBands(model, interfaces)
     return model, bands
 
 

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from hybrid.coupling.analytic import LinearField
-from hybrid.interfaces.bands import Interface, InterfaceBands
+from hybrid.interfaces.bands import Interface, InterfaceBands, periodic_box_of
 from hybrid.interfaces.geometry import Boundary, PeriodicBox
 from hybrid.sph.model import SPHModel, SPHParameters
 from hybrid.sph.neighbours import Box
@@ -35,11 +35,20 @@ def _inflow_outflow(model: SPHModel, source, manage: bool) -> InterfaceBands:
                        name="inflow")
     outflow = Interface(Boundary([(1.0, 1.0), (1.0, 0.0)]), source, band, manage_filling=manage,
                         name="outflow")
-    return InterfaceBands(model, [inflow, outflow], periodic_box=PeriodicBox(y_range=(0.0, 1.0)))
+    return InterfaceBands(model, [inflow, outflow])
 
 
 def _uniform_flow():
     return LinearField(u0=SPEED)
+
+
+def test_the_bands_wrap_where_the_model_does():
+    assert periodic_box_of(Box()) is None
+    assert periodic_box_of(Box(0.0, 2.0, -1.0, 0.0, periodic_x=True)) == PeriodicBox(x_range=(0.0, 2.0))
+    both = Box(0.0, 1.0, 0.0, 3.0, periodic_x=True, periodic_y=True)
+    assert periodic_box_of(both) == PeriodicBox((0.0, 1.0), (0.0, 3.0))
+    bands = _inflow_outflow(_strip_model(), _uniform_flow(), manage=False)
+    assert bands.boundary_set.box == PeriodicBox(y_range=(0.0, 1.0))
 
 
 def test_set_up_classifies_the_lattice_and_counts_the_bands():
@@ -129,7 +138,7 @@ def test_a_band_thinner_than_the_kernel_radius_is_refused(width):
     model = _strip_model()
     interface = Interface(Boundary([(0.0, 0.0), (0.0, 1.0)]), _uniform_flow(), width)
     with pytest.raises(ValueError, match="kernel_radius"):
-        InterfaceBands(model, [interface], periodic_box=PeriodicBox(y_range=(0.0, 1.0)))
+        InterfaceBands(model, [interface])
 
 
 def test_bad_interface_settings_are_refused():
