@@ -56,6 +56,10 @@ def test_poiseuille_two_domains_quick(tmp_path):
     cost = results["subcycling_cost"]
     assert cost["inner_step_s"] > 0 and cost["outer_step_s"] > 0
     assert (tmp_path / "subcycling_cost.md").is_file()
+    # a narrower slab holds fewer of the fine particles; the headline is the first width's
+    fractions = results["subcycling_fine_particle_fraction_by_slab_width"]
+    assert fractions["0.75"] < fractions["1"] == results["subcycling_fine_particle_fraction"]
+    assert results["subcycling_cost_ratio_by_slab_width"]["1"] == results["subcycling_cost_ratio"]
 
 
 def test_time_at_error_follows_the_cost_accuracy_front():

@@ -21,6 +21,13 @@ for rows A (25/25), B (50/50), C (50/100), D (50/200) (``--rows``). And
 ``subcycling_cost_ratio``: wall time of the sub-cycled pair (outer coarse + inner fine) over
 that of one periodic channel at the inner's spacing everywhere, both stepped over the same
 ``--cost-time`` in this run (configuration ``--cost-row``, default the finest row run).
+The inner domain steps at the fine step like the single channel, so the ratio cannot fall
+below the fine particle fraction ``subcycling_fine_particle_fraction`` (0.58 with Table II's
+slab: half the channel plus the inner bands and walls). ``--cost-slab-widths`` times
+narrower slabs against the same single run (``subcycling_cost_ratio_by_slab_width``,
+``subcycling_fine_particle_fraction_by_slab_width``): the ratio's excess over the fraction
+is what the outer domain and the exchange cost. ``subcycling_cost_ratio`` stays the first
+width's (Table II's slab by default).
 Timings are wall-clock on a shared machine: compare them within one run only.
 
     python validation/poiseuille_two_domains.py --rows A,B --out out/poiseuille2
@@ -56,7 +63,8 @@ PAPER_TABLE_II = {"A": (25, 25, 0.90, 0.0021), "B": (50, 50, 0.97, 0.0015),
                   "C": (50, 100, 0.99, 0.0012), "D": (50, 200, 0.99, 0.0010)}
 WINDOW = (5.0, 20.0)
 CHANNEL_LENGTH = 2.0
-SLAB = (0.5, 1.5)
+SLAB_CENTRE = 1.0
+SLAB_WIDTH = 1.0  # Table II's slab [0.5, 1.5]
 PROBE = (1.0, 0.5)
 MACH_FACTOR = 10.0
 # Particle shifting in both domains, as in the single channel. With the plain continuity
@@ -83,10 +91,11 @@ MLS_ORDER = 2
 CONTINUITY_FORM = "renormalised"
 
 
-def slab_range(d_over_dx_outer: int) -> tuple[float, float]:
-    """The slab [0.5, 1.5] moved to the nearest lines between columns of the outer lattice."""
+def slab_range(d_over_dx_outer: int, width: float = SLAB_WIDTH) -> tuple[float, float]:
+    """The slab of ``width`` centred at x = 1 ([0.5, 1.5] by default) moved to the nearest
+    lines between columns of the outer lattice."""
     dx = 1.0 / d_over_dx_outer
-    return tuple(round(x / dx) * dx for x in SLAB)
+    return tuple(round(x / dx) * dx for x in (SLAB_CENTRE - 0.5 * width, SLAB_CENTRE + 0.5 * width))
 
 
 def make_inner(d_over_dx: int, re: float, x_range: tuple[float, float],
@@ -120,9 +129,15 @@ def make_inner(d_over_dx: int, re: float, x_range: tuple[float, float],
 
 
 def make_pair(d_outer: int, d_inner: int, re: float, fill_threshold: float = 0.03,
-              mls_order: int = MLS_ORDER, continuity_form: str = CONTINUITY_FORM) -> CoupledSPH:
-    x0, x1 = slab_range(d_outer)
+              mls_order: int = MLS_ORDER, continuity_form: str = CONTINUITY_FORM,
+              slab_width: float = SLAB_WIDTH) -> CoupledSPH:
+    x0, x1 = slab_range(d_outer, slab_width)
     outer, _ = make_poiseuille(d_outer, re, shifting=SHIFTING, continuity_form=continuity_form)
+    least = 2.0 * outer.params.radius + 2.0 * outer.params.dx
+    if not x1 - x0 >= least:
+        # the outer domain's two bands (R_outer each) lie inside the slab: leave room between
+        raise ValueError(f"slab_width={slab_width}: the slab must span at least two outer kernel "
+                         f"radii and two spacings ({least:g}) at d/dx = {d_outer}")
     inner = make_inner(d_inner, re, (x0, x1), continuity_form)
     exact = outer.exact  # zero at t = 0: the bands' values until the coupling takes over
     outer_band = outer.params.radius
@@ -198,31 +213,43 @@ def _time_stepping(model, duration: float) -> tuple[float, int]:
 
 
 def subcycling_cost(d_outer: int, d_inner: int, re: float, duration: float,
-                    mls_order: int = MLS_ORDER, continuity_form: str = CONTINUITY_FORM) -> dict:
+                    mls_order: int = MLS_ORDER, continuity_form: str = CONTINUITY_FORM,
+                    slab_widths: tuple[float, ...] = (SLAB_WIDTH,)) -> dict:
     """Wall time of the coupled pair against one channel at the inner spacing everywhere.
 
     Also the split of the pair's time (outer steps, inner sub-steps, captures for the MLS
     exchange) and ``fine_particle_fraction``: the inner domain's particles (fluid, ghosts,
     frozen and walls) over the single fine channel's. Both step at the fine step, so that
     fraction is what the ratio would be if the outer domain and the exchange cost nothing.
+
+    The first of ``slab_widths`` is the headline (Table II's slab by default); every width
+    is timed against the same single fine run, in ``by_slab_width``, so the ratio's
+    dependence on the fine fraction (its floor) and on the exchange is read in one run.
     """
-    pair = make_pair(d_outer, d_inner, re, mls_order=mls_order, continuity_form=continuity_form)
-    coupled_time, coupled_steps = _time_stepping(pair, duration)
     single, _ = make_poiseuille(d_inner, re, shifting=SHIFTING, continuity_form=continuity_form)
     single_time, single_steps = _time_stepping(single, duration)
-    seconds = pair.timers.seconds
-    outer_name, inner_name = pair.names
-    return {"d_outer": d_outer, "d_inner": d_inner, "simulated_time": duration,
+    by_width = []
+    for width in slab_widths:
+        pair = make_pair(d_outer, d_inner, re, mls_order=mls_order, continuity_form=continuity_form,
+                         slab_width=width)
+        coupled_time, coupled_steps = _time_stepping(pair, duration)
+        seconds = pair.timers.seconds
+        outer_name, inner_name = pair.names
+        by_width.append({
+            "slab_width": float(width), "slab": list(slab_range(d_outer, width)),
             "coupled_wall_time_s": coupled_time, "coupled_steps": coupled_steps,
             "outer_step_s": seconds.get(f"{outer_name}_step", 0.0),
             "inner_step_s": seconds.get(f"{inner_name}_step", 0.0),
             "capture_s": seconds.get("capture", 0.0),
             "outer_particles": int(pair.coarse.particles.n),
             "inner_particles": int(pair.fine.particles.n),
+            "fine_particle_fraction": pair.fine.particles.n / single.particles.n,
+            "ratio": coupled_time / single_time})
+    return {"d_outer": d_outer, "d_inner": d_inner, "simulated_time": duration,
+            **by_width[0],
             "single_fine_wall_time_s": single_time, "single_fine_steps": single_steps,
             "single_fine_particles": int(single.particles.n),
-            "fine_particle_fraction": pair.fine.particles.n / single.particles.n,
-            "ratio": coupled_time / single_time}
+            "by_slab_width": by_width}
 
 
 def figure(out_dir: Path, runs: list[dict]) -> None:
@@ -259,6 +286,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--cost-row", default=None, help="row whose configuration the cost ratio uses "
                         "(default: the finest row run)")
     parser.add_argument("--cost-time", type=float, default=0.5, help="simulated time of the cost runs")
+    parser.add_argument("--cost-slab-widths", default=None,
+                        help="slab widths (in d) the cost ratio is timed at; the first is the "
+                             "headline subcycling_cost_ratio (default 1.0,0.5,0.25, --quick 1.0,0.75; "
+                             "Table II's is 1.0)")
     parser.add_argument("--mls-order", type=int, default=MLS_ORDER, choices=(1, 2),
                         help=f"order of the MLS fit the ghosts take (default {MLS_ORDER})")
     parser.add_argument("--continuity", default=CONTINUITY_FORM, choices=("plain", "renormalised"),
@@ -271,6 +302,13 @@ def main(argv: list[str] | None = None) -> int:
         if row not in PAPER_TABLE_II:
             parser.error(f"--rows: {row!r} is not one of {sorted(PAPER_TABLE_II)}")
     configurations = {row: PAPER_TABLE_II[row][:2] for row in rows}
+    widths = args.cost_slab_widths or ("1.0,0.75" if args.quick else "1.0,0.5,0.25")
+    try:
+        slab_widths = tuple(float(w) for w in widths.split(",") if w.strip())
+    except ValueError:
+        parser.error(f"--cost-slab-widths: {widths!r} is not a list of numbers")
+    if not slab_widths or not all(0.0 < w < CHANNEL_LENGTH for w in slab_widths):
+        parser.error(f"--cost-slab-widths: every width must be in (0, {CHANNEL_LENGTH:g})")
     if args.quick:
         configurations = {"quick": (16, 32)}
         args.t_end, args.cost_time = 0.5, 0.1
@@ -289,13 +327,18 @@ def main(argv: list[str] | None = None) -> int:
     if cost_row not in configurations and cost_row not in PAPER_TABLE_II:
         parser.error(f"--cost-row: {cost_row!r} is not a row")
     cost_config = configurations.get(cost_row) or PAPER_TABLE_II[cost_row][:2]
-    cost = subcycling_cost(*cost_config, args.re, args.cost_time, args.mls_order, args.continuity)
+    cost = subcycling_cost(*cost_config, args.re, args.cost_time, args.mls_order, args.continuity,
+                           slab_widths)
 
     results: dict = {"re": args.re, "mls_order": args.mls_order, "continuity_form": args.continuity,
                      "t_end_star": args.t_end, "probe": list(PROBE),
                      "subcycling_cost_ratio": cost["ratio"], "subcycling_cost": cost,
                      "subcycling_fine_particle_fraction": cost["fine_particle_fraction"],
-                     "subcycling_cost_row": cost_row}
+                     "subcycling_cost_row": cost_row,
+                     "subcycling_cost_ratio_by_slab_width": {
+                         f"{c['slab_width']:g}": c["ratio"] for c in cost["by_slab_width"]},
+                     "subcycling_fine_particle_fraction_by_slab_width": {
+                         f"{c['slab_width']:g}": c["fine_particle_fraction"] for c in cost["by_slab_width"]}}
     table = []
     for run in runs:
         key = f"table2_{run['row']}"
@@ -323,14 +366,18 @@ def main(argv: list[str] | None = None) -> int:
     write_table(args.out, "table2", table,
                 title=f"Poiseuille Re={args.re:g} with an inner SPH domain, probe {PROBE}, "
                       f"t U0/2d in [{WINDOW[0]:g}, {WINDOW[1]:g}] (paper Table II)")
-    write_table(args.out, "subcycling_cost", [cost],
-                title=f"Sub-cycled pair vs one domain at the fine spacing, row {cost_row}, "
-                      f"{args.cost_time:g} time units")
+    write_table(args.out, "subcycling_cost",
+                [{k: v for k, v in c.items() if k != "slab"} for c in cost["by_slab_width"]],
+                title=f"Sub-cycled pair vs one domain at the fine spacing "
+                      f"({cost['single_fine_wall_time_s']:.1f} s), row {cost_row}, "
+                      f"{args.cost_time:g} time units, by slab width")
     figure(args.out, runs)
     write_results(args.out, results, " ".join(sys.argv))
     for row in table:
         print(row)
-    print({k: cost[k] for k in ("coupled_wall_time_s", "single_fine_wall_time_s", "ratio")})
+    for c in cost["by_slab_width"]:
+        print({k: c[k] for k in ("slab_width", "fine_particle_fraction", "coupled_wall_time_s", "ratio")},
+              f"single fine {cost['single_fine_wall_time_s']:.2f} s")
     return 0
 
 
