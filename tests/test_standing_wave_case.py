@@ -75,6 +75,26 @@ def test_still_tank_stays_at_rest():
     assert largest < 1e-3 * scale
 
 
+def test_a_settling_that_blows_up_stops_with_where_and_when():
+    from hybrid.cases.standing_wave import _check_settling
+    from hybrid.simulation import SimulationUnstable
+
+    model = make_standing_wave(16, 500.0).model
+    fluid = _fluid(model)
+    c0 = model.params.c0
+    _check_settling(model, fluid, c0)  # the wave's speeds are far below c0
+    pa = model.particles
+    runaway = int(np.flatnonzero(fluid)[7])
+    pa.v[runaway] = 1.5 * c0
+    with pytest.raises(SimulationUnstable, match="did not settle") as caught:
+        _check_settling(model, fluid, c0)
+    assert caught.value.index == (runaway,)
+    assert caught.value.position == (pa.x[runaway], pa.y[runaway])
+    pa.v[runaway] = np.nan
+    with pytest.raises(SimulationUnstable, match="inf"):
+        _check_settling(model, fluid, c0)
+
+
 def test_coupled_still_tank_stays_at_rest():
     pair = make_standing_wave_pair(25, 25, amplitude=0.0)
     coupled = pair.coupled

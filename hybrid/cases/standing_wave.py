@@ -57,6 +57,7 @@ from hybrid.coupling.protocol import ExternalSolution, FieldSample
 from hybrid.cases.standing_wave_reference import inviscid_frequency, standing_wave_initial_velocity
 from hybrid.interfaces.bands import Interface, InterfaceBands
 from hybrid.interfaces.geometry import Boundary
+from hybrid.simulation.runner import SimulationUnstable
 from hybrid.sph.model import MACH_FACTOR, SPHModel, SPHParameters
 from hybrid.sph.neighbours import Box
 from hybrid.sph.particles import ParticleKind, Particles
@@ -231,6 +232,22 @@ def snap_to_lattice(level: float, lambda_over_dx: int, wavelength: float = 1.0,
     return -depth + min(max(j, 1), ny - 1) * dy
 
 
+def _check_settling(model: SPHModel, fluid: np.ndarray, c0: float) -> None:
+    """Stop a settling that blew up: a still tank has no particle near the sound speed."""
+    pa = model.particles
+    speed2 = pa.u[fluid] ** 2 + pa.v[fluid] ** 2
+    worst = int(np.argmax(np.where(np.isfinite(speed2), speed2, np.inf)))
+    speed = math.sqrt(speed2[worst]) if np.isfinite(speed2[worst]) else math.inf
+    if speed < c0:
+        return
+    index = int(np.flatnonzero(fluid)[worst])
+    raise SimulationUnstable(f"the still tank did not settle: a fluid particle moves at {speed:.3g}, "
+                             f"above the sound speed c0 = {c0:.3g}", model.time, model.step_count,
+                             array="u, v", index=(index,), value=speed,
+                             position=(float(pa.x[index]), float(pa.y[index])),
+                             location=f"fluid particle {index} of the settling tank")
+
+
 @functools.lru_cache(maxsize=8)
 def _still_tank(lambda_over_dx: int, setup: StandingWaveSetup, c0: float, hydrostatic: str,
                 settle_time: float, settle_damping: float,
@@ -277,6 +294,7 @@ def _still_tank(lambda_over_dx: int, setup: StandingWaveSetup, c0: float, hydros
         model.step(dt)
         pa = model.particles
         fluid = pa.kind == ParticleKind.FLUID
+        _check_settling(model, fluid, c0)
         factor = math.exp(-settle_damping * dt)
         pa.u[fluid] *= factor
         pa.v[fluid] *= factor
