@@ -75,22 +75,20 @@ def mls_interpolate(
             f"values has {values.shape[1]} and volume {volume.shape[0]} particles; the cell list "
             f"was built on {cells.n}"
         )
-    offsets, indices, dx, dy = cells.neighbours_of_points(points_x, points_y)
-    n_points = offsets.shape[0] - 1
+    px, py = cells.wrapped_points(points_x, points_y)
+    sorted_donors = cells.order[: cells.n_sorted]
+    volume_sorted = np.ascontiguousarray(volume[sorted_donors])
+    values_sorted = np.ascontiguousarray(values[:, sorted_donors])
+    n_points = px.shape[0]
     out = np.empty((values.shape[0], n_points))
     method = np.empty(n_points, np.int8)
-    mk.mls_interpolate(offsets, indices, dx, dy, volume, values, float(h), int(kernel_kind),
-                       float(min_rcond), out, method)
+    quadratic = np.empty(n_points, np.int8)
+    mk.mls_interpolate_cells(px, py, cells.x_sorted, cells.y_sorted, volume_sorted, values_sorted,
+                             *cells.point_geometry(), float(h), int(kernel_kind), cells.radius,
+                             int(order), float(min_rcond), float(min_rcond_quadratic), out, method,
+                             quadratic)
     result = MLSResult(out, method)
-    if order == 2:
-        second = np.empty_like(out)
-        second_method = np.empty(n_points, np.int8)
-        mk.mls_interpolate_quadratic(offsets, indices, dx, dy, volume, values, float(h),
-                                     int(kernel_kind), float(min_rcond_quadratic), second,
-                                     second_method)
-        quadratic = second_method == mk.MLS_USED
-        out[:, quadratic] = second[:, quadratic]
-        result.quadratic = quadratic
+    result.quadratic = quadratic.astype(bool)
     return result
 
 

@@ -1,4 +1,4 @@
-"""First-order moving-least-squares interpolation from particles to points (numba).
+"""Moving-least-squares interpolation from particles to points, first and second order (numba).
 
 For a point x with donor particles j (kernel W, volumes V_j):
 
@@ -10,9 +10,18 @@ dimensionless and its reciprocal condition number means the same at every resolu
 Where A is ill-conditioned (too few or one-sided donors) the Shepard estimate
 sum_j f_j W_j V_j / sum_j W_j V_j is used instead.
 
-Neighbours come in CSR form (``offsets``, ``indices``, and the separations
-``dx = x_point - x_j``, ``dy``) as :meth:`hybrid.sph.neighbours.CellList.neighbours_of_points`
-returns them.
+The second-order fit (``order`` 2) uses ``P_j = [1, rx, ry, rx^2, rx ry, ry^2]`` and is
+exact for quadratic fields; its 6 x 6 moment matrix holds the first-order one as its leading
+3 x 3 block, and every entry is one of the 15 moments ``sum_j w_j rx^p ry^q`` (p + q <= 4),
+so one pass over the donors serves both fits; the first-order estimate (then Shepard) is
+taken where the larger system is ill-conditioned.
+
+The donors are walked straight from a cell list (:class:`hybrid.sph.neighbours.CellList`,
+particles in cell order, arrays ``_s``), twice per point: the moments, then the weighted
+sum. Why not a neighbour list first: building it cost as much as the first-order fit, and
+the coupled channel spent a quarter of its time in this interpolation (800 ghosts from 4,000
+donors: 1.54 / 1.19 ms a call with the list and separate fits, 1.06 / 0.66 ms so, on one /
+two threads).
 """
 from __future__ import annotations
 
@@ -23,6 +32,7 @@ import numpy as np
 from hybrid._jit import njit, njit_parallel, prange
 from hybrid.linalg_kernels import invert_with_rcond
 from hybrid.sph.kernels import kernel_value
+from hybrid.sph.neighbours_kernels import point_cell
 
 MLS_USED = 0
 SHEPARD_USED = 1
@@ -35,144 +45,165 @@ def donor_weight(dx: float, dy: float, h: float, kernel_kind: int, volume: float
     return kernel_value(math.sqrt(dx * dx + dy * dy), h, kernel_kind) * volume
 
 
+@njit
+def _first_order_coefficients(a00: float, a01: float, a02: float, a11: float, a12: float,
+                              a22: float, min_rcond: float) -> tuple[float, float, float, bool]:
+    """First row of the inverse of the 3 x 3 moment matrix if its reciprocal 1-norm
+    condition number reaches ``min_rcond`` (flag True), else the Shepard row (1 / a00, 0, 0)."""
+    # inverse of the symmetric 3x3 matrix by cofactors
+    c00 = a11 * a22 - a12 * a12
+    c01 = a02 * a12 - a01 * a22
+    c02 = a01 * a12 - a02 * a11
+    c11 = a00 * a22 - a02 * a02
+    c12 = a01 * a02 - a00 * a12
+    c22 = a00 * a11 - a01 * a01
+    det = a00 * c00 + a01 * c01 + a02 * c02
+    norm_a = max(abs(a00) + abs(a01) + abs(a02),
+                 abs(a01) + abs(a11) + abs(a12),
+                 abs(a02) + abs(a12) + abs(a22))
+    if det != 0.0:
+        norm_inv = max(abs(c00) + abs(c01) + abs(c02),
+                       abs(c01) + abs(c11) + abs(c12),
+                       abs(c02) + abs(c12) + abs(c22)) / abs(det)
+        if 1.0 / (norm_a * norm_inv) >= min_rcond:
+            return c00 / det, c01 / det, c02 / det, True
+    return 1.0 / a00, 0.0, 0.0, False
+
+
 @njit_parallel
-def mls_interpolate(
-    offsets: np.ndarray,
-    indices: np.ndarray,
-    dx: np.ndarray,
-    dy: np.ndarray,
-    volume: np.ndarray,
-    values: np.ndarray,
+def mls_interpolate_cells(
+    px: np.ndarray,
+    py: np.ndarray,
+    xs: np.ndarray,
+    ys: np.ndarray,
+    volume_s: np.ndarray,
+    values_s: np.ndarray,
+    origin_x: float,
+    origin_y: float,
+    cell_x: float,
+    cell_y: float,
+    ncx: int,
+    ncy: int,
+    seg_start: np.ndarray,
+    seg_end: np.ndarray,
+    seg_shift_x: np.ndarray,
+    seg_shift_y: np.ndarray,
     h: float,
     kernel_kind: int,
+    radius: float,
+    order: int,
     min_rcond: float,
+    min_rcond_quadratic: float,
     out: np.ndarray,
     method: np.ndarray,
+    quadratic: np.ndarray,
 ) -> None:
-    """``values`` (n_fields, n_donors) -> ``out`` (n_fields, n_points); ``method`` per point."""
-    n_points = offsets.shape[0] - 1
-    n_fields = values.shape[0]
+    """``values_s`` (n_fields, n_sorted) of the cell-ordered donors -> ``out`` (n_fields,
+    n_points) at the (wrapped) points; ``method`` per point (MLS_USED, SHEPARD_USED,
+    NO_DONOR: NaN) and ``quadratic`` (1 where the second-order fit was used)."""
+    n_fields = values_s.shape[0]
     inv_h = 1.0 / h
-    for i in prange(n_points):
-        a00 = 0.0
-        a01 = 0.0
-        a02 = 0.0
-        a11 = 0.0
-        a12 = 0.0
-        a22 = 0.0
-        for k in range(offsets[i], offsets[i + 1]):
-            j = indices[k]
-            rx = -dx[k] * inv_h
-            ry = -dy[k] * inv_h
-            w = donor_weight(dx[k], dy[k], h, kernel_kind, volume[j])
-            a00 += w
-            a01 += w * rx
-            a02 += w * ry
-            a11 += w * rx * rx
-            a12 += w * rx * ry
-            a22 += w * ry * ry
-        if a00 <= 0.0:
+    r2max = radius * radius
+    nseg = seg_start.shape[1]
+    size = 6 if order == 2 else 3
+    for i in prange(px.shape[0]):
+        xi = px[i]
+        yi = py[i]
+        c = point_cell(xi, yi, origin_x, origin_y, cell_x, cell_y, ncx, ncy)
+        # the moments m_pq = sum_j w_j rx^p ry^q, p + q <= 4 (p + q <= 2 for order 1): every
+        # entry of the moment matrix is one of them
+        m00 = m10 = m01 = m20 = m11 = m02 = 0.0
+        m30 = m21 = m12 = m03 = m40 = m31 = m22 = m13 = m04 = 0.0
+        if c >= 0:
+            for s in range(nseg):
+                sx = seg_shift_x[c, s]
+                sy = seg_shift_y[c, s]
+                for j in range(seg_start[c, s], seg_end[c, s]):
+                    dx = xi - xs[j] - sx
+                    dy = yi - ys[j] - sy
+                    if dx * dx + dy * dy < r2max:
+                        rx = -dx * inv_h
+                        ry = -dy * inv_h
+                        w = donor_weight(dx, dy, h, kernel_kind, volume_s[j])
+                        wx = w * rx
+                        wy = w * ry
+                        wxx = wx * rx
+                        wxy = wx * ry
+                        wyy = wy * ry
+                        m00 += w
+                        m10 += wx
+                        m01 += wy
+                        m20 += wxx
+                        m11 += wxy
+                        m02 += wyy
+                        if order == 2:
+                            m30 += wxx * rx
+                            m21 += wxx * ry
+                            m12 += wxy * ry
+                            m03 += wyy * ry
+                            m40 += wxx * rx * rx
+                            m31 += wxx * rx * ry
+                            m22 += wxx * ry * ry
+                            m13 += wxy * ry * ry
+                            m04 += wyy * ry * ry
+        quadratic[i] = 0
+        if m00 <= 0.0:
             for f in range(n_fields):
                 out[f, i] = np.nan
             method[i] = NO_DONOR
             continue
-        # inverse of the symmetric 3x3 matrix by cofactors
-        c00 = a11 * a22 - a12 * a12
-        c01 = a02 * a12 - a01 * a22
-        c02 = a01 * a12 - a02 * a11
-        c11 = a00 * a22 - a02 * a02
-        c12 = a01 * a02 - a00 * a12
-        c22 = a00 * a11 - a01 * a01
-        det = a00 * c00 + a01 * c01 + a02 * c02
-        norm_a = max(abs(a00) + abs(a01) + abs(a02),
-                     abs(a01) + abs(a11) + abs(a12),
-                     abs(a02) + abs(a12) + abs(a22))
-        use_mls = False
-        if det != 0.0:
-            norm_inv = max(abs(c00) + abs(c01) + abs(c02),
-                           abs(c01) + abs(c11) + abs(c12),
-                           abs(c02) + abs(c12) + abs(c22)) / abs(det)
-            use_mls = 1.0 / (norm_a * norm_inv) >= min_rcond
-        if use_mls:
-            # first row of A^-1: the MLS weight of donor j is w_j (b0 + b1 rx + b2 ry)
-            b0 = c00 / det
-            b1 = c01 / det
-            b2 = c02 / det
+        coefficients = np.zeros(size)
+        if order == 2:
+            # rows and columns in the basis order 1, rx, ry, rx^2, rx ry, ry^2
+            a = np.empty((6, 6))
+            a[0, 0] = m00
+            a[0, 1] = a[1, 0] = m10
+            a[0, 2] = a[2, 0] = m01
+            a[0, 3] = a[3, 0] = a[1, 1] = m20
+            a[0, 4] = a[4, 0] = a[1, 2] = a[2, 1] = m11
+            a[0, 5] = a[5, 0] = a[2, 2] = m02
+            a[1, 3] = a[3, 1] = m30
+            a[1, 4] = a[4, 1] = a[2, 3] = a[3, 2] = m21
+            a[1, 5] = a[5, 1] = a[2, 4] = a[4, 2] = m12
+            a[2, 5] = a[5, 2] = m03
+            a[3, 3] = m40
+            a[3, 4] = a[4, 3] = m31
+            a[3, 5] = a[5, 3] = a[4, 4] = m22
+            a[4, 5] = a[5, 4] = m13
+            a[5, 5] = m04
+            inv = np.empty((6, 6))
+            work = np.empty((6, 6))
+            rcond = invert_with_rcond(a, inv, work)
+            if rcond != 0.0 and rcond >= min_rcond_quadratic:
+                for q in range(6):
+                    coefficients[q] = inv[0, q]
+                quadratic[i] = 1
+        if quadratic[i] == 1:
             method[i] = MLS_USED
         else:
-            b0 = 1.0 / a00
-            b1 = 0.0
-            b2 = 0.0
-            method[i] = SHEPARD_USED
+            b0, b1, b2, fitted = _first_order_coefficients(m00, m10, m01, m20, m11, m02, min_rcond)
+            coefficients[0] = b0
+            coefficients[1] = b1
+            coefficients[2] = b2
+            method[i] = MLS_USED if fitted else SHEPARD_USED
         for f in range(n_fields):
             out[f, i] = 0.0
-        for k in range(offsets[i], offsets[i + 1]):
-            j = indices[k]
-            rx = -dx[k] * inv_h
-            ry = -dy[k] * inv_h
-            w = donor_weight(dx[k], dy[k], h, kernel_kind, volume[j])
-            weight = w * (b0 + b1 * rx + b2 * ry)
-            for f in range(n_fields):
-                out[f, i] += weight * values[f, j]
-
-
-@njit_parallel
-def mls_interpolate_quadratic(
-    offsets: np.ndarray,
-    indices: np.ndarray,
-    dx: np.ndarray,
-    dy: np.ndarray,
-    volume: np.ndarray,
-    values: np.ndarray,
-    h: float,
-    kernel_kind: int,
-    min_rcond: float,
-    out: np.ndarray,
-    method: np.ndarray,
-) -> None:
-    """Second-order MLS: ``P_j = [1, rx, ry, rx^2, rx ry, ry^2]`` (offsets over h), exact for
-    quadratic fields. Points whose 6 x 6 moment matrix has a reciprocal condition number (1-norm)
-    below ``min_rcond`` are left with ``method = NO_DONOR`` and NaN, for the caller to take
-    from the first-order estimate."""
-    n_points = offsets.shape[0] - 1
-    n_fields = values.shape[0]
-    inv_h = 1.0 / h
-    for i in prange(n_points):
-        a = np.zeros((6, 6))
-        inv = np.empty((6, 6))
-        work = np.empty((6, 6))
-        basis = np.empty(6)
-        for k in range(offsets[i], offsets[i + 1]):
-            rx = -dx[k] * inv_h
-            ry = -dy[k] * inv_h
-            w = donor_weight(dx[k], dy[k], h, kernel_kind, volume[indices[k]])
-            basis[0] = 1.0
-            basis[1] = rx
-            basis[2] = ry
-            basis[3] = rx * rx
-            basis[4] = rx * ry
-            basis[5] = ry * ry
-            for r in range(6):
-                for c in range(r, 6):
-                    a[r, c] += w * basis[r] * basis[c]
-        for r in range(6):
-            for c in range(r):
-                a[r, c] = a[c, r]
-        rcond = invert_with_rcond(a, inv, work)
-        if rcond == 0.0 or rcond < min_rcond:
-            for f in range(n_fields):
-                out[f, i] = np.nan
-            method[i] = NO_DONOR
-            continue
-        method[i] = MLS_USED
-        for f in range(n_fields):
-            out[f, i] = 0.0
-        for k in range(offsets[i], offsets[i + 1]):
-            j = indices[k]
-            rx = -dx[k] * inv_h
-            ry = -dy[k] * inv_h
-            w = donor_weight(dx[k], dy[k], h, kernel_kind, volume[j])
-            weight = w * (inv[0, 0] + inv[0, 1] * rx + inv[0, 2] * ry + inv[0, 3] * rx * rx
-                          + inv[0, 4] * rx * ry + inv[0, 5] * ry * ry)
-            for f in range(n_fields):
-                out[f, i] += weight * values[f, j]
+        for s in range(nseg):
+            sx = seg_shift_x[c, s]
+            sy = seg_shift_y[c, s]
+            for j in range(seg_start[c, s], seg_end[c, s]):
+                dx = xi - xs[j] - sx
+                dy = yi - ys[j] - sy
+                if dx * dx + dy * dy < r2max:
+                    rx = -dx * inv_h
+                    ry = -dy * inv_h
+                    w = donor_weight(dx, dy, h, kernel_kind, volume_s[j])
+                    if order == 2:
+                        shape = (coefficients[0] + coefficients[1] * rx + coefficients[2] * ry
+                                 + coefficients[3] * rx * rx + coefficients[4] * rx * ry
+                                 + coefficients[5] * ry * ry)
+                    else:
+                        shape = coefficients[0] + coefficients[1] * rx + coefficients[2] * ry
+                    weight = w * shape
+                    for f in range(n_fields):
+                        out[f, i] += weight * values_s[f, j]

@@ -192,11 +192,15 @@ class CellList:
         return cells
 
     # -- queries -----------------------------------------------------------------------
-    def _geometry(self) -> tuple:
+    def point_geometry(self) -> tuple:
+        """The grid and segment arrays a compiled loop over points needs to walk the cells
+        (``origin_x, origin_y, cell_x, cell_y, ncx, ncy, seg_start, seg_end, seg_shift_x,
+        seg_shift_y``), for points wrapped by :meth:`wrapped_points`."""
         return (self.origin_x, self.origin_y, self.cell_x, self.cell_y, self.ncx, self.ncy,
                 self.seg_start, self.seg_end, self.seg_shift_x, self.seg_shift_y)
 
-    def _wrapped_points(self, px: np.ndarray, py: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def wrapped_points(self, px: np.ndarray, py: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Copies of the points (flattened, float64) wrapped into the box along periodic axes."""
         px = np.array(px, dtype=np.float64, copy=True).ravel()
         py = np.array(py, dtype=np.float64, copy=True).ravel()
         if px.shape != py.shape:
@@ -216,9 +220,9 @@ class CellList:
         radius = self.radius if radius is None else float(radius)
         if not 0 < radius <= self.radius * (1 + 1e-12):
             raise ValueError(f"radius={radius} must be in (0, {self.radius}] (the cell list radius)")
-        px, py = self._wrapped_points(points_x, points_y)
+        px, py = self.wrapped_points(points_x, points_y)
         counts = np.empty(px.shape[0], np.int64)
-        geometry = self._geometry()
+        geometry = self.point_geometry()
         nk.count_point_neighbours(px, py, self.x_sorted, self.y_sorted, *geometry, radius, counts)
         offsets = np.zeros(px.shape[0] + 1, np.int64)
         np.cumsum(counts, out=offsets[1:])
@@ -233,7 +237,7 @@ class CellList:
     def kernel_sum(self, points_x: np.ndarray, points_y: np.ndarray, volume: np.ndarray,
                    h: float, kernel_kind: int) -> np.ndarray:
         """sum_j W(|p - x_j|) V_j at each point (``volume`` indexed like the particles)."""
-        px, py = self._wrapped_points(points_x, points_y)
+        px, py = self.wrapped_points(points_x, points_y)
         volume = np.ascontiguousarray(volume, dtype=np.float64)
         if volume.shape[0] != self.n:
             raise ValueError(f"volume has length {volume.shape[0]}; expected {self.n}")
@@ -241,7 +245,7 @@ class CellList:
         nk.gather_float(volume, self.order, self.n_sorted, volume_sorted)
         out = np.empty(px.shape[0])
         nk.kernel_sum_points(px, py, self.x_sorted, self.y_sorted, volume_sorted,
-                             *self._geometry(), float(h), int(kernel_kind), self.radius, out)
+                             *self.point_geometry(), float(h), int(kernel_kind), self.radius, out)
         return out
 
     def nbytes(self) -> int:
