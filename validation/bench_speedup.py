@@ -33,6 +33,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 DRIVER = r"""
 import json, os, sys, time
+# both trees under one OpenMP wait policy, so the ratio is the code's
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 import hybrid
 from hybrid.cases.registry import get_case

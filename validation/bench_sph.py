@@ -20,9 +20,6 @@ from __future__ import annotations
 
 import os
 
-# Idle OpenMP threads sleep instead of spinning (see validation/taylor_green.py).
-os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
-
 import argparse
 import csv
 import json
@@ -35,7 +32,6 @@ import numpy as np
 
 MEMORY_PROBE = """
 import os, resource, sys, json
-os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 from hybrid.cases.taylor_green import make_taylor_green
 nx = int(sys.argv[1])
 model = make_taylor_green(nx, 100.0, perturbation=0.1)

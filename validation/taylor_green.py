@@ -24,12 +24,6 @@ independent: ``--workers N`` runs them on N local processes (default 2; 1: seria
 """
 from __future__ import annotations
 
-import os
-
-# Idle OpenMP threads sleep instead of spinning: on a shared machine spinning threads
-# that lose their core stall every parallel region (measured 5-20x slower runs).
-os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
-
 import argparse
 import csv
 import json
