@@ -92,7 +92,10 @@ class Interface:
 
 @dataclass
 class BandRecord:
-    """Per-interface bookkeeping, one entry per step (for diagnostics and the checks)."""
+    """Per-interface bookkeeping: running totals and extremes over the whole run (restored
+    on restart) and the ghost count before and after the filling check of every step this
+    process ran (``counts_before`` / ``counts_after``, for diagnostics; not in a checkpoint,
+    which would grow with every step)."""
 
     initial_count: int
     counts_before: list[int] = field(default_factory=list)
@@ -103,6 +106,18 @@ class BandRecord:
     to_ghost: int = 0
     corrections: int = 0
     packing_iterations: int = 0
+    largest_lack_before: int = 0
+    largest_excess: int = 0
+    largest_lack_after: int = 0
+
+    def count_before(self, count: int) -> None:
+        self.counts_before.append(count)
+        self.largest_lack_before = max(self.largest_lack_before, self.initial_count - count)
+        self.largest_excess = max(self.largest_excess, count - self.initial_count)
+
+    def count_after(self, count: int) -> None:
+        self.counts_after.append(count)
+        self.largest_lack_after = max(self.largest_lack_after, self.initial_count - count)
 
 
 class InterfaceBands:
@@ -199,7 +214,7 @@ class InterfaceBands:
             self._crossings(model)
             counts = self.ghost_counts(model)
             for k, record in enumerate(self.records):
-                record.counts_before.append(int(counts[k]))
+                record.count_before(int(counts[k]))
             # only a lack of ghosts is corrected (paper III-A): an excess drains by itself
             # through the removal beyond S_k, and packing an over-full band only delays that
             to_correct = [
@@ -221,7 +236,7 @@ class InterfaceBands:
                 self.set_external_values(model, model.time, only=moved)
             counts = self.ghost_counts(model)
             for k, record in enumerate(self.records):
-                record.counts_after.append(int(counts[k]))
+                record.count_after(int(counts[k]))
 
     def _crossings(self, model) -> None:
         pa = model.particles
@@ -298,22 +313,51 @@ class InterfaceBands:
         pa.y[moved] = y[movable]
         self.records[k].packing_iterations += report.iterations
 
+    # -- restart ------------------------------------------------------------------------
+    _TOTALS = ("seeded", "removed", "to_fluid", "to_ghost", "corrections", "packing_iterations",
+               "largest_lack_before", "largest_excess", "largest_lack_after")
+
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        """The bookkeeping a restart needs for :meth:`summary` to go on as if uninterrupted:
+        N0_k and the running totals and extremes, one entry per interface."""
+        arrays = {"initial_count": np.array([r.initial_count for r in self.records], np.int64)}
+        for name in self._TOTALS:
+            arrays[name] = np.array([getattr(r, name) for r in self.records], np.int64)
+        return arrays
+
+    def load_state(self, arrays: dict[str, np.ndarray]) -> None:
+        """Restore :meth:`state_arrays`; N0_k must be this set-up's (the same case). The
+        per-step counts start again empty."""
+        k = len(self.interfaces)
+        missing = {"initial_count", *self._TOTALS} - set(arrays)
+        if missing:
+            raise ValueError(f"load_state: band arrays lack {sorted(missing)}")
+        initial = np.asarray(arrays["initial_count"]).ravel()
+        mine = np.array([r.initial_count for r in self.records])
+        if initial.shape != (k,) or not np.array_equal(initial, mine):
+            raise ValueError(f"load_state: the saved bands start with {initial.tolist()} ghosts, this "
+                             f"set-up with {mine.tolist()}: not the same interfaces")
+        for name in self._TOTALS:
+            if np.asarray(arrays[name]).shape != (k,):
+                raise ValueError(f"load_state: band array {name} has shape "
+                                 f"{np.asarray(arrays[name]).shape}, expected ({k},)")
+        for j, record in enumerate(self.records):
+            for name in self._TOTALS:
+                setattr(record, name, int(np.asarray(arrays[name])[j]))
+            record.counts_before = []
+            record.counts_after = []
+
     # -- reporting ------------------------------------------------------------------------
     def summary(self) -> list[dict]:
         out = []
         for k, (interface, record) in enumerate(zip(self.interfaces, self.records)):
-            after = np.array(record.counts_after or [record.initial_count])
-            before = np.array(record.counts_before or [record.initial_count])
             out.append({
                 "interface": k,
                 "name": interface.name,
                 "initial_ghosts": record.initial_count,
-                "max_relative_lack_after_correction":
-                    float(np.max(record.initial_count - after, initial=0) / record.initial_count),
-                "max_relative_excess":
-                    float(np.max(before - record.initial_count, initial=0) / record.initial_count),
-                "max_relative_lack_before_correction":
-                    float(np.max(record.initial_count - before, initial=0) / record.initial_count),
+                "max_relative_lack_after_correction": record.largest_lack_after / record.initial_count,
+                "max_relative_excess": record.largest_excess / record.initial_count,
+                "max_relative_lack_before_correction": record.largest_lack_before / record.initial_count,
                 "seeded": record.seeded,
                 "to_fluid": record.to_fluid,
                 "to_ghost": record.to_ghost,

@@ -623,12 +623,27 @@ class SPHModel:
         }
 
     def state_arrays(self) -> dict[str, np.ndarray]:
-        return self.particles.arrays()
+        """The particle arrays and, as ``boundary<i>.<name>``, the state of every boundary
+        hook that keeps one (``state_arrays()`` / ``load_state(arrays)``: interface bands)."""
+        arrays = self.particles.arrays()
+        for i, boundary in enumerate(self.boundaries):
+            if hasattr(boundary, "state_arrays"):
+                for key, value in boundary.state_arrays().items():
+                    arrays[f"boundary{i}.{key}"] = value
+        return arrays
 
     def load_state(self, arrays: dict[str, np.ndarray], time: float, step_count: int) -> None:
         missing = set(ALL_FIELDS) - set(arrays)
         if missing:
             raise ValueError(f"load_state: arrays lack fields {sorted(missing)}")
+        for i, boundary in enumerate(self.boundaries):
+            if hasattr(boundary, "load_state"):
+                prefix = f"boundary{i}."
+                own = {key[len(prefix):]: value for key, value in arrays.items() if key.startswith(prefix)}
+                if not own:
+                    raise ValueError(f"load_state: arrays lack the state of boundary {i} "
+                                     f"({type(boundary).__name__})")
+                boundary.load_state(own)
         particles = Particles(capacity=len(arrays["x"]))
         particles.add(**{name: arrays[name] for name in ALL_FIELDS})
         self.particles = particles

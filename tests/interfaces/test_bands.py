@@ -97,6 +97,32 @@ def test_crossings_conserve_particle_count_and_mass():
     assert np.max(np.abs(pa.u[fluid] - SPEED)) < 1e-3 * SPEED
 
 
+def test_a_restart_carries_the_band_bookkeeping_on():
+    model = _strip_model()
+    bands = _inflow_outflow(model, _uniform_flow(), manage=True)
+    dt = model.stable_dt()
+    for _ in range(30):
+        model.step(dt)
+    saved = {key: value.copy() for key, value in model.state_arrays().items()}
+    time, steps = model.time, model.step_count
+    for _ in range(30):
+        model.step(dt)
+    restarted = _strip_model()
+    again = _inflow_outflow(restarted, _uniform_flow(), manage=True)
+    restarted.load_state(saved, time, steps)
+    for _ in range(30):
+        restarted.step(dt)
+    summary = bands.summary()
+    assert summary[0]["seeded"] > 0 and summary[1]["removed"] > 0
+    assert again.summary() == summary
+    np.testing.assert_array_equal(restarted.particles.x, model.particles.x)
+    # bands of another set-up (other N0) refuse the saved bookkeeping
+    other = _strip_model()
+    InterfaceBands(other, [Interface(Boundary([(0.0, 0.0), (0.0, 1.0)]), _uniform_flow(), 6 * DX)])
+    with pytest.raises(ValueError, match="not the same interfaces"):
+        other.load_state(saved, time, steps)
+
+
 def test_filling_is_restored_after_every_corrective_step():
     model = _strip_model()
     bands = _inflow_outflow(model, _uniform_flow(), manage=True)
