@@ -121,6 +121,10 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--progress-interval", metavar="S", default=None,
                      help=f"wall-clock seconds between progress lines on stderr (default "
                           f"{DEFAULT_PROGRESS_WALL:g} s; allowed (0, inf))")
+    run.add_argument("--threads", metavar="N", default=None,
+                     help="threads of the compiled loops (default: all the machine's, as "
+                          "numba counts them; allowed [1, that count]); 1 for several runs "
+                          "side by side")
     run.add_argument("--quiet", action="store_true", help="no progress lines")
     run.add_argument("--no-vtu", action="store_true",
                      help="skip the VTU/PVD export at the end (run 'hybrid export' later)")
@@ -179,6 +183,20 @@ def _positive_int(name: str, text: Any) -> int:
         raise ValueError(f"{name} = {text!r} must be an integer in [1, inf)") from None
     if value < 1:
         raise ValueError(f"{name} = {text!r} is outside the allowed range [1, inf)")
+    return value
+
+
+def _threads(text: Any) -> int:
+    import numba
+
+    most = int(numba.config.NUMBA_NUM_THREADS)
+    try:
+        value = int(str(text).strip())
+    except ValueError:
+        raise ValueError(f"--threads = {text!r} must be an integer in [1, {most}]") from None
+    if not 1 <= value <= most:
+        raise ValueError(f"--threads = {text!r} is outside the allowed range [1, {most}] "
+                         "(numba's thread count on this machine)")
     return value
 
 
@@ -265,6 +283,7 @@ class RunPlan:
             _positive_int("--check-interval", args.check_interval)
         self.progress_interval = DEFAULT_PROGRESS_WALL if args.progress_interval is None else \
             _positive("--progress-interval", args.progress_interval)
+        self.threads = None if args.threads is None else _threads(args.threads)
         self.quiet = bool(args.quiet)
         self.export_vtu = not args.no_vtu
 
@@ -382,6 +401,10 @@ def command_run(args: argparse.Namespace) -> int:
     from hybrid.simulation.runner import INTERRUPTED
 
     plan = RunPlan(args)  # every parameter and option validated here, before any work
+    if plan.threads is not None:
+        import numba
+
+        numba.set_num_threads(plan.threads)
     model = plan.spec.build(**plan.parameters)
     _prepare_directory(plan)
     sim, parts = build_simulation(plan, model)

@@ -46,6 +46,9 @@ BAD_RUNS = [
     (["toy", "--checkpoint-interval", "0"], "--checkpoint-interval = '0' is outside the allowed"),
     (["toy", "--progress-interval", "nan"], "--progress-interval = 'nan' is outside the allowed"),
     (["toy", "--check-interval", "1.5"], "--check-interval = '1.5' must be an integer in [1, inf)"),
+    (["toy", "--threads", "0"], "--threads = '0' is outside the allowed range [1, "),
+    (["toy", "--threads", "100000"], "--threads = '100000' is outside the allowed range [1, "),
+    (["toy", "--threads", "two"], "--threads = 'two' must be an integer in [1, "),
     (["--resolution", "8"], "CASE is missing: give a case name"),
     (["toy", "--restart", "missing.h5"], "checkpoint file 'missing.h5' does not exist"),
 ]

@@ -129,3 +129,15 @@ def test_restart_can_extend_the_stop_time(tmp_path):
                  "--quiet", "--no-vtu"]) == 0
     results = json.loads((run_dir / "results.json").read_text())
     assert results["time"] == pytest.approx(0.7, abs=1e-12) and results["t_end"] == 0.7
+
+
+def test_threads_sets_the_compiled_loops_thread_count(tmp_path):
+    import numba
+
+    before = numba.get_num_threads()
+    try:
+        assert main(["run", "toy", "--out", str(tmp_path / "one"), "--max-steps", "2", "--threads", "1",
+                     "--quiet", "--no-vtu"]) == 0
+        assert numba.get_num_threads() == 1
+    finally:
+        numba.set_num_threads(before)
