@@ -51,7 +51,8 @@ def test_stability_quick(tmp_path):
 def test_benchmarks_quick(tmp_path):
     results = _run("benchmarks.py", tmp_path)
     for key in ("sph_pairs_per_s", "sph_pair_limit_per_s", "sph_kernel_fraction_of_limit",
-                "flops_per_pair", "bytes_per_pair", "peak_gflops", "bandwidth_gb_s"):
+                "flops_per_pair", "bytes_per_pair", "peak_gflops", "bandwidth_gb_s",
+                "mls_points_per_s_order1", "mls_points_per_s_order2"):
         assert math.isfinite(results[key]) and results[key] > 0, key
     assert results["sph_pair_limit_per_s"] == pytest.approx(
         min(results["peak_gflops"] * 1e9 / results["flops_per_pair"],

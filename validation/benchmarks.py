@@ -7,6 +7,9 @@ Sections (each figure in BENCHMARKS.md with the command that produced it):
   (``rhs_pass``, the ``rhs`` stage, Taylor-Green lattice displaced by 0.1 dx), SPH
   particles x steps per second (full RK4 steps), FV cells x steps per second (periodic
   Taylor-Green block).
+* **MLS exchange**: points per second of :func:`hybrid.coupling.mls.mls_interpolate` (first
+  and second order, three fields) on a band of points inside a disordered donor lattice,
+  h = 2 dx, as a coupled domain's ghosts sample their donor.
 * **Time to error**: SPH Taylor-Green (Re = 100, lattice displaced by 0.1 dx) at three
   resolutions: wall time of the run against the relative L2 velocity error at ``t_end``.
 * **Stage breakdown**: the stage timers of one ``taylor-green`` and one ``standing-wave-fv``
@@ -24,7 +27,8 @@ Sections (each figure in BENCHMARKS.md with the command that produced it):
 ``results.json`` keys: ``sph_pairs_per_s``, ``sph_pair_limit_per_s``,
 ``sph_kernel_fraction_of_limit``, ``flops_per_pair``, ``bytes_per_pair``, ``peak_gflops``,
 ``bandwidth_gb_s``, plus ``sph_particle_steps_per_s``, ``fv_cell_steps_per_s``,
-``peak_scalar_gflops``, ``time_to_error``, ``stages``, ``memory``. Timings on a shared 2-core
+``peak_scalar_gflops``, ``mls_points_per_s_order1``, ``mls_points_per_s_order2``,
+``time_to_error``, ``stages``, ``memory``. Timings on a shared 2-core
 machine are noisy: each rate is the best of ``--repeats`` timed blocks.
 
     python validation/benchmarks.py --out out/benchmarks          # writes validation/BENCHMARKS.md
@@ -165,6 +169,37 @@ def sph_throughput(n_side: int, repeats: int, evaluations: int) -> dict[str, flo
             "sph_particle_evaluations_per_s": max(eval_rates),
             "sph_particle_steps_per_s": pa.n / step_seconds,
             "seconds_per_evaluation_by_stage": stages}
+
+
+def mls_throughput(n_side: int, n_points: int, repeats: int, calls: int) -> dict[str, float]:
+    """Points per second of the MLS map from a disordered lattice (0.3 dx jitter) to points
+    in a band across it, both orders; also the donors per point."""
+    from hybrid.coupling.mls import mls_interpolate
+    from hybrid.sph.kernels import WENDLAND_C2
+    from hybrid.sph.neighbours import Box, CellList
+
+    rng = np.random.default_rng(0)
+    dx = 1.0 / n_side
+    axis = (np.arange(n_side) + 0.5) * dx
+    x, y = (a.ravel() for a in np.meshgrid(axis, axis))
+    x = x + 0.3 * dx * rng.uniform(-1, 1, x.size)
+    y = y + 0.3 * dx * rng.uniform(-1, 1, y.size)
+    h = 2.0 * dx
+    cells = CellList.build(x, y, 2.0 * h, Box())
+    volume = np.full(x.size, dx * dx)
+    values = np.vstack([x, y, x * y])
+    px = rng.uniform(0.1, 0.9, n_points)
+    py = rng.uniform(0.45, 0.55, n_points)
+    offsets, _, _, _ = cells.neighbours_of_points(px, py)
+    out: dict[str, float] = {"donors": int(x.size), "points": int(n_points),
+                             "donors_per_point": float(np.mean(np.diff(offsets)))}
+    for order in (1, 2):
+        def fit(order=order):
+            for _ in range(calls):
+                mls_interpolate(cells, px, py, volume, values, h, WENDLAND_C2, order=order)
+        fit()
+        out[f"mls_points_per_s_order{order}"] = n_points * calls / best_time(fit, repeats)
+    return out
 
 
 def _candidate_pairs(model: Any) -> float:
@@ -316,6 +351,9 @@ def markdown(results: dict[str, Any], command: str, figure_path: str) -> str:
         f"| SPH particles x RK4 steps/s | {r['sph_particle_steps_per_s']:.4g} |",
         f"| FV cells x steps/s ({r['fv_throughput']['cells']} cells) | {r['fv_cell_steps_per_s']:.4g} |",
         f"| SPH particles / mean neighbours | {sph['n']} / {sph['mean_neighbours']:.1f} |",
+        f"| MLS points/s, first order ({r['mls_throughput']['points']} points, "
+        f"{r['mls_throughput']['donors_per_point']:.0f} donors each) | {r['mls_points_per_s_order1']:.4g} |",
+        f"| MLS points/s, second order | {r['mls_points_per_s_order2']:.4g} |",
         "",
         "## Time to error", "",
         f"Command: `{command}` (section time to error). Figure: `{figure_path}`.", "",
@@ -423,6 +461,9 @@ def main(argv: list[str] | None = None) -> int:
     sph = sph_throughput(64 if quick else 160, repeats, 4 if quick else 10)
     numba.set_num_threads(threads)
     fv = fv_throughput(64 if quick else 256, repeats, 5 if quick else 20)
+    mls = mls_throughput(64 if quick else 200, 800, repeats, 20 if quick else 200)
+    print(f"MLS {mls['mls_points_per_s_order1']:.3g} / {mls['mls_points_per_s_order2']:.3g} "
+          "points/s (order 1 / 2)", flush=True)
     print(f"SPH {sph['sph_pairs_per_s']:.3g} pairs/s, {sph['sph_particle_steps_per_s']:.3g} "
           f"particle steps/s; FV {fv['fv_cell_steps_per_s']:.3g} cell steps/s", flush=True)
     flops = peak_flops(threads, repeats, quick)
@@ -455,6 +496,9 @@ def main(argv: list[str] | None = None) -> int:
             sph["sph_pairs_per_s"] / (flops["peak_scalar_gflops"] * 1e9 / flops_per_pair),
         "sph_particle_steps_per_s": sph["sph_particle_steps_per_s"],
         "fv_cell_steps_per_s": fv["fv_cell_steps_per_s"],
+        "mls_points_per_s_order1": mls["mls_points_per_s_order1"],
+        "mls_points_per_s_order2": mls["mls_points_per_s_order2"],
+        "mls_throughput": mls,
         "sph_throughput": sph, "fv_throughput": fv, "flops": flops,
         "memory_bandwidth": memory_bandwidth, "pair_count": PAIR_COUNT,
         "time_to_error": tte, "stages": stages, "memory": mem,
