@@ -7,9 +7,10 @@ Sections (each figure in BENCHMARKS.md with the command that produced it):
   (``rhs_pass``, the ``rhs`` stage, Taylor-Green lattice displaced by 0.1 dx), SPH
   particles x steps per second (full RK4 steps), FV cells x steps per second (periodic
   Taylor-Green block).
-* **MLS exchange**: points per second of :func:`hybrid.coupling.mls.mls_interpolate` (first
-  and second order, three fields) on a band of points inside a disordered donor lattice,
-  h = 2 dx, as a coupled domain's ghosts sample their donor.
+* **MLS exchange**: points per second of :func:`hybrid.coupling.mls.mls_interpolate_sorted`
+  (first and second order, three fields) on a band of points inside a disordered donor
+  lattice, h = 2 dx, the donors gathered in cell order once, as a coupled domain's ghosts
+  sample a captured level.
 * **Time to error**: SPH Taylor-Green (Re = 100, lattice displaced by 0.1 dx) at three
   resolutions: wall time of the run against the relative L2 velocity error at ``t_end``.
 * **Stage breakdown**: the stage timers of one ``taylor-green`` and one ``standing-wave-fv``
@@ -174,7 +175,7 @@ def sph_throughput(n_side: int, repeats: int, evaluations: int) -> dict[str, flo
 def mls_throughput(n_side: int, n_points: int, repeats: int, calls: int) -> dict[str, float]:
     """Points per second of the MLS map from a disordered lattice (0.3 dx jitter) to points
     in a band across it, both orders; also the donors per point."""
-    from hybrid.coupling.mls import mls_interpolate
+    from hybrid.coupling.mls import mls_interpolate_sorted, sorted_donors
     from hybrid.sph.kernels import WENDLAND_C2
     from hybrid.sph.neighbours import Box, CellList
 
@@ -191,12 +192,14 @@ def mls_throughput(n_side: int, n_points: int, repeats: int, calls: int) -> dict
     px = rng.uniform(0.1, 0.9, n_points)
     py = rng.uniform(0.45, 0.55, n_points)
     offsets, _, _, _ = cells.neighbours_of_points(px, py)
+    volume_sorted, values_sorted = sorted_donors(cells, volume, values)
     out: dict[str, float] = {"donors": int(x.size), "points": int(n_points),
                              "donors_per_point": float(np.mean(np.diff(offsets)))}
     for order in (1, 2):
         def fit(order=order):
             for _ in range(calls):
-                mls_interpolate(cells, px, py, volume, values, h, WENDLAND_C2, order=order)
+                mls_interpolate_sorted(cells, px, py, volume_sorted, values_sorted, h, WENDLAND_C2,
+                                       order=order)
         fit()
         out[f"mls_points_per_s_order{order}"] = n_points * calls / best_time(fit, repeats)
     return out

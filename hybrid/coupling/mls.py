@@ -75,12 +75,41 @@ def mls_interpolate(
             f"values has {values.shape[1]} and volume {volume.shape[0]} particles; the cell list "
             f"was built on {cells.n}"
         )
+    volume_sorted, values_sorted = sorted_donors(cells, volume, values)
+    return mls_interpolate_sorted(cells, points_x, points_y, volume_sorted, values_sorted, h,
+                                  kernel_kind, min_rcond, order, min_rcond_quadratic)
+
+
+def sorted_donors(cells: CellList, volume: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``volume`` and ``values`` (n_fields, n_particles) of the cell list's active particles,
+    in its cell order: what :func:`mls_interpolate_sorted` reads. A caller that samples the
+    same donors many times (a captured level) gathers them once."""
+    order = cells.order[: cells.n_sorted]
+    return (np.ascontiguousarray(np.asarray(volume, dtype=np.float64)[order]),
+            np.ascontiguousarray(np.atleast_2d(np.asarray(values, dtype=np.float64))[:, order]))
+
+
+def mls_interpolate_sorted(
+    cells: CellList,
+    points_x: np.ndarray,
+    points_y: np.ndarray,
+    volume_sorted: np.ndarray,
+    values_sorted: np.ndarray,
+    h: float,
+    kernel_kind: int,
+    min_rcond: float = DEFAULT_MIN_RCOND,
+    order: int = 1,
+    min_rcond_quadratic: float = DEFAULT_MIN_RCOND_QUADRATIC,
+) -> MLSResult:
+    """:func:`mls_interpolate` on donors already in cell order (:func:`sorted_donors`)."""
+    if volume_sorted.shape != (cells.n_sorted,) or values_sorted.ndim != 2 \
+            or values_sorted.shape[1] != cells.n_sorted:
+        raise ValueError(f"volume_sorted {volume_sorted.shape} and values_sorted "
+                         f"{values_sorted.shape} must hold the cell list's {cells.n_sorted} "
+                         "active particles (see sorted_donors)")
     px, py = cells.wrapped_points(points_x, points_y)
-    sorted_donors = cells.order[: cells.n_sorted]
-    volume_sorted = np.ascontiguousarray(volume[sorted_donors])
-    values_sorted = np.ascontiguousarray(values[:, sorted_donors])
     n_points = px.shape[0]
-    out = np.empty((values.shape[0], n_points))
+    out = np.empty((values_sorted.shape[0], n_points))
     method = np.empty(n_points, np.int8)
     quadratic = np.empty(n_points, np.int8)
     mk.mls_interpolate_cells(px, py, cells.x_sorted, cells.y_sorted, volume_sorted, values_sorted,

@@ -31,7 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hybrid.coupling.mls import DEFAULT_MIN_RCOND, mls_interpolate
+from hybrid.coupling.mls import DEFAULT_MIN_RCOND, mls_interpolate_sorted, sorted_donors
 from hybrid.coupling.protocol import FieldSample
 from hybrid.sph.neighbours import CellList
 from hybrid.sph.particles import ParticleKind
@@ -52,6 +52,9 @@ class CapturedLevel:
     values: np.ndarray
     """(3, n): p, u, v."""
     cells: CellList
+    volume_sorted: np.ndarray
+    """``volume`` and ``values`` in the cell list's order, gathered once for every sample."""
+    values_sorted: np.ndarray
 
     @property
     def n_donors(self) -> int:
@@ -107,7 +110,7 @@ class SPHDomainSolution:
                     values: np.ndarray) -> CapturedLevel:
         params = self.model.params
         cells = CellList.build(x, y, params.radius, params.box)
-        return CapturedLevel(time, x, y, volume, values, cells)
+        return CapturedLevel(time, x, y, volume, values, cells, *sorted_donors(cells, volume, values))
 
     def _push(self, level: CapturedLevel) -> None:
         if self.levels and self.levels[-1].time == level.time:
@@ -187,8 +190,9 @@ class SPHDomainSolution:
 
     def _interpolate_level(self, level: CapturedLevel, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         params = self.model.params
-        result = mls_interpolate(level.cells, x, y, level.volume, level.values, params.h,
-                                 params.kernel_id, self.min_rcond, order=self.mls_order)
+        result = mls_interpolate_sorted(level.cells, x, y, level.volume_sorted, level.values_sorted,
+                                        params.h, params.kernel_id, self.min_rcond,
+                                        order=self.mls_order)
         if result.empty_count:
             missing = np.flatnonzero(np.isnan(result.values[0]))
             i = int(missing[0])

@@ -59,17 +59,11 @@ import numpy as np
 
 from hybrid.coupling.pressure import AsIncompressible, AsWeaklyCompressible
 from hybrid.coupling.protocol import GridOutput, ParticleOutput
-from hybrid.coupling.sph_domain import CapturedLevel, SPHDomainSolution
-from hybrid.sph.neighbours import CellList
+from hybrid.coupling.sph_domain import SPHDomainSolution
 from hybrid.sph.particles import ParticleKind
 from hybrid.timing import StageTimers
 
 TIME_COUPLINGS = ("extrapolated", "predictor-corrector", "lagged")
-
-
-def _level_arrays(level: CapturedLevel, prefix: str) -> dict[str, np.ndarray]:
-    return {prefix + "time": np.array([level.time]), prefix + "x": level.x, prefix + "y": level.y,
-            prefix + "volume": level.volume, prefix + "values": level.values}
 
 
 class _GhostView:
@@ -241,8 +235,7 @@ class CoupledSPHFV:
     def state_arrays(self) -> dict[str, np.ndarray]:
         arrays = {"sph." + k: v for k, v in self.sph.state_arrays().items()}
         arrays.update({"fv." + k: v for k, v in self.fv.state_arrays().items()})
-        for i, level in enumerate(self.fringe_source.levels):
-            arrays.update(_level_arrays(level, f"coupling.level{i}."))
+        arrays.update({"coupling." + k: v for k, v in self.fringe_source.export_levels().items()})
         arrays["coupling.counters"] = np.array([self.sph_substeps, self.sph.step_count,
                                                 self.fv.step_count], dtype=np.int64)
         arrays["coupling.sph_time"] = np.array([self.sph.time])
@@ -254,17 +247,8 @@ class CoupledSPHFV:
                             float(arrays["coupling.sph_time"][0]), int(counters[1]))
         self.fv.load_state({k[3:]: v for k, v in arrays.items() if k.startswith("fv.")},
                            time, int(counters[2]))
-        self.fringe_source.clear()
-        params = self.sph.params
-        for i in range(2):
-            prefix = f"coupling.level{i}."
-            if prefix + "time" not in arrays:
-                continue
-            x, y = np.array(arrays[prefix + "x"]), np.array(arrays[prefix + "y"])
-            cells = CellList.build(x, y, params.radius, params.box)
-            self.fringe_source.levels.append(CapturedLevel(
-                float(arrays[prefix + "time"][0]), x, y, np.array(arrays[prefix + "volume"]),
-                np.array(arrays[prefix + "values"]), cells))
+        self.fringe_source.import_levels({k[len("coupling."):]: v for k, v in arrays.items()
+                                          if k.startswith("coupling.level")})
         self.sph_substeps = int(counters[0])
         self.step_count = int(step_count)
 
