@@ -471,8 +471,11 @@ def classify_cells(block: FVBlock, status: np.ndarray, faces: dict[str, FaceSet]
     near = _near_active_with_edges(active_full)
     fringe_flat = flat[(status == CELL_FRINGE) & is_canonical & near]
     external_flat = flat[(status == CELL_EXTERNAL) & is_canonical & near]
-    # matching cells: active cells touching fringe/external cells, for the pressure level
-    outside = (status == CELL_FRINGE) | (status == CELL_EXTERNAL)
+    # matching cells: active cells touching fringe/external cells, for the pressure level; a
+    # block with an external fringe follows the external source, so only the cells beside
+    # it (a chimera fringe elsewhere in the block may lie outside the source's reach)
+    external = status == CELL_EXTERNAL
+    outside = external if external.any() else (status == CELL_FRINGE)
     touches = _near_active_with_edges(outside)
     match_flat = flat[active_full & is_canonical & touches]
     owned = active_full.copy().ravel()
@@ -583,7 +586,12 @@ def biquadratic_stencil(block: FVBlock, kind: str, x: np.ndarray,
     fi = (x - block.x0) / block.dx + a
     fj = (y - block.y0) / block.dy + b
     tol = 1e-9
-    inside = (fi >= 1 - tol) & (fi <= nx_a - 2 + tol) & (fj >= 1 - tol) & (fj <= ny_a - 2 + tol)
+    # along a periodic axis every wrapped point has its three entries in the extended array
+    # (the ghost layer holds the images): one within half a cell of the seam is centred on
+    # the first or last interior entry
+    inside_x = np.ones(x.size, dtype=bool) if block.periodic_x else (fi >= 1 - tol) & (fi <= nx_a - 2 + tol)
+    inside_y = np.ones(y.size, dtype=bool) if block.periodic_y else (fj >= 1 - tol) & (fj <= ny_a - 2 + tol)
+    inside = inside_x & inside_y
     ic = np.clip(np.rint(fi), 1, nx_a - 2).astype(np.int64)
     jc = np.clip(np.rint(fj), 1, ny_a - 2).astype(np.int64)
     tx = fi - ic

@@ -132,3 +132,43 @@ def test_compiled_sampling_matches_the_numpy_reference_in_space_and_time():
             served = np.isfinite(ref)
             assert served.mean() > 0.95
             np.testing.assert_allclose(getattr(got, comp)[served], ref[served], rtol=1e-12, atol=1e-14)
+
+
+def _strip_layout(n, nu=0.05, external_top=False):
+    """A finer strip over the whole periodic width of the background, fringe below and above
+    (or fed by the exact solution above): its ghost row's stencils cross the seam x = 0."""
+    strip = FVBlock("strip", (0.0, L * 10 / 32), (L, L * 12 / 32), (2 * n, n * 3 // 4),
+                    {"left": "periodic", "right": "periodic", "bottom": "fringe", "top": "fringe"})
+    layout = FVLayout([FVBlock("background", (0.0, 0.0), (L, L), (n, n), PERIODIC), strip], nu=nu)
+    exact = TaylorGreenField(nu)
+    if external_top:
+        rows = np.zeros((strip.ny + 2, strip.nx + 2), dtype=bool)
+        rows[-3:, 1:-1] = True  # its top two rows and the ghost row above them
+        layout.set_external_fringe("strip", rows, exact)
+    return layout, exact
+
+
+def test_a_strip_across_the_periodic_seam_converges_at_second_order():
+    nu, t_end = 0.05, 0.5
+    spacings, errors = [], []
+    for n in (16, 32, 64):
+        layout, exact = _strip_layout(n, nu)
+        _run(layout, exact, t_end)
+        spacings.append(L / n)
+        errors.append(velocity_errors(layout, lambda x, y: exact.velocity(x, y, t_end)).rms)
+    assert fitted_order(spacings, errors) >= 1.9
+
+
+def test_a_block_with_an_external_fringe_matches_its_pressure_level_beside_it_only():
+    # the strip's chimera fringe below lies where the external source need not reach: its
+    # pressure level is matched on the cells beside the external rows alone
+    layout, exact = _strip_layout(32, external_top=True)
+    layout.build()
+    topo = layout.topology("strip")
+    cells = topo.cells
+    match_rows = np.unravel_index(cells.match_flat, cells.status.shape)[0]
+    assert match_rows.size and match_rows.min() >= cells.status.shape[0] - 5
+    assert topo.faces["v"].fringe_flat.size  # the chimera fringe below is still there
+    stats = _run(layout, exact, 0.2)
+    assert max(s["flux_relative_after_correction"] for s in stats) < 1e-12
+    assert velocity_errors(layout, lambda x, y: exact.velocity(x, y, 0.2)).rms < 1e-2
