@@ -278,10 +278,11 @@ def _plot_energy_decay(path: Path, times: np.ndarray, energy: np.ndarray, rate: 
 
 
 # ---- standing waves ----------------------------------------------------------------------------
-def _build_standing_wave_fv(resolution: int, re: float, fv_cells: int) -> Any:
+def _build_standing_wave_fv(resolution: int, re: float, fv_cells: int, fv_refinement: int = 1) -> Any:
     from hybrid.cases.standing_wave_fv import make_standing_wave_fv
 
-    return make_standing_wave_fv(resolution, re, fv_cells if fv_cells > 0 else None)
+    return make_standing_wave_fv(resolution, re, fv_cells if fv_cells > 0 else None,
+                                 fv_refinement=fv_refinement)
 
 
 def _build_standing_wave(resolution: int, re: float) -> Any:
@@ -403,6 +404,8 @@ _CASES: tuple[CaseSpec, ...] = (
             _WAVE_REYNOLDS,
             Parameter("fv_cells", int, 0, "FV cells per wavelength (0: the SPH resolution)",
                       "cells", 0, 1024),
+            Parameter("fv_refinement", int, 1, "refinement of a finer FV block over the overlap "
+                      "(1: none)", "", 1, 4),
         ),
         build=_build_standing_wave_fv, default_stop_time=10.0, **_WAVE_OUTPUT),
     CaseSpec(

@@ -16,6 +16,19 @@ Geometry (lengths in wavelengths, default depth H = 0.5):
   radius plus one cell, and at least ``MIN_OVERLAP_WAVELENGTHS`` wavelengths): the two
   overlap there.
 
+A finer FV block near the overlap (``fv_refinement`` = r > 1, the chimera machinery of
+:mod:`hybrid.fv.layout`): a block at r times the cell count per wavelength over the SPH
+band, the overlap and the fringe, from ``fine_block_margin`` coarse cells below the band to
+the top; the bulk block ends ``CHIMERA_ROWS`` coarse cells inside it (its top a chimera
+fringe fed by the fine block, the fine block's bottom fed by the bulk). The SPH exchange is
+the fine block's alone: the ghosts sample it and the fringe is its top rows. Measured at
+lambda/dx = 100 (Re = 500, h/dx = 2.5, t = 10, two threads, through the API as
+``validation/standing_wave_fv.py``'s ``advance`` samples it every 0.05): E_k error 0.730 %
+against 0.710 % with the one block, enstrophy 16.9 % with both, 64 s against 28 s (the FV
+43 s: each step iterates the two blocks' Schwarz coupling, 13 sweeps with 6 rows of
+overlap, 21-25 with 3). Here the coarse block is accurate enough and SPH sets the error, so
+the option does not pay; it is there for flows whose FV error near the overlap matters.
+
 Why the overlap has a floor in wavelengths: the exchange closes a loop (FV pressure in the
 band -> ghosts -> SPH next to the band -> MLS sample at the fringe -> FV pressure) whose
 gain falls with the overlap d (:mod:`hybrid.coupling.sph_fv`). Measured at lambda/dx =
@@ -68,6 +81,11 @@ from hybrid.fv.block import FVBlock
 from hybrid.fv.layout import FVLayout
 from hybrid.sph.model import MACH_FACTOR
 
+CHIMERA_ROWS = 6
+"""Coarse cells by which the bulk block reaches into the fine one (``fv_refinement`` > 1):
+room for both fringes' biquadratic donor stencils; 3 rows take 21-25 Schwarz sweeps a step,
+6 take 13."""
+
 MIN_OVERLAP_WAVELENGTHS = 0.13
 """Smallest default distance between the SPH interface and the FV fringe, in wavelengths."""
 
@@ -90,6 +108,8 @@ def make_standing_wave_fv(
     sph_c0: float | None = None,
     sph_h_over_dx: float = 2.0,
     time_coupling: str = "extrapolated",
+    fv_refinement: int = 1,
+    fine_block_margin: int = 4,
 ) -> CoupledSPHFV:
     """The coupled standing wave (see the module docstring). Re = lambda sqrt(g lambda) / nu."""
     wavelength = 1.0
@@ -110,6 +130,12 @@ def make_standing_wave_fv(
                             int(math.ceil(MIN_OVERLAP_WAVELENGTHS * wavelength / dy - 1e-9)))
     if not -depth < sph_level < 0:
         raise ValueError(f"sph_level={sph_level} must be in (-depth, 0) = ({-depth}, 0)")
+    if isinstance(fv_refinement, bool) or int(fv_refinement) != fv_refinement or not 1 <= fv_refinement <= 4:
+        raise ValueError(f"fv_refinement={fv_refinement!r} must be an integer in [1, 4]")
+    if isinstance(fine_block_margin, bool) or int(fine_block_margin) != fine_block_margin \
+            or fine_block_margin < 3:
+        raise ValueError(f"fine_block_margin={fine_block_margin!r} must be an integer >= 3 "
+                         "(coarse cells of the fine block below the band: the chimera overlap)")
     for name, value in (("fringe_rows", fringe_rows), ("overlap_cells", overlap_cells),
                         ("fv_steps_per_period", fv_steps_per_period)):
         if isinstance(value, bool) or int(value) != value or value < 1:
@@ -139,10 +165,34 @@ def make_standing_wave_fv(
         raise ValueError(
             f"the FV block would reach y={-depth + height:.4g}, into the free surface's excursion; "
             "lower sph_level, overlap_cells or fringe_rows, or refine cells_per_lambda")
-    block = FVBlock("bulk", (0.0, -depth), (wavelength, height), (int(cells_per_lambda), ny),
-                    {"left": "periodic", "right": "periodic", "bottom": "free_slip", "top": "fringe"})
+    sides = {"left": "periodic", "right": "periodic", "bottom": "free_slip", "top": "fringe"}
+    if fv_refinement == 1:
+        blocks = [FVBlock("bulk", (0.0, -depth), (wavelength, height), (int(cells_per_lambda), ny), sides)]
+        fringe_block = "bulk"
+        region = np.zeros((ny + 2, int(cells_per_lambda) + 2), dtype=bool)
+        region[ny_active + 1:, 1:-1] = True  # the fringe rows and the top ghost row
+    else:
+        # the fine block on the coarse grid's lines, from fine_block_margin coarse cells
+        # below the band to the top; the bulk block reaches CHIMERA_ROWS cells into it
+        band_bottom = level - band
+        rows_below = int(math.floor((band_bottom + depth) / dy + 1e-9)) - int(fine_block_margin)
+        if rows_below < 3:
+            raise ValueError(f"fv_refinement={fv_refinement}: the fine block would start {rows_below} "
+                             "coarse cells above the bottom (at least 3); lower fine_block_margin "
+                             "or raise sph_level")
+        rows = ny - rows_below
+        r = int(fv_refinement)
+        bulk = FVBlock("bulk", (0.0, -depth), (wavelength, (rows_below + CHIMERA_ROWS) * dy),
+                       (int(cells_per_lambda), rows_below + CHIMERA_ROWS), sides)
+        near = FVBlock("near", (0.0, -depth + rows_below * dy), (wavelength, rows * dy),
+                       (r * int(cells_per_lambda), r * rows),
+                       {"left": "periodic", "right": "periodic", "bottom": "fringe", "top": "fringe"})
+        blocks = [bulk, near]
+        fringe_block = "near"
+        region = np.zeros((r * rows + 2, near.nx + 2), dtype=bool)
+        region[r * (ny_active - rows_below) + 1:, 1:-1] = True
     period = 2.0 * math.pi / setup.frequency
-    fv = FVLayout(block, nu=setup.nu, rho0=setup.rho0, gravity=(0.0, -gravity), cfl=fv_cfl,
+    fv = FVLayout(blocks, nu=setup.nu, rho0=setup.rho0, gravity=(0.0, -gravity), cfl=fv_cfl,
                   max_dt=period / fv_steps_per_period)
 
     def velocity(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -152,9 +202,7 @@ def make_standing_wave_fv(
     def pressure(x: np.ndarray, y: np.ndarray) -> np.ndarray:
         return -setup.rho0 * gravity * y
 
-    region = np.zeros((ny + 2, block.nx + 2), dtype=bool)
-    region[ny_active + 1:, 1:-1] = True  # the fringe rows and the top ghost row
-    coupled = CoupledSPHFV(sph, domain.bands, fv, "bulk", region, split_level=level,
+    coupled = CoupledSPHFV(sph, domain.bands, fv, fringe_block, region, split_level=level,
                            fv_velocity=velocity, fv_pressure=pressure, time_coupling=time_coupling)
     coupled.setup = setup
     coupled.layout_levels = {"sph_interface": level, "band_bottom": level - band,

@@ -178,14 +178,14 @@ class CoupledSPHFV:
         energy = 0.0
         enstrophy = 0.0
         rho0 = self.fv.rho0
-        for record in self.fv.output_fields().values():
+        for name, record in self.fv.output_fields().items():
             yc = record.y_centres
             dy = float(yc[1] - yc[0])
             dx = float(record.x_centres[1] - record.x_centres[0])
             # share of each cell row below the split level
             weight = np.clip((self.split_level - (yc - 0.5 * dy)) / dy, 0.0, 1.0)[:, None]
-            status = record.fields["status"]
-            counted = status == 0  # active cells only (not fringe, not external)
+            # active cells not under a finer block (not fringe, not external, not twice)
+            counted = self.fv.counted_cells(name)
             u, v, w = record.fields["u"], record.fields["v"], record.fields["vorticity"]
             energy += 0.5 * rho0 * float(np.sum(np.where(counted, weight * (u * u + v * v), 0.0))) * dx * dy
             enstrophy += float(np.nansum(np.where(counted, weight * w * w, 0.0))) * dx * dy

@@ -1138,3 +1138,8 @@ class FVLayout:
 
     def topology(self, block: int | str) -> BlockTopology:
         return self.runtime(block).topo
+
+    def counted_cells(self, block: int | str) -> np.ndarray:
+        """(ny, nx) mask of the block's cells that count for integrals over the layout:
+        active and not covered by a finer block, so each point of space is counted once."""
+        return self._counted_cells(self.runtime(block))[1:-1, 1:-1].copy()

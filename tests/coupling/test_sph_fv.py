@@ -47,3 +47,28 @@ def test_the_fv_part_of_the_wave_keeps_its_energy():
         ratios[scheme] = model.diagnostics()["kinetic_energy_fv"] / expected
     assert abs(ratios["extrapolated"] - 1.0) < 0.02, ratios
     assert ratios["predictor-corrector"] < 0.97, ratios
+
+
+def test_a_finer_fv_block_over_the_overlap_carries_the_wave():
+    """fv_refinement = 2 at lambda/dx = 50: a block at twice the cells over the band, the
+    overlap and the fringe; the ghosts and the fringe use it, and the FV water below the SPH
+    interface holds the reference's kinetic energy at t = 1 as the one-block layout does."""
+    reference = StandingWaveReference(500.0)
+    model = make_standing_wave_fv(50, 500.0, fv_refinement=2)
+    bulk, near = model.fv.blocks
+    assert (near.nx, near.dy) == (2 * bulk.nx, 0.5 * bulk.dy)
+    # the fine block holds the whole band and the fringe; the bulk ends inside it
+    assert near.y0 < model.layout_levels["band_bottom"]
+    assert near.y0 + near.size[1] == pytest.approx(model.layout_levels["fv_top"])
+    assert near.y0 < bulk.y0 + bulk.size[1] < model.layout_levels["fringe_level"]
+    while model.time < 1.0 - 1e-12:
+        model.step(min(model.stable_dt(), 1.0 - model.time))
+    expected = _reference_energy_below(reference, model.split_level, model.time)
+    assert abs(model.diagnostics()["kinetic_energy_fv"] / expected - 1.0) < 0.02
+
+
+def test_a_finer_fv_block_that_does_not_fit_is_refused_before_any_work():
+    with pytest.raises(ValueError, match="fv_refinement=2: the fine block would start"):
+        make_standing_wave_fv(25, 500.0, fv_refinement=2)
+    with pytest.raises(ValueError, match=r"fv_refinement=5 must be an integer in \[1, 4\]"):
+        make_standing_wave_fv(50, 500.0, fv_refinement=5)
