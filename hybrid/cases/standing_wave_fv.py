@@ -180,6 +180,10 @@ def make_standing_wave_fv(
             raise ValueError(f"fv_refinement={fv_refinement}: the fine block would start {rows_below} "
                              "coarse cells above the bottom (at least 3); lower fine_block_margin "
                              "or raise sph_level")
+        if rows_below + CHIMERA_ROWS >= ny_active:
+            raise ValueError(f"fv_refinement={fv_refinement}: the bulk block, reaching {CHIMERA_ROWS} "
+                             "coarse cells into the fine one, would pass the fringe level; raise "
+                             "fine_block_margin or refine cells_per_lambda")
         rows = ny - rows_below
         r = int(fv_refinement)
         bulk = FVBlock("bulk", (0.0, -depth), (wavelength, (rows_below + CHIMERA_ROWS) * dy),
