@@ -60,16 +60,8 @@ def mls_interpolate(
     (``min_rcond_quadratic``), first order elsewhere (``method`` then tells MLS, Shepard
     or no donor as for ``order`` 1; :attr:`MLSResult.quadratic` marks the second-order points).
     """
-    if not h > 0:
-        raise ValueError(f"h={h} must be > 0")
-    if not 0 <= min_rcond < 1:
-        raise ValueError(f"min_rcond={min_rcond} must be in [0, 1)")
-    if order not in (1, 2):
-        raise ValueError(f"order={order!r} must be 1 or 2")
-    if not 0 <= min_rcond_quadratic < 1:
-        raise ValueError(f"min_rcond_quadratic={min_rcond_quadratic} must be in [0, 1)")
-    values = np.ascontiguousarray(np.atleast_2d(values), dtype=np.float64)
-    volume = np.ascontiguousarray(volume, dtype=np.float64)
+    values = np.atleast_2d(np.asarray(values, dtype=np.float64))
+    volume = np.asarray(volume, dtype=np.float64)
     if values.shape[1] != cells.n or volume.shape[0] != cells.n:
         raise ValueError(
             f"values has {values.shape[1]} and volume {volume.shape[0]} particles; the cell list "
@@ -102,6 +94,14 @@ def mls_interpolate_sorted(
     min_rcond_quadratic: float = DEFAULT_MIN_RCOND_QUADRATIC,
 ) -> MLSResult:
     """:func:`mls_interpolate` on donors already in cell order (:func:`sorted_donors`)."""
+    if not h > 0:
+        raise ValueError(f"h={h} must be > 0")
+    if not 0 <= min_rcond < 1:
+        raise ValueError(f"min_rcond={min_rcond} must be in [0, 1)")
+    if order not in (1, 2):
+        raise ValueError(f"order={order!r} must be 1 or 2")
+    if not 0 <= min_rcond_quadratic < 1:
+        raise ValueError(f"min_rcond_quadratic={min_rcond_quadratic} must be in [0, 1)")
     if volume_sorted.shape != (cells.n_sorted,) or values_sorted.ndim != 2 \
             or values_sorted.shape[1] != cells.n_sorted:
         raise ValueError(f"volume_sorted {volume_sorted.shape} and values_sorted "
