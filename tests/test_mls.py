@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from hybrid.coupling import mls_kernels as mk
-from hybrid.coupling.mls import mls_interpolate
+from hybrid.coupling.mls import mls_interpolate, shifted_values
 from hybrid.sph.kernels import WENDLAND_C2, kernel_value
 from hybrid.sph.neighbours import Box, CellList
 
@@ -188,3 +188,77 @@ def test_second_order_falls_back_to_first_order_outside_the_donors():
     np.testing.assert_array_equal(second.values[0, 1], first.values[0, 1])
     with pytest.raises(ValueError, match="order=3 must be 1 or 2"):
         mls_interpolate(cells, px, py, volume, values, h, WENDLAND_C2, order=3)
+
+
+
+@pytest.mark.parametrize("order", [1, 2])
+def test_the_gradient_is_the_interpolants_derivative_and_exact_for_linear_fields(order):
+    """Against central differences of the interpolant itself (step 1e-6 h), on a disordered
+    cloud with uneven volumes, inside and just outside the cloud (where the quadratic
+    falls back to the first-order fit)."""
+    x, y, dx = _disordered_lattice(24, 0.3, seed=8)
+    h = 2 * dx
+    cells = CellList.build(x, y, 2 * h, Box())
+    volume = np.full(x.size, dx * dx) * np.random.default_rng(9).uniform(0.7, 1.3, x.size)
+    values = np.vstack([np.sin(3.0 * x) * np.cos(2.0 * y), 1.0 + 2.0 * x - 3.0 * y])
+    rng = np.random.default_rng(10)
+    px = np.concatenate([rng.uniform(0.2, 0.8, 30), rng.uniform(0.2, 0.8, 6)])
+    py = np.concatenate([rng.uniform(0.2, 0.8, 30), np.full(6, -0.6 * dx)])
+    result = mls_interpolate(cells, px, py, volume, values, h, WENDLAND_C2, order=order, with_gradient=True)
+    plain = mls_interpolate(cells, px, py, volume, values, h, WENDLAND_C2, order=order)
+    np.testing.assert_allclose(result.values, plain.values, rtol=1e-12, atol=1e-14)
+    step = 1e-6 * h
+    for d, (ex, ey) in enumerate(((step, 0.0), (0.0, step))):
+        ahead = mls_interpolate(cells, px + ex, py + ey, volume, values, h, WENDLAND_C2, order=order)
+        behind = mls_interpolate(cells, px - ex, py - ey, volume, values, h, WENDLAND_C2, order=order)
+        same = (ahead.quadratic == behind.quadratic) & (ahead.method == behind.method)
+        central = (ahead.values - behind.values) / (2 * step)
+        np.testing.assert_allclose(result.gradient[:, d, same], central[:, same], rtol=1e-6, atol=1e-6)
+    np.testing.assert_allclose(result.gradient[1, 0], 2.0, rtol=1e-10)
+    np.testing.assert_allclose(result.gradient[1, 1], -3.0, rtol=1e-10)
+    if order == 2:
+        assert not result.quadratic.all() and result.quadratic.any()
+
+
+def test_the_gradient_of_a_shepard_point_and_of_a_point_without_donors():
+    line = np.linspace(0.0, 1.0, 41)
+    cells = CellList.build(line, np.zeros_like(line), 0.1, Box())
+    values = np.vstack([1.0 + line * line])
+    point_x, point_y = np.array([0.5013]), np.array([0.02])
+    shepard = mls_interpolate(cells, point_x, point_y, np.full(41, 0.025), values, 0.05, WENDLAND_C2,
+                              with_gradient=True)
+    assert shepard.method[0] == mk.SHEPARD_USED
+    step = 1e-7
+    ahead, behind = (mls_interpolate(cells, point_x + e, point_y, np.full(41, 0.025), values, 0.05,
+                                     WENDLAND_C2).values[0, 0] for e in (step, -step))
+    assert shepard.gradient[0, 0, 0] == pytest.approx((ahead - behind) / (2 * step), rel=1e-6)
+    x, y, dx = _disordered_lattice(8, 0.0)
+    cells = CellList.build(x, y, 4 * dx, Box())
+    none = mls_interpolate(cells, np.array([5.0]), np.array([5.0]), np.full(x.size, dx * dx),
+                           np.vstack([x]), 2 * dx, WENDLAND_C2, with_gradient=True)
+    assert np.isnan(none.gradient).all()
+
+
+@pytest.mark.parametrize("order", [1, 2])
+def test_shifted_values_approach_a_new_interpolation_at_second_order_in_the_shift(order):
+    x, y, dx = _disordered_lattice(30, 0.3, seed=11)
+    h = 2 * dx
+    cells = CellList.build(x, y, 2 * h, Box())
+    volume = np.full(x.size, dx * dx)
+    values = np.vstack([np.sin(2 * np.pi * x) * np.cos(2 * np.pi * y), 1.0 + 2.0 * x - 3.0 * y])
+    rng = np.random.default_rng(12)
+    px, py = rng.uniform(0.3, 0.7, 200), rng.uniform(0.3, 0.7, 200)
+    result = mls_interpolate(cells, px, py, volume, values, h, WENDLAND_C2, order=order, with_gradient=True)
+    angle = rng.uniform(0, 2 * np.pi, px.size)
+    differences = []
+    shifts = (0.04, 0.02, 0.01)
+    for shift in shifts:
+        sx, sy = shift * h * np.cos(angle), shift * h * np.sin(angle)
+        moved = shifted_values(result.values, result.gradient, sx, sy)
+        fresh = mls_interpolate(cells, px + sx, py + sy, volume, values, h, WENDLAND_C2, order=order)
+        differences.append(np.max(np.abs(moved[0] - fresh.values[0])))
+        np.testing.assert_allclose(moved[1], 1.0 + 2.0 * (px + sx) - 3.0 * (py + sy), rtol=0, atol=1e-12)
+    rate = np.polyfit(np.log(shifts), np.log(differences), 1)[0]
+    assert rate == pytest.approx(2.0, abs=0.2)
+    np.testing.assert_array_equal(shifted_values(result.values, result.gradient, 0 * px, 0 * py),
+                                  result.values)

@@ -56,10 +56,13 @@ def test_poiseuille_two_domains_quick(tmp_path):
     cost = results["subcycling_cost"]
     assert cost["inner_step_s"] > 0 and cost["outer_step_s"] > 0
     assert (tmp_path / "subcycling_cost.md").is_file()
-    # a narrower slab holds fewer of the fine particles; the headline is the first width's
+    # a narrower slab holds fewer of the fine particles
     fractions = results["subcycling_fine_particle_fraction_by_slab_width"]
-    assert fractions["0.75"] < fractions["1"] == results["subcycling_fine_particle_fraction"]
-    assert results["subcycling_cost_ratio_by_slab_width"]["1"] == results["subcycling_cost_ratio"]
+    # the headline is the narrowest slab's; Table II's (width 1) is reported beside it
+    assert results["subcycling_fine_particle_fraction"] == fractions["0.75"] < fractions["1"]
+    ratios = results["subcycling_cost_ratio_by_slab_width"]
+    assert ratios["0.75"] == results["subcycling_cost_ratio"]
+    assert ratios["1"] == results["subcycling_cost_ratio_table2_slab"]
 
 
 def test_time_at_error_follows_the_cost_accuracy_front():
@@ -76,3 +79,14 @@ def test_time_at_error_follows_the_cost_accuracy_front():
     # a slower, less accurate run is off the front and changes nothing
     assert at(errors + [3.0], times + [50.0], 1.5) == pytest.approx(10.0 / 1.5 ** 2)
     assert at(errors + [3.0], times + [50.0], 0.5) == pytest.approx(40.0)
+
+
+def test_a_cost_slab_that_does_not_fit_is_refused_before_any_run(tmp_path, capsys):
+    spec = importlib.util.spec_from_file_location("poiseuille_two_domains",
+                                                  VALIDATION / "poiseuille_two_domains.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    with pytest.raises(SystemExit):
+        module.main(["--rows", "A", "--cost-slab-widths", "0.25,1.0", "--out", str(tmp_path / "run")])
+    assert "slab_width=0.25: the slab must span at least two outer kernel radii" in capsys.readouterr().err
+    assert not (tmp_path / "run").exists()

@@ -174,7 +174,9 @@ def sph_throughput(n_side: int, repeats: int, evaluations: int) -> dict[str, flo
 
 def mls_throughput(n_side: int, n_points: int, repeats: int, calls: int) -> dict[str, float]:
     """Points per second of the MLS map from a disordered lattice (0.3 dx jitter) to points
-    in a band across it, both orders; also the donors per point."""
+    in a band across it, both orders, without and with the interpolant's gradient (what a
+    reusable fit costs, :class:`hybrid.coupling.sph_domain.SPHDomainSolution`); also the donors
+    per point."""
     from hybrid.coupling.mls import mls_interpolate_sorted, sorted_donors
     from hybrid.sph.kernels import WENDLAND_C2
     from hybrid.sph.neighbours import Box, CellList
@@ -196,12 +198,13 @@ def mls_throughput(n_side: int, n_points: int, repeats: int, calls: int) -> dict
     out: dict[str, float] = {"donors": int(x.size), "points": int(n_points),
                              "donors_per_point": float(np.mean(np.diff(offsets)))}
     for order in (1, 2):
-        def fit(order=order):
-            for _ in range(calls):
-                mls_interpolate_sorted(cells, px, py, volume_sorted, values_sorted, h, WENDLAND_C2,
-                                       order=order)
-        fit()
-        out[f"mls_points_per_s_order{order}"] = n_points * calls / best_time(fit, repeats)
+        for with_gradient, suffix in ((False, ""), (True, "_with_gradient")):
+            def fit(order=order, with_gradient=with_gradient):
+                for _ in range(calls):
+                    mls_interpolate_sorted(cells, px, py, volume_sorted, values_sorted, h, WENDLAND_C2,
+                                           order=order, with_gradient=with_gradient)
+            fit()
+            out[f"mls_points_per_s_order{order}{suffix}"] = n_points * calls / best_time(fit, repeats)
     return out
 
 
@@ -357,6 +360,9 @@ def markdown(results: dict[str, Any], command: str, figure_path: str) -> str:
         f"| MLS points/s, first order ({r['mls_throughput']['points']} points, "
         f"{r['mls_throughput']['donors_per_point']:.0f} donors each) | {r['mls_points_per_s_order1']:.4g} |",
         f"| MLS points/s, second order | {r['mls_points_per_s_order2']:.4g} |",
+        f"| MLS points/s with the gradient (for reuse), first / second order | "
+        f"{r['mls_throughput']['mls_points_per_s_order1_with_gradient']:.4g} / "
+        f"{r['mls_throughput']['mls_points_per_s_order2_with_gradient']:.4g} |",
         "",
         "## Time to error", "",
         f"Command: `{command}` (section time to error). Figure: `{figure_path}`.", "",

@@ -20,14 +20,21 @@ particles, every ``--sample-dt``. Over 5 < t U0 / 2d < 20:
 for rows A (25/25), B (50/50), C (50/100), D (50/200) (``--rows``). And
 ``subcycling_cost_ratio``: wall time of the sub-cycled pair (outer coarse + inner fine) over
 that of one periodic channel at the inner's spacing everywhere, both stepped over the same
-``--cost-time`` in this run (configuration ``--cost-row``, default the finest row run).
+``--cost-time`` in this run (configuration ``--cost-row``, default the finest row run), for
+each inner slab width of ``--cost-slab-widths`` (default 0.25, 0.5 and 1.0 d) against the
+same single run: ``subcycling_cost_ratio_by_slab_width``,
+``subcycling_fine_particle_fraction_by_slab_width``.
 The inner domain steps at the fine step like the single channel, so the ratio cannot fall
-below the fine particle fraction ``subcycling_fine_particle_fraction`` (0.58 with Table II's
-slab: half the channel plus the inner bands and walls). ``--cost-slab-widths`` times
-narrower slabs against the same single run (``subcycling_cost_ratio_by_slab_width``,
-``subcycling_fine_particle_fraction_by_slab_width``): the ratio's excess over the fraction
-is what the outer domain and the exchange cost. ``subcycling_cost_ratio`` stays the first
-width's (Table II's slab by default).
+below the fine particle fraction (the inner domain's particles over the single channel's);
+the ratio's excess over the fraction is what the outer domain and the exchange cost.
+``subcycling_cost_ratio`` (and ``subcycling_fine_particle_fraction``) is the narrowest
+slab's: the question it answers is whether a fine domain over part of the flow costs less
+than refining everywhere, and Table II's slab (width 1.0, also reported as
+``subcycling_cost_ratio_table2_slab``) is not such a part: with its bands and walls it holds
+0.58 of the single fine channel's particles at row C, above any useful bound on the ratio.
+A width too narrow for the cost row's outer bands (0.25 at d/dx = 25) is dropped from the
+default list and refused, before any run, when given. ``--cost-repeats`` rounds (default 2)
+keep each configuration's shortest time.
 Timings are wall-clock on a shared machine: compare them within one run only.
 
     python validation/poiseuille_two_domains.py --rows A,B --out out/poiseuille2
@@ -128,16 +135,26 @@ def make_inner(d_over_dx: int, re: float, x_range: tuple[float, float],
     return model
 
 
+def slab_width_problem(outer_params, d_outer: int, slab_width: float) -> str | None:
+    """Why a slab of ``slab_width`` does not fit the outer domain of ``outer_params`` (None if
+    it does): the outer domain's two bands (a kernel radius each) lie inside the slab, with
+    room between them."""
+    x0, x1 = slab_range(d_outer, slab_width)
+    least = 2.0 * outer_params.radius + 2.0 * outer_params.dx
+    if x1 - x0 >= least:
+        return None
+    return (f"slab_width={slab_width:g}: the slab must span at least two outer kernel radii and "
+            f"two spacings ({least:g}) at d/dx = {d_outer}")
+
+
 def make_pair(d_outer: int, d_inner: int, re: float, fill_threshold: float = 0.03,
               mls_order: int = MLS_ORDER, continuity_form: str = CONTINUITY_FORM,
               slab_width: float = SLAB_WIDTH) -> CoupledSPH:
     x0, x1 = slab_range(d_outer, slab_width)
     outer, _ = make_poiseuille(d_outer, re, shifting=SHIFTING, continuity_form=continuity_form)
-    least = 2.0 * outer.params.radius + 2.0 * outer.params.dx
-    if not x1 - x0 >= least:
-        # the outer domain's two bands (R_outer each) lie inside the slab: leave room between
-        raise ValueError(f"slab_width={slab_width}: the slab must span at least two outer kernel "
-                         f"radii and two spacings ({least:g}) at d/dx = {d_outer}")
+    problem = slab_width_problem(outer.params, d_outer, slab_width)
+    if problem:
+        raise ValueError(problem)
     inner = make_inner(d_inner, re, (x0, x1), continuity_form)
     exact = outer.exact  # zero at t = 0: the bands' values until the coupling takes over
     outer_band = outer.params.radius
@@ -214,7 +231,7 @@ def _time_stepping(model, duration: float) -> tuple[float, int]:
 
 def subcycling_cost(d_outer: int, d_inner: int, re: float, duration: float,
                     mls_order: int = MLS_ORDER, continuity_form: str = CONTINUITY_FORM,
-                    slab_widths: tuple[float, ...] = (SLAB_WIDTH,)) -> dict:
+                    slab_widths: tuple[float, ...] = (SLAB_WIDTH,), repeats: int = 1) -> dict:
     """Wall time of the coupled pair against one channel at the inner spacing everywhere.
 
     Also the split of the pair's time (outer steps, inner sub-steps, captures for the MLS
@@ -222,22 +239,43 @@ def subcycling_cost(d_outer: int, d_inner: int, re: float, duration: float,
     frozen and walls) over the single fine channel's. Both step at the fine step, so that
     fraction is what the ratio would be if the outer domain and the exchange cost nothing.
 
-    The first of ``slab_widths`` is the headline (Table II's slab by default); every width
-    is timed against the same single fine run, in ``by_slab_width``, so the ratio's
-    dependence on the fine fraction (its floor) and on the exchange is read in one run.
+    The narrowest of ``slab_widths`` is the headline; every width is timed against the same
+    single fine run, in ``by_slab_width``, so the ratio's dependence on the fine fraction
+    (its floor) and on the exchange is read in one run. With ``repeats`` > 1 every
+    configuration is run that many times from its start, the rounds interleaved (single,
+    then each width, then again), and the shortest time of each is kept: a job that shared
+    the machine for a while then slows one round, not one configuration.
     """
-    single, _ = make_poiseuille(d_inner, re, shifting=SHIFTING, continuity_form=continuity_form)
-    single_time, single_steps = _time_stepping(single, duration)
+    def single_model():
+        return make_poiseuille(d_inner, re, shifting=SHIFTING, continuity_form=continuity_form)[0]
+
+    def pair_model(width):
+        return make_pair(d_outer, d_inner, re, mls_order=mls_order, continuity_form=continuity_form,
+                         slab_width=width)
+
+    single_times, pair_times = [], {width: [] for width in slab_widths}
+    pairs = {}
+    for _ in range(repeats):
+        single = single_model()
+        elapsed, single_steps = _time_stepping(single, duration)
+        single_times.append(elapsed)
+        for width in slab_widths:
+            pair = pair_model(width)
+            elapsed, coupled_steps = _time_stepping(pair, duration)
+            pair_times[width].append(elapsed)
+            if elapsed == min(pair_times[width]):
+                pairs[width] = (pair, coupled_steps)
+    single_time = min(single_times)
     by_width = []
     for width in slab_widths:
-        pair = make_pair(d_outer, d_inner, re, mls_order=mls_order, continuity_form=continuity_form,
-                         slab_width=width)
-        coupled_time, coupled_steps = _time_stepping(pair, duration)
+        pair, coupled_steps = pairs[width]
+        coupled_time = min(pair_times[width])
         seconds = pair.timers.seconds
         outer_name, inner_name = pair.names
         by_width.append({
             "slab_width": float(width), "slab": list(slab_range(d_outer, width)),
-            "coupled_wall_time_s": coupled_time, "coupled_steps": coupled_steps,
+            "coupled_wall_time_s": coupled_time, "coupled_wall_times_s": pair_times[width],
+            "coupled_steps": coupled_steps,
             "outer_step_s": seconds.get(f"{outer_name}_step", 0.0),
             "inner_step_s": seconds.get(f"{inner_name}_step", 0.0),
             "capture_s": seconds.get("capture", 0.0),
@@ -245,9 +283,10 @@ def subcycling_cost(d_outer: int, d_inner: int, re: float, duration: float,
             "inner_particles": int(pair.fine.particles.n),
             "fine_particle_fraction": pair.fine.particles.n / single.particles.n,
             "ratio": coupled_time / single_time})
-    return {"d_outer": d_outer, "d_inner": d_inner, "simulated_time": duration,
-            **by_width[0],
-            "single_fine_wall_time_s": single_time, "single_fine_steps": single_steps,
+    return {"d_outer": d_outer, "d_inner": d_inner, "simulated_time": duration, "repeats": repeats,
+            **min(by_width, key=lambda c: c["slab_width"]),
+            "single_fine_wall_time_s": single_time, "single_fine_wall_times_s": single_times,
+            "single_fine_steps": single_steps,
             "single_fine_particles": int(single.particles.n),
             "by_slab_width": by_width}
 
@@ -287,9 +326,12 @@ def main(argv: list[str] | None = None) -> int:
                         "(default: the finest row run)")
     parser.add_argument("--cost-time", type=float, default=0.5, help="simulated time of the cost runs")
     parser.add_argument("--cost-slab-widths", default=None,
-                        help="slab widths (in d) the cost ratio is timed at; the first is the "
-                             "headline subcycling_cost_ratio (default 1.0,0.5,0.25, --quick 1.0,0.75; "
+                        help="slab widths (in d) the cost ratio is timed at; the narrowest is the "
+                             "headline subcycling_cost_ratio (default 0.25,0.5,1.0, --quick 0.75,1.0; "
                              "Table II's is 1.0)")
+    parser.add_argument("--cost-repeats", type=int, default=None,
+                        help="rounds of the cost runs, the shortest time of each kept "
+                             "(default 2, --quick 1; range 1 to 10)")
     parser.add_argument("--mls-order", type=int, default=MLS_ORDER, choices=(1, 2),
                         help=f"order of the MLS fit the ghosts take (default {MLS_ORDER})")
     parser.add_argument("--continuity", default=CONTINUITY_FORM, choices=("plain", "renormalised"),
@@ -302,16 +344,34 @@ def main(argv: list[str] | None = None) -> int:
         if row not in PAPER_TABLE_II:
             parser.error(f"--rows: {row!r} is not one of {sorted(PAPER_TABLE_II)}")
     configurations = {row: PAPER_TABLE_II[row][:2] for row in rows}
-    widths = args.cost_slab_widths or ("1.0,0.75" if args.quick else "1.0,0.5,0.25")
+    widths = args.cost_slab_widths or ("0.75,1.0" if args.quick else "0.25,0.5,1.0")
     try:
         slab_widths = tuple(float(w) for w in widths.split(",") if w.strip())
     except ValueError:
         parser.error(f"--cost-slab-widths: {widths!r} is not a list of numbers")
     if not slab_widths or not all(0.0 < w < CHANNEL_LENGTH for w in slab_widths):
         parser.error(f"--cost-slab-widths: every width must be in (0, {CHANNEL_LENGTH:g})")
+    repeats = args.cost_repeats if args.cost_repeats is not None else (1 if args.quick else 2)
+    if not 1 <= repeats <= 10:
+        parser.error(f"--cost-repeats: {repeats} must be in [1, 10]")
     if args.quick:
         configurations = {"quick": (16, 32)}
         args.t_end, args.cost_time = 0.5, 0.1
+    finest = max(configurations, key=lambda r: configurations[r][1])
+    cost_row = args.cost_row.upper() if args.cost_row else finest
+    if cost_row not in configurations and cost_row not in PAPER_TABLE_II:
+        parser.error(f"--cost-row: {cost_row!r} is not a row")
+    cost_config = configurations.get(cost_row) or PAPER_TABLE_II[cost_row][:2]
+    outer_params = make_poiseuille(cost_config[0], args.re, shifting=SHIFTING)[0].params
+    problems = {w: slab_width_problem(outer_params, cost_config[0], w) for w in slab_widths}
+    if args.cost_slab_widths and any(problems.values()):
+        parser.error(f"--cost-slab-widths: {next(p for p in problems.values() if p)} (row {cost_row})")
+    if any(problems.values()):
+        # the default widths: the narrow ones do not fit a coarse outer domain
+        slab_widths = tuple(w for w in slab_widths if not problems[w])
+        print(f"cost row {cost_row}: slab widths {', '.join(f'{w:g}' for w in problems if problems[w])} "
+              f"do not fit at d/dx = {cost_config[0]}; timing {', '.join(f'{w:g}' for w in slab_widths)}",
+              file=sys.stderr)
     args.out.mkdir(parents=True, exist_ok=True)
 
     options = sweep_options(args, parser)
@@ -322,19 +382,16 @@ def main(argv: list[str] | None = None) -> int:
                                      for name, (d_outer, d_inner) in configurations.items()],
                      **options)
     # the cost ratio is a timing: measured alone, after the rows
-    finest = max(configurations, key=lambda r: configurations[r][1])
-    cost_row = args.cost_row.upper() if args.cost_row else finest
-    if cost_row not in configurations and cost_row not in PAPER_TABLE_II:
-        parser.error(f"--cost-row: {cost_row!r} is not a row")
-    cost_config = configurations.get(cost_row) or PAPER_TABLE_II[cost_row][:2]
     cost = subcycling_cost(*cost_config, args.re, args.cost_time, args.mls_order, args.continuity,
-                           slab_widths)
+                           slab_widths, repeats)
 
     results: dict = {"re": args.re, "mls_order": args.mls_order, "continuity_form": args.continuity,
                      "t_end_star": args.t_end, "probe": list(PROBE),
                      "subcycling_cost_ratio": cost["ratio"], "subcycling_cost": cost,
                      "subcycling_fine_particle_fraction": cost["fine_particle_fraction"],
                      "subcycling_cost_row": cost_row,
+                     "subcycling_cost_ratio_table2_slab": next(
+                         (c["ratio"] for c in cost["by_slab_width"] if c["slab_width"] == SLAB_WIDTH), None),
                      "subcycling_cost_ratio_by_slab_width": {
                          f"{c['slab_width']:g}": c["ratio"] for c in cost["by_slab_width"]},
                      "subcycling_fine_particle_fraction_by_slab_width": {
@@ -367,10 +424,11 @@ def main(argv: list[str] | None = None) -> int:
                 title=f"Poiseuille Re={args.re:g} with an inner SPH domain, probe {PROBE}, "
                       f"t U0/2d in [{WINDOW[0]:g}, {WINDOW[1]:g}] (paper Table II)")
     write_table(args.out, "subcycling_cost",
-                [{k: v for k, v in c.items() if k != "slab"} for c in cost["by_slab_width"]],
+                [{k: v for k, v in c.items() if k not in ("slab", "coupled_wall_times_s")}
+                 for c in cost["by_slab_width"]],
                 title=f"Sub-cycled pair vs one domain at the fine spacing "
                       f"({cost['single_fine_wall_time_s']:.1f} s), row {cost_row}, "
-                      f"{args.cost_time:g} time units, by slab width")
+                      f"{args.cost_time:g} time units, by slab width, shortest of {repeats} rounds")
     figure(args.out, runs)
     write_results(args.out, results, " ".join(sys.argv))
     for row in table:

@@ -29,6 +29,9 @@ class MLSResult:
         self.values = values
         self.method = method
         self.quadratic = np.zeros(method.shape, dtype=bool)
+        self.gradient: np.ndarray | None = None
+        """With ``with_gradient``: (n_fields, 2, n_points), the x and y derivatives of the
+        interpolant at each point (see :func:`shifted_values`)."""
 
     @property
     def shepard_count(self) -> int:
@@ -50,6 +53,7 @@ def mls_interpolate(
     min_rcond: float = DEFAULT_MIN_RCOND,
     order: int = 1,
     min_rcond_quadratic: float = DEFAULT_MIN_RCOND_QUADRATIC,
+    with_gradient: bool = False,
 ) -> MLSResult:
     """Interpolate ``values`` (n_fields, n_particles) of the particles in ``cells`` at points.
 
@@ -59,6 +63,7 @@ def mls_interpolate(
     for quadratic fields) where the 6 x 6 moment matrix is conditioned
     (``min_rcond_quadratic``), first order elsewhere (``method`` then tells MLS, Shepard
     or no donor as for ``order`` 1; :attr:`MLSResult.quadratic` marks the second-order points).
+    ``with_gradient``: see :func:`mls_interpolate_sorted`.
     """
     values = np.atleast_2d(np.asarray(values, dtype=np.float64))
     volume = np.asarray(volume, dtype=np.float64)
@@ -69,7 +74,7 @@ def mls_interpolate(
         )
     volume_sorted, values_sorted = sorted_donors(cells, volume, values)
     return mls_interpolate_sorted(cells, points_x, points_y, volume_sorted, values_sorted, h,
-                                  kernel_kind, min_rcond, order, min_rcond_quadratic)
+                                  kernel_kind, min_rcond, order, min_rcond_quadratic, with_gradient)
 
 
 def sorted_donors(cells: CellList, volume: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -92,8 +97,14 @@ def mls_interpolate_sorted(
     min_rcond: float = DEFAULT_MIN_RCOND,
     order: int = 1,
     min_rcond_quadratic: float = DEFAULT_MIN_RCOND_QUADRATIC,
+    with_gradient: bool = False,
 ) -> MLSResult:
-    """:func:`mls_interpolate` on donors already in cell order (:func:`sorted_donors`)."""
+    """:func:`mls_interpolate` on donors already in cell order (:func:`sorted_donors`).
+
+    ``with_gradient`` also returns the interpolant's gradient at each point
+    (:attr:`MLSResult.gradient`), from which :func:`shifted_values` gives the values at
+    nearby points without walking the donors again.
+    """
     if not h > 0:
         raise ValueError(f"h={h} must be > 0")
     if not 0 <= min_rcond < 1:
@@ -112,13 +123,29 @@ def mls_interpolate_sorted(
     out = np.empty((values_sorted.shape[0], n_points))
     method = np.empty(n_points, np.int8)
     quadratic = np.empty(n_points, np.int8)
+    gradient = np.empty((values_sorted.shape[0], 2, n_points if with_gradient else 0))
     mk.mls_interpolate_cells(px, py, cells.x_sorted, cells.y_sorted, volume_sorted, values_sorted,
                              *cells.point_geometry(), float(h), int(kernel_kind), cells.radius,
                              int(order), float(min_rcond), float(min_rcond_quadratic), out, method,
-                             quadratic)
+                             quadratic, gradient)
     result = MLSResult(out, method)
     result.quadratic = quadratic.astype(bool)
+    if with_gradient:
+        result.gradient = gradient
     return result
+
+
+def shifted_values(values: np.ndarray, gradient: np.ndarray, shift_x: np.ndarray,
+                   shift_y: np.ndarray) -> np.ndarray:
+    """The interpolant at its points shifted by (``shift_x``, ``shift_y``), to first order:
+    ``values + gradient . shift`` from :attr:`MLSResult.values` and :attr:`MLSResult.gradient`.
+
+    Off from a new interpolation at the shifted points by ``|s|^2 / 2`` times the
+    interpolant's second derivatives (``tests/test_mls.py`` measures the order); exact for a
+    linear field, which the interpolant and its gradient reproduce. Zero shifts give
+    ``values`` exactly.
+    """
+    return values + gradient[:, 0] * shift_x + gradient[:, 1] * shift_y
 
 
 def probe_velocity(model, x: float, y: float) -> tuple[float, float]:

@@ -31,7 +31,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hybrid.coupling.mls import DEFAULT_MIN_RCOND, mls_interpolate_sorted, sorted_donors
+from hybrid.coupling.mls import (DEFAULT_MIN_RCOND, MLSResult, mls_interpolate_sorted, shifted_values,
+                                 sorted_donors)
 from hybrid.coupling.protocol import FieldSample
 from hybrid.sph.neighbours import CellList
 from hybrid.sph.particles import ParticleKind
@@ -39,6 +40,9 @@ from hybrid.sph.particles import ParticleKind
 logger = logging.getLogger(__name__)
 
 MAX_LEVELS = 2
+MAX_REFIT_SHIFT = 0.5
+MAX_HELD_FITS = 8
+"""Fits held for reuse (a domain's bands times two levels, with room)."""
 
 
 @dataclass(frozen=True)
@@ -67,11 +71,24 @@ class SPHDomainSolution:
     ``capture_now`` stores the donor's current state at once. ``min_rcond`` is the MLS
     conditioning threshold below which the Shepard estimate is used. ``mls_order`` 2 fits
     quadratics where the donors allow it (:func:`hybrid.coupling.mls.mls_interpolate`).
+
+    ``refit_shift`` (in units of the donor's h, range [0, 0.5]; 0: off): points asked of a
+    level again, in the same number and each within ``refit_shift h`` of where the level's
+    fit was made, get that fit's values moved by its gradient to their new place
+    (:func:`hybrid.coupling.mls.shifted_values`) instead of a new fit. A band's ghosts ask at
+    every RK stage and every sub-step and move by ``|u| dt`` in between, a few hundredths
+    of h: one fit serves until the band's ghosts change (a crossing, a seeding, packing).
+    The test is on positions alone, point by point, so a reused value always comes from a
+    fit made within ``refit_shift h`` of it. Off, only the very same points reuse a level's
+    values (an FV fringe asked twice). The fits held are dropped at every capture, so a run
+    continued from a checkpoint (written between coupled steps, after the captures) refits
+    exactly where the uninterrupted run did. The default of a coupled pair and its
+    measurements: :data:`hybrid.coupling.sph_sph.DEFAULT_REFIT_SHIFT`.
     """
 
     def __init__(self, model, *, capture_now: bool = True,
                  min_rcond: float = DEFAULT_MIN_RCOND, extrapolate: bool = False,
-                 mls_order: int = 1) -> None:
+                 mls_order: int = 1, refit_shift: float = 0.0) -> None:
         params = getattr(model, "params", None)
         if params is None or not hasattr(model, "particles"):
             raise ValueError(f"model must be an SPHModel, got {type(model).__name__}")
@@ -79,7 +96,13 @@ class SPHDomainSolution:
             raise ValueError(f"min_rcond={min_rcond} must be in [0, 1)")
         if mls_order not in (1, 2):
             raise ValueError(f"mls_order={mls_order!r} must be 1 or 2")
+        if not 0.0 <= refit_shift <= MAX_REFIT_SHIFT:
+            raise ValueError(f"refit_shift={refit_shift!r} must be in [0, {MAX_REFIT_SHIFT}]")
         self.mls_order = int(mls_order)
+        self.refit_shift = float(refit_shift)
+        self._fits: list[tuple[CapturedLevel, np.ndarray, np.ndarray, MLSResult]] = []
+        self.fits = 0
+        self.fit_reuses = 0
         self.model = model
         self.min_rcond = float(min_rcond)
         self.extrapolate = bool(extrapolate)
@@ -113,6 +136,7 @@ class SPHDomainSolution:
         return CapturedLevel(time, x, y, volume, values, cells, *sorted_donors(cells, volume, values))
 
     def _push(self, level: CapturedLevel) -> None:
+        self._fits.clear()
         if self.levels and self.levels[-1].time == level.time:
             self.levels[-1] = level
         else:
@@ -154,6 +178,7 @@ class SPHDomainSolution:
     def clear(self) -> None:
         """Forget every level (e.g. after the donor's state was replaced)."""
         self.levels.clear()
+        self._fits.clear()
 
     @property
     def times(self) -> tuple[float, ...]:
@@ -178,21 +203,41 @@ class SPHDomainSolution:
         return [(oldest, 1.0 - theta), (newest, theta)]
 
     def _sample_level(self, level: CapturedLevel, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        if self.refit_shift > 0.0:
+            return self._sample_level_reusing_fits(level, x, y)
         # the same fixed points asked of the same level again (an FV fringe: the corrector
         # of one coupled step and the predictor of the next both read the newest level)
         memo = self._memo
         if (memo is not None and memo[0] is level and memo[1].shape == x.shape
                 and np.array_equal(memo[1], x) and np.array_equal(memo[2], y)):
             return memo[3]
-        values = self._interpolate_level(level, x, y)
+        values = self._interpolate_level(level, x, y).values
         self._memo = (level, x.copy(), y.copy(), values)
         return values
 
-    def _interpolate_level(self, level: CapturedLevel, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    def _sample_level_reusing_fits(self, level: CapturedLevel, x: np.ndarray,
+                                   y: np.ndarray) -> np.ndarray:
+        h = self.model.params.h
+        reach = self.refit_shift * h
+        for held_level, x0, y0, fit in self._fits:
+            if held_level is level and x0.shape == x.shape:
+                shift_x = x - x0
+                shift_y = y - y0
+                if np.max(np.abs(shift_x)) <= reach and np.max(np.abs(shift_y)) <= reach:
+                    self.fit_reuses += 1
+                    return shifted_values(fit.values, fit.gradient, shift_x, shift_y)
+        result = self._interpolate_level(level, x, y, with_gradient=True)
+        self._fits.append((level, x.copy(), y.copy(), result))
+        del self._fits[:-MAX_HELD_FITS]
+        return result.values
+
+    def _interpolate_level(self, level: CapturedLevel, x: np.ndarray, y: np.ndarray,
+                           with_gradient: bool = False) -> MLSResult:
         params = self.model.params
+        self.fits += 1
         result = mls_interpolate_sorted(level.cells, x, y, level.volume_sorted, level.values_sorted,
                                         params.h, params.kernel_id, self.min_rcond,
-                                        order=self.mls_order)
+                                        order=self.mls_order, with_gradient=with_gradient)
         if result.empty_count:
             missing = np.flatnonzero(np.isnan(result.values[0]))
             i = int(missing[0])
@@ -201,7 +246,7 @@ class SPHDomainSolution:
                 f"its kernel radius {params.radius:.6g} at t={level.time:.6g} (first: ({x[i]:.6g}, "
                 f"{y[i]:.6g})); the band must lie inside the donor's fluid")
         self.shepard_points += result.shepard_count
-        return result.values
+        return result
 
     def sample(self, x: np.ndarray, y: np.ndarray, t: float) -> FieldSample:
         """p, u, v at points (x, y) at time t (linear in time between the two levels)."""

@@ -52,6 +52,19 @@ logger = logging.getLogger(__name__)
 
 COMBINED_SUMS = ("kinetic_energy", "enstrophy", "mass", "momentum_x", "momentum_y", "n_fluid")
 
+DEFAULT_REFIT_SHIFT = 0.02
+"""Ghosts within 0.02 h of where a level's MLS fit was made reuse it, moved by its gradient
+(:class:`~hybrid.coupling.sph_domain.SPHDomainSolution`). An RK4 step moves a ghost by
+``|u| dt``, about ``Ma CFL h`` (0.025 h at Ma = 0.1, CFL 0.25): the fit serves a step's
+stages and, while the ghosts are slow, the next sub-steps; a band's packing (up to 0.09 h)
+gets a new fit. Measured on the sub-cycled channel (``validation/poiseuille_two_domains.py``):
+row C's resolutions, slab 0.25 d, 0.5 time units from rest: 1,167 + 713 fits instead of
+7,887 + 1,856 (at 0.1 h: 1,167 + 578). Table II row A (probe over 5 < t* < 20), by the
+shift: 0 (new fits only) mean U 0.99266, std V 0.000283; 0.02: 0.99286, 0.000295; 0.05:
+0.99307, 0.000307; 0.099: 0.99414, 0.000383; 0.1: 0.99463, 0.000421. The transverse
+noise grows with the shift once packing moves are reused; 0.02 is within the scatter of
+runs that differ by rounding only (0.000266 before the single-kernel MLS)."""
+
 
 class CoupledSPH:
     """A coarse and a fine SPH domain advanced together (the ``Model`` protocol).
@@ -62,6 +75,9 @@ class CoupledSPH:
     the per-domain diagnostics, state arrays and outputs. ``max_substeps`` bounds the fine
     sub-steps per coarse step (a larger need raises ``ValueError`` before the step starts).
     ``extrapolate_fine``: how the coarse step reads the fine field (module docstring).
+    ``mls_order`` and ``refit_shift`` go to both domains'
+    :class:`~hybrid.coupling.sph_domain.SPHDomainSolution` (``refit_shift`` 0: a new MLS fit
+    at every RK stage of every sub-step).
     """
 
     def __init__(
@@ -77,6 +93,7 @@ class CoupledSPH:
         max_substeps: int = 256,
         extrapolate_fine: bool = True,
         mls_order: int = 1,
+        refit_shift: float = DEFAULT_REFIT_SHIFT,
     ) -> None:
         if coarse is fine:
             raise ValueError("coarse and fine must be two different SPH domains")
@@ -107,9 +124,11 @@ class CoupledSPH:
         self.step_count = 0
         self.timers = StageTimers()
         self.last_substeps = 0
-        self.coarse_solution = SPHDomainSolution(coarse, capture_now=False, mls_order=mls_order)
+        self.coarse_solution = SPHDomainSolution(coarse, capture_now=False, mls_order=mls_order,
+                                                 refit_shift=refit_shift)
         self.fine_solution = SPHDomainSolution(fine, capture_now=False,
-                                               extrapolate=bool(extrapolate_fine), mls_order=mls_order)
+                                               extrapolate=bool(extrapolate_fine), mls_order=mls_order,
+                                               refit_shift=refit_shift)
         self.mls_order = self.coarse_solution.mls_order
         self.coarse_links = self._connect(coarse_bands, coarse_interfaces, self.fine_solution,
                                           "coarse_interfaces")
@@ -235,7 +254,8 @@ class CoupledSPH:
         out: dict[str, Any] = {"model": "coupled_sph", "names": list(self.names),
                                "max_substeps": self.max_substeps,
                                "extrapolate_fine": self.fine_solution.extrapolate,
-                               "mls_order": self.mls_order}
+                               "mls_order": self.mls_order,
+                               "refit_shift": self.coarse_solution.refit_shift}
         for (name, model), bands, links in ((self.domains[0], self.coarse_bands, self.coarse_links),
                                             (self.domains[1], self.fine_bands, self.fine_links)):
             out[name] = model.parameters()

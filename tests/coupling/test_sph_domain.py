@@ -259,3 +259,38 @@ def test_second_order_sampling_takes_the_curvature_of_a_channel_profile():
     assert np.all(first < exact - 1e-3)
     with pytest.raises(ValueError, match="mls_order=3 must be 1 or 2"):
         SPHDomainSolution(model, mls_order=3)
+
+
+def test_points_that_moved_a_little_reuse_the_levels_fit_moved_by_its_gradient():
+    model = make_domain()
+    pa = model.particles
+    fluid = pa.kind == ParticleKind.FLUID
+    pa.u[:] = np.where(fluid, np.sin(3.0 * pa.x) * np.cos(2.0 * pa.y), -1e6)
+    h = model.params.h
+    solution = SPHDomainSolution(model, refit_shift=0.1)
+    fresh = SPHDomainSolution(model)
+    x, y = interior_points()
+    first = solution.sample(x, y, 0.0)
+    assert (solution.fits, solution.fit_reuses) == (1, 0)
+    np.testing.assert_allclose(first.u, fresh.sample(x, y, 0.0).u, rtol=1e-12)
+    rng = np.random.default_rng(4)
+    moved_x = x + 0.05 * h * rng.uniform(-1, 1, x.size)
+    moved_y = y + 0.05 * h * rng.uniform(-1, 1, x.size)
+    moved = solution.sample(moved_x, moved_y, 0.0)
+    assert (solution.fits, solution.fit_reuses) == (1, 1)
+    # the linear p is carried exactly; of u's change over the shift the gradient takes all
+    # but the second-order part, |s| |u''| / (2 |grad u|) ~ 0.01 of it at |s| <= 0.07 h
+    # (second order in the shift: tests/test_mls.py)
+    np.testing.assert_allclose(moved.p, linear(moved_x, moved_y)[0], rtol=1e-12)
+    new_fit = fresh.sample(moved_x, moved_y, 0.0).u
+    assert 0 < np.max(np.abs(moved.u - new_fit)) < 0.03 * np.max(np.abs(new_fit - first.u))
+    # farther than refit_shift h, another count of points, or a new capture: a new fit
+    solution.sample(x + 0.2 * h, y, 0.0)
+    assert solution.fits == 2
+    solution.sample(x[:-1], y[:-1], 0.0)
+    assert solution.fits == 3
+    solution.capture()
+    solution.sample(x, y, 0.0)
+    assert (solution.fits, solution.fit_reuses) == (4, 1)
+    with pytest.raises(ValueError, match=r"refit_shift=0.6 must be in \[0, 0.5\]"):
+        SPHDomainSolution(model, refit_shift=0.6)

@@ -197,6 +197,8 @@ def test_restart_continues_bit_for_bit():
         resumed.step(resumed.stable_dt())
     assert resumed.time == whole.time and resumed.step_count == whole.step_count == 6
     assert whole.last_substeps == 2
+    # the ghosts reused held MLS fits (refit_shift), which the restart must not change
+    assert whole.coarse_solution.fit_reuses > 0 and whole.fine_solution.fit_reuses > 0
     a, b = whole.state_arrays(), resumed.state_arrays()
     assert set(a) == set(b)
     for key in a:
