@@ -107,7 +107,6 @@ class SPHDomainSolution:
         self.min_rcond = float(min_rcond)
         self.extrapolate = bool(extrapolate)
         self.levels: list[CapturedLevel] = []
-        self._memo: tuple | None = None
         self.samples = 0
         self.shepard_points = 0
         if capture_now:
@@ -203,33 +202,23 @@ class SPHDomainSolution:
         return [(oldest, 1.0 - theta), (newest, theta)]
 
     def _sample_level(self, level: CapturedLevel, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        if self.refit_shift > 0.0:
-            return self._sample_level_reusing_fits(level, x, y)
-        # the same fixed points asked of the same level again (an FV fringe: the corrector
-        # of one coupled step and the predictor of the next both read the newest level)
-        memo = self._memo
-        if (memo is not None and memo[0] is level and memo[1].shape == x.shape
-                and np.array_equal(memo[1], x) and np.array_equal(memo[2], y)):
-            return memo[3]
-        values = self._interpolate_level(level, x, y).values
-        self._memo = (level, x.copy(), y.copy(), values)
-        return values
-
-    def _sample_level_reusing_fits(self, level: CapturedLevel, x: np.ndarray,
-                                   y: np.ndarray) -> np.ndarray:
-        h = self.model.params.h
-        reach = self.refit_shift * h
+        # a held fit of this level made at these points, or (refit_shift > 0) near them: a
+        # band's ghosts between RK stages, an FV fringe asked again (the corrector of one
+        # coupled step and the predictor of the next both read the newest level)
+        reach = self.refit_shift * self.model.params.h
         for held_level, x0, y0, fit in self._fits:
             if held_level is level and x0.shape == x.shape:
                 shift_x = x - x0
                 shift_y = y - y0
                 if np.max(np.abs(shift_x)) <= reach and np.max(np.abs(shift_y)) <= reach:
                     self.fit_reuses += 1
+                    if fit.gradient is None:
+                        return fit.values
                     return shifted_values(fit.values, fit.gradient, shift_x, shift_y)
-        result = self._interpolate_level(level, x, y, with_gradient=True)
-        self._fits.append((level, x.copy(), y.copy(), result))
+        fit = self._interpolate_level(level, x, y, with_gradient=self.refit_shift > 0.0)
+        self._fits.append((level, x.copy(), y.copy(), fit))
         del self._fits[:-MAX_HELD_FITS]
-        return result.values
+        return fit.values
 
     def _interpolate_level(self, level: CapturedLevel, x: np.ndarray, y: np.ndarray,
                            with_gradient: bool = False) -> MLSResult:
