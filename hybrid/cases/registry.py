@@ -345,6 +345,25 @@ def _standing_wave_bounds(model: Any) -> dict[str, tuple[float | None, float | N
     return {prefix + "u": (-limit, limit), prefix + "v": (-limit, limit)}
 
 
+def _build_standing_wave_pair(resolution: int, lower_resolution: int, re: float,
+                              interface_level: float, seeding: bool) -> Any:
+    from hybrid.cases.standing_wave import make_standing_wave_pair
+
+    pair = make_standing_wave_pair(resolution, lower_resolution or resolution, re, interface_level,
+                                   manage_filling=seeding)
+    pair.coupled.setup = pair.upper.setup
+    return pair.coupled
+
+
+def _standing_wave_pair_bounds(model: Any) -> dict[str, tuple[float | None, float | None]]:
+    bounds: dict[str, tuple[float | None, float | None]] = {}
+    for name, domain in model.domains:
+        limit = 0.5 * float(domain.params.c0)
+        bounds[f"{name}.u"] = (-limit, limit)
+        bounds[f"{name}.v"] = (-limit, limit)
+    return bounds
+
+
 # ---- poiseuille --------------------------------------------------------------------------------
 def _build_poiseuille(resolution: int, re: float, interfaces: bool) -> Any:
     from hybrid.cases.poiseuille import make_poiseuille
@@ -418,6 +437,29 @@ _CASES: tuple[CaseSpec, ...] = (
             _WAVE_REYNOLDS,
         ),
         build=_build_standing_wave, default_stop_time=10.0, **_WAVE_OUTPUT),
+    CaseSpec(
+        name="standing-wave-pair",
+        description="Standing gravity wave by two SPH domains, the upper one with the free "
+                    "surface, coupled both ways through interface bands, the finer one "
+                    "sub-cycled (paper section VI-A, Tables III and IV); energy and enstrophy "
+                    "against the linearised viscous reference",
+        parameters=(
+            Parameter("resolution", int, 25, "particles per wavelength of the upper domain "
+                      "(lambda/dx)", "particles", 8, 400, cli_flag="resolution"),
+            Parameter("lower_resolution", int, 0, "particles per wavelength of the lower "
+                      "domain (0: the upper's); the two lattices must share the interface line",
+                      "particles", 0, 400),
+            Parameter("re", float, 1500.0, "Reynolds number lambda sqrt(g lambda) / nu", "",
+                      10.0, 1e5, cli_flag="re"),
+            Parameter("interface_level", float, -0.25, "height of the interface line (the "
+                      "surface at 0, the bottom at -lambda/2), moved to the coarser lattice",
+                      "lambda", -0.4, -0.1),
+            Parameter("seeding", bool, False, "removal, seeding and packing in the bands "
+                      "(Table IV; off: Table III)"),
+        ),
+        build=_build_standing_wave_pair, default_stop_time=10.0, max_stop_time=1e4,
+        time_unit="sqrt(lambda/g)", report=_report_standing_wave,
+        instability_bounds=_standing_wave_pair_bounds),
     CaseSpec(
         name="poiseuille",
         description="Start-up Poiseuille flow between no-slip walls, periodic or with analytic "
