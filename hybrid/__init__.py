@@ -50,7 +50,9 @@ _PUBLIC = {
     "make_poiseuille": "hybrid.cases.poiseuille",
     "PoiseuilleStartup": "hybrid.cases.poiseuille_exact",
     "make_standing_wave": "hybrid.cases.standing_wave",
+    "make_standing_wave_pair": "hybrid.cases.standing_wave",
     "make_standing_wave_fv": "hybrid.cases.standing_wave_fv",
+    "make_poiseuille_pair": "hybrid.cases.poiseuille_pair",
     "StandingWaveReference": "hybrid.cases.standing_wave_reference",
     # running
     "Simulation": "hybrid.simulation",

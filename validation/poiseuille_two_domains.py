@@ -1,15 +1,9 @@
 """Start-up Poiseuille flow at Re = 20 with a finer SPH domain inside the periodic channel
 (paper section V-B, figures 14-16, Table II).
 
-Geometry (lengths in d, speeds in U0): the outer domain is the periodic channel of
-:func:`hybrid.cases.poiseuille.make_poiseuille` (x in [0, 2], no-slip walls at y = 0 and
-y = 1). The inner domain is the full-height slab x in [0.5, 1.5] (moved to the nearest
-lines of the outer lattice: [0.48, 1.52] at d/dx = 25), with its own no-slip wall
-particles at its own spacing. Two vertical interface lines bound each domain: the outer's
-bands (width R_outer) lie inside the slab and carry the inner field, the inner's bands
-(width R_inner) lie outside it and carry the outer field
-(:class:`hybrid.coupling.sph_sph.CoupledSPH`; the inner domain sub-cycles). The flow
-crosses the lines, so removal, seeding and packing are on in every band.
+Geometry: :func:`hybrid.cases.poiseuille_pair.make_poiseuille_pair` (the periodic channel
+with the finer slab of ``slab_width`` inside, coupled both ways, the inner domain
+sub-cycled; removal, seeding and packing on in every band).
 
 Probe: the paper reads the inner domain "at x = 0.5 d, y = 0.5 d" of its own frame, i.e.
 the middle of the slab: here (x, y) = (1.0, 0.5), MLS of the inner domain's fluid and ghost
@@ -47,141 +41,28 @@ afterwards in this process alone.
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-from hybrid.cases.poiseuille import channel_viscous_options, make_poiseuille
+from hybrid.cases.poiseuille import make_poiseuille
+from hybrid.cases.poiseuille_pair import (CHANNEL_LENGTH, CONTINUITY_FORM, MLS_ORDER, SHIFTING,
+                                         SLAB_WIDTH, make_poiseuille_pair, slab_range,
+                                         slab_width_problem)
 from hybrid.coupling.mls import probe_velocity
-from hybrid.cases.poiseuille_exact import PoiseuilleStartup
-from hybrid.coupling.sph_sph import CoupledSPH
-from hybrid.interfaces.bands import Interface, InterfaceBands
-from hybrid.interfaces.geometry import Boundary
 from hybrid.output.tables import write_results, write_table
 from hybrid.sweeps import add_sweep_arguments, run_sweep, sweep_description, sweep_options
-from hybrid.sph.model import SPHModel, SPHParameters
-from hybrid.sph.neighbours import Box
-from hybrid.sph.particles import ParticleKind, Particles
 
 PAPER_TABLE_II = {"A": (25, 25, 0.90, 0.0021), "B": (50, 50, 0.97, 0.0015),
                   "C": (50, 100, 0.99, 0.0012), "D": (50, 200, 0.99, 0.0010)}
 WINDOW = (5.0, 20.0)
-CHANNEL_LENGTH = 2.0
-SLAB_CENTRE = 1.0
-SLAB_WIDTH = 1.0  # Table II's slab [0.5, 1.5]
 PROBE = (1.0, 0.5)
-MACH_FACTOR = 10.0
-# Particle shifting in both domains, as in the single channel. With the plain continuity
-# sum it made the pair worse (row A, t* <= 20: mean U 0.89 / std V 0.0027 without shifting;
-# 0.87 / 0.0040 with it in the outer domain only, 0.83 / 0.0066 in the inner only, 0.69 /
-# 0.023 in both); with the renormalised continuity (CONTINUITY_FORM) and second-order
-# ghosts it takes row A's std V from 0.0043 to 0.00027 (mean U 1.007 -> 0.993).
-SHIFTING = True
-# The ghosts take the other domain's field by second-order MLS (``--mls-order``): the
-# first-order fit smooths the parabolic profile by (sigma^2 / 2) u'' (sigma^2 the kernel's
-# second moment per direction), 0.7 % of the centre speed at d/dx = 25, and the slow ghost
-# bands hold the channel back. Both fixes together (this and CONTINUITY_FORM), over
-# 5 < t* < 20, mean U / std V:
-#   row A  plain + first order 0.892 / 0.0027, plain + second 0.996 / 0.0034,
-#          renormalised + first 0.942 / 0.0046, renormalised + second 1.007 / 0.0043;
-#   row B  plain + first 0.997 / 0.0023, plain + second 1.044 / 0.0024 (climbing with the
-#          density), renormalised + second 1.026 / 0.0034.
-# Only the last puts both rows' mean U within the paper's; the noise grows with it.
-MLS_ORDER = 2
-# Both domains integrate density with the renormalised velocity divergence
-# (SPHParameters.continuity_form): with the plain sum the disordered particles the bands
-# seed and pass on read the shear as compression, and the mean density of both domains
-# climbed 1.1 % by t* = 5 (row A), so the pressure ramped up along each domain.
-CONTINUITY_FORM = "renormalised"
-
-
-def slab_range(d_over_dx_outer: int, width: float = SLAB_WIDTH) -> tuple[float, float]:
-    """The slab of ``width`` centred at x = 1 ([0.5, 1.5] by default) moved to the nearest
-    lines between columns of the outer lattice."""
-    dx = 1.0 / d_over_dx_outer
-    return tuple(round(x / dx) * dx for x in (SLAB_CENTRE - 0.5 * width, SLAB_CENTRE + 0.5 * width))
-
-
-def make_inner(d_over_dx: int, re: float, x_range: tuple[float, float],
-               continuity_form: str = "renormalised") -> SPHModel:
-    """The inner channel slab: fluid over x_range plus room for the bands and frozen layers
-    on both sides, no-slip walls under all of it, fluid at rest."""
-    exact = PoiseuilleStartup.from_reynolds(re, 1.0, 1.0)
-    dx = 1.0 / d_over_dx
-    params = SPHParameters(dx=dx, c0=MACH_FACTOR * 1.0, velocity_scale=1.0, nu=exact.nu,
-                           gravity=(exact.body_force, 0.0), box=Box(),
-                           shifting=SHIFTING, continuity_form=continuity_form,
-                           **channel_viscous_options(exact.nu))
-    radius = params.radius
-    margin = int(math.ceil(2 * radius / dx - 1e-9))  # band (width R) and frozen layer (R)
-    columns = int(round((x_range[1] - x_range[0]) / dx))
-    xs = x_range[0] + (np.arange(-margin, columns + margin) + 0.5) * dx
-    ys = (np.arange(d_over_dx) + 0.5) * dx
-    layers = int(math.ceil(radius / dx - 1e-9))
-    wall_ys = np.concatenate([-(np.arange(layers) + 0.5) * dx, 1.0 + (np.arange(layers) + 0.5) * dx])
-    fx, fy = (a.ravel() for a in np.meshgrid(xs, ys))
-    wx, wy = (a.ravel() for a in np.meshgrid(xs, wall_ys))
-    n = fx.size + wx.size
-    kind = np.concatenate([np.full(fx.size, int(ParticleKind.FLUID), np.int8),
-                           np.full(wx.size, int(ParticleKind.WALL), np.int8)])
-    particles = Particles.from_arrays(x=np.concatenate([fx, wx]), y=np.concatenate([fy, wy]),
-                                      rho=np.full(n, params.rho0), m=np.full(n, params.rho0 * dx * dx),
-                                      kind=kind)
-    model = SPHModel(particles, params)
-    model.exact = exact
-    return model
-
-
-def slab_width_problem(outer_params, d_outer: int, slab_width: float) -> str | None:
-    """Why a slab of ``slab_width`` does not fit the outer domain of ``outer_params`` (None if
-    it does): the outer domain's two bands (a kernel radius each) lie inside the slab, with
-    room between them."""
-    x0, x1 = slab_range(d_outer, slab_width)
-    least = 2.0 * outer_params.radius + 2.0 * outer_params.dx
-    if x1 - x0 >= least:
-        return None
-    return (f"slab_width={slab_width:g}: the slab must span at least two outer kernel radii and "
-            f"two spacings ({least:g}) at d/dx = {d_outer}")
-
-
-def make_pair(d_outer: int, d_inner: int, re: float, fill_threshold: float = 0.03,
-              mls_order: int = MLS_ORDER, continuity_form: str = CONTINUITY_FORM,
-              slab_width: float = SLAB_WIDTH) -> CoupledSPH:
-    x0, x1 = slab_range(d_outer, slab_width)
-    outer, _ = make_poiseuille(d_outer, re, shifting=SHIFTING, continuity_form=continuity_form)
-    problem = slab_width_problem(outer.params, d_outer, slab_width)
-    if problem:
-        raise ValueError(problem)
-    inner = make_inner(d_inner, re, (x0, x1), continuity_form)
-    exact = outer.exact  # zero at t = 0: the bands' values until the coupling takes over
-    outer_band = outer.params.radius
-    inner_band = inner.params.radius
-    outer_interfaces = [
-        # fluid on the right of the direction of travel: left of x0 walking down, right of x1 up
-        Interface(Boundary([(x0, 1.0), (x0, 0.0)]), exact, outer_band, fill_threshold=fill_threshold,
-                  seed_region=(x0, x1, 0.0, 1.0), name="slab_left"),
-        Interface(Boundary([(x1, 0.0), (x1, 1.0)]), exact, outer_band, fill_threshold=fill_threshold,
-                  seed_region=(x0, x1, 0.0, 1.0), name="slab_right"),
-    ]
-    outer_bands = InterfaceBands(outer, outer_interfaces)
-    reach = 2 * inner_band + inner.params.dx
-    inner_interfaces = [
-        Interface(Boundary([(x0, 0.0), (x0, 1.0)]), exact, inner_band, fill_threshold=fill_threshold,
-                  seed_region=(x0 - reach, x1 + reach, 0.0, 1.0), name="inflow"),
-        Interface(Boundary([(x1, 1.0), (x1, 0.0)]), exact, inner_band, fill_threshold=fill_threshold,
-                  seed_region=(x0 - reach, x1 + reach, 0.0, 1.0), name="outflow"),
-    ]
-    inner_bands = InterfaceBands(inner, inner_interfaces,
-                                 lattice_origin=(x0 + 0.5 * inner.params.dx, 0.5 * inner.params.dx))
-    return CoupledSPH(outer, inner, outer_bands, inner_bands, names=("outer", "inner"),
-                      mls_order=mls_order)
 
 
 def run_row(name: str, d_outer: int, d_inner: int, args) -> dict:
-    coupled = make_pair(d_outer, d_inner, args.re, mls_order=args.mls_order,
+    coupled = make_poiseuille_pair(d_outer, d_inner, args.re, mls_order=args.mls_order,
                         continuity_form=args.continuity)
     t_end = 2.0 * args.t_end  # t* = t U0 / 2d
     samples = []
@@ -250,7 +131,7 @@ def subcycling_cost(d_outer: int, d_inner: int, re: float, duration: float,
         return make_poiseuille(d_inner, re, shifting=SHIFTING, continuity_form=continuity_form)[0]
 
     def pair_model(width):
-        return make_pair(d_outer, d_inner, re, mls_order=mls_order, continuity_form=continuity_form,
+        return make_poiseuille_pair(d_outer, d_inner, re, mls_order=mls_order, continuity_form=continuity_form,
                          slab_width=width)
 
     single_times, pair_times = [], {width: [] for width in slab_widths}
