@@ -355,7 +355,8 @@ def _build_standing_wave_pair(resolution: int, lower_resolution: int, re: float,
     return pair.coupled
 
 
-def _standing_wave_pair_bounds(model: Any) -> dict[str, tuple[float | None, float | None]]:
+def _pair_bounds(model: Any) -> dict[str, tuple[float | None, float | None]]:
+    """Half of each domain's sound speed, for the velocities of a coupled SPH pair."""
     bounds: dict[str, tuple[float | None, float | None]] = {}
     for name, domain in model.domains:
         limit = 0.5 * float(domain.params.c0)
@@ -370,6 +371,53 @@ def _build_poiseuille(resolution: int, re: float, interfaces: bool) -> Any:
 
     model, _ = make_poiseuille(resolution, re, interfaces=interfaces)
     return model
+
+
+def _build_poiseuille_pair(resolution: int, inner_resolution: int, re: float,
+                           slab_width: float) -> Any:
+    from hybrid.cases.poiseuille_pair import make_poiseuille_pair
+
+    return make_poiseuille_pair(resolution, inner_resolution or resolution, re,
+                                slab_width=slab_width)
+
+
+def _report_poiseuille_pair(run_dir: Path, history: Mapping[str, np.ndarray],
+                            model: Any) -> dict[str, Any]:
+    """The inner domain's velocity profile across the middle of the slab (MLS of its fluid
+    and ghosts) against the exact start-up flow at the last time."""
+    from hybrid.coupling.mls import probe_velocity
+
+    exact = model.coarse.exact
+    heights = np.linspace(0.05, 0.95, 19)
+    computed = np.array([probe_velocity(model.fine, 1.0, y)[0] for y in heights])
+    reference = exact.velocity(heights, model.time)
+    scale = max(float(np.max(np.abs(reference))), 1e-300)
+    result = {
+        "time": float(model.time),
+        "centre_velocity": float(probe_velocity(model.fine, 1.0, 0.5)[0]),
+        "exact_centre_velocity": float(exact.velocity(np.array([0.5]), model.time)[0]),
+        "profile_error_relative_max": float(np.max(np.abs(computed - reference)) / scale),
+    }
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    figure, axis = plt.subplots(figsize=(5.0, 4.0))
+    axis.plot(computed, heights, "o", markersize=3, label="inner domain, x = 1")
+    axis.plot(reference, heights, "k-", label="exact start-up flow")
+    axis.set_xlabel("u / U0")
+    axis.set_ylabel("y / d")
+    axis.legend()
+    figure.tight_layout()
+    figure.savefig(run_dir / "report.png", dpi=110)
+    plt.close(figure)
+    lines = ["| quantity | value |", "|---|---|"]
+    lines += [f"| {key} | {value:.6g} |" for key, value in result.items()]
+    (run_dir / "report.md").write_text(
+        "# Poiseuille with an inner domain: profile against the exact start-up flow\n\n"
+        + "\n".join(lines) + "\n")
+    return result
 
 
 _WAVE_REYNOLDS = Parameter("re", float, 500.0, "Reynolds number lambda sqrt(g lambda) / nu", "",
@@ -459,7 +507,7 @@ _CASES: tuple[CaseSpec, ...] = (
         ),
         build=_build_standing_wave_pair, default_stop_time=10.0, max_stop_time=1e4,
         time_unit="sqrt(lambda/g)", report=_report_standing_wave,
-        instability_bounds=_standing_wave_pair_bounds),
+        instability_bounds=_pair_bounds),
     CaseSpec(
         name="poiseuille",
         description="Start-up Poiseuille flow between no-slip walls, periodic or with analytic "
@@ -474,6 +522,24 @@ _CASES: tuple[CaseSpec, ...] = (
         ),
         build=_build_poiseuille, default_stop_time=2.0, max_stop_time=1e4,
         time_unit="d/U0", instability_bounds=_taylor_green_bounds),
+    CaseSpec(
+        name="poiseuille-pair",
+        description="Start-up Poiseuille flow in the periodic channel with a finer SPH domain "
+                    "over a slab across it, coupled both ways, the inner one sub-cycled "
+                    "(paper section V-B, Table II); the inner profile against the exact flow",
+        parameters=(
+            Parameter("resolution", int, 25, "particles across the channel in the outer "
+                      "domain (d/dx)", "particles", 8, 400, cli_flag="resolution"),
+            Parameter("inner_resolution", int, 0, "particles across the channel in the inner "
+                      "domain (0: the outer's)", "particles", 0, 800),
+            Parameter("re", float, 20.0, "Reynolds number U0 d / nu", "", 0.1, 1e4,
+                      cli_flag="re"),
+            Parameter("slab_width", float, 1.0, "width of the inner slab, centred at x = d "
+                      "(Table II: 1)", "d", 0.1, 1.9),
+        ),
+        build=_build_poiseuille_pair, default_stop_time=2.0, max_stop_time=1e4,
+        time_unit="d/U0", report=_report_poiseuille_pair,
+        instability_bounds=_pair_bounds),
 )
 
 
