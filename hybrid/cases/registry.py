@@ -168,6 +168,23 @@ class CaseSpec:
 
 
 # ---- toy: the example case --------------------------------------------------------------------
+def _write_quantities(run_dir: Path, title: str, result: Mapping[str, float]) -> None:
+    """``report.md``: a title and a table of the report's quantities."""
+    lines = ["| quantity | value |", "|---|---|"]
+    lines += [f"| {key} | {value:.6g} |" for key, value in result.items()]
+    (run_dir / "report.md").write_text(f"# {title}\n\n" + "\n".join(lines) + "\n")
+
+
+def _pyplot():
+    """matplotlib's pyplot on the file-only backend (reports never open a window)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
 def _build_toy(cells: int, particles_per_side: int, diffusivity: float, wind: float,
                swirl: float, nan_at_step: int) -> Any:
     from hybrid.simulation.toy_model import ToyModel
@@ -234,10 +251,7 @@ def _report_taylor_green(run_dir: Path, history: Mapping[str, np.ndarray],
         result["decay_rate_relative_error"] = float(abs(-0.5 * slope - exact.decay_rate)
                                                     / exact.decay_rate)
         _plot_energy_decay(run_dir / "report.png", times, energy, exact.decay_rate)
-    lines = ["| quantity | value |", "|---|---|"]
-    lines += [f"| {key} | {value:.6g} |" for key, value in result.items()]
-    (run_dir / "report.md").write_text(
-        "# taylor-green: error against the exact solution\n\n" + "\n".join(lines) + "\n")
+    _write_quantities(run_dir, "taylor-green: error against the exact solution", result)
     return result
 
 
@@ -260,10 +274,7 @@ def _fluid_particles(model: Any) -> Any:
 
 
 def _plot_energy_decay(path: Path, times: np.ndarray, energy: np.ndarray, rate: float) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = _pyplot()
 
     figure, axis = plt.subplots(figsize=(5.0, 3.5))
     axis.semilogy(times, energy / energy[0], "o", markersize=3, label="SPH")
@@ -313,10 +324,7 @@ def _report_standing_wave(run_dir: Path, history: Mapping[str, np.ndarray],
         "enstrophy_error_percent": float(100.0 * np.sqrt(np.sum((enstrophy - ref_enstrophy) ** 2)
                                                          / max(np.sum(ref_enstrophy ** 2), 1e-300))),
     }
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = _pyplot()
 
     figure, axes = plt.subplots(2, 1, figsize=(7.0, 5.5), sharex=True)
     axes[0].plot(times, normalised, "o-", markersize=2, label="computed")
@@ -330,11 +338,8 @@ def _report_standing_wave(run_dir: Path, history: Mapping[str, np.ndarray],
     figure.tight_layout()
     figure.savefig(run_dir / "report.png", dpi=110)
     plt.close(figure)
-    lines = ["| quantity | value |", "|---|---|"]
-    lines += [f"| {key} | {value:.6g} |" for key, value in result.items()]
-    (run_dir / "report.md").write_text(
-        "# standing wave: error against the linearised viscous reference\n\n"
-        + "\n".join(lines) + "\n")
+    _write_quantities(run_dir, "standing wave: error against the linearised viscous reference",
+                      result)
     return result
 
 
@@ -398,10 +403,7 @@ def _report_poiseuille_pair(run_dir: Path, history: Mapping[str, np.ndarray],
         "exact_centre_velocity": float(exact.velocity(np.array([0.5]), model.time)[0]),
         "profile_error_relative_max": float(np.max(np.abs(computed - reference)) / scale),
     }
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = _pyplot()
 
     figure, axis = plt.subplots(figsize=(5.0, 4.0))
     axis.plot(computed, heights, "o", markersize=3, label="inner domain, x = 1")
@@ -412,11 +414,8 @@ def _report_poiseuille_pair(run_dir: Path, history: Mapping[str, np.ndarray],
     figure.tight_layout()
     figure.savefig(run_dir / "report.png", dpi=110)
     plt.close(figure)
-    lines = ["| quantity | value |", "|---|---|"]
-    lines += [f"| {key} | {value:.6g} |" for key, value in result.items()]
-    (run_dir / "report.md").write_text(
-        "# Poiseuille with an inner domain: profile against the exact start-up flow\n\n"
-        + "\n".join(lines) + "\n")
+    _write_quantities(run_dir, "Poiseuille with an inner domain: profile against the exact "
+                      "start-up flow", result)
     return result
 
 
