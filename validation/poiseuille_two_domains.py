@@ -52,6 +52,7 @@ from hybrid.cases.poiseuille_pair import (CHANNEL_LENGTH, CONTINUITY_FORM, MLS_O
                                          SLAB_WIDTH, make_poiseuille_pair, slab_range,
                                          slab_width_problem)
 from hybrid.coupling.mls import probe_velocity
+from hybrid.coupling.sph_sph import DEFAULT_REFIT_SHIFT
 from hybrid.output.tables import write_results, write_table
 from hybrid.sweeps import add_sweep_arguments, run_sweep, sweep_description, sweep_options
 
@@ -63,7 +64,7 @@ PROBE = (1.0, 0.5)
 
 def run_row(name: str, d_outer: int, d_inner: int, args) -> dict:
     coupled = make_poiseuille_pair(d_outer, d_inner, args.re, mls_order=args.mls_order,
-                        continuity_form=args.continuity)
+                                   continuity_form=args.continuity, refit_shift=args.refit_shift)
     t_end = 2.0 * args.t_end  # t* = t U0 / 2d
     samples = []
     next_sample = 0.0
@@ -112,7 +113,8 @@ def _time_stepping(model, duration: float) -> tuple[float, int]:
 
 def subcycling_cost(d_outer: int, d_inner: int, re: float, duration: float,
                     mls_order: int = MLS_ORDER, continuity_form: str = CONTINUITY_FORM,
-                    slab_widths: tuple[float, ...] = (SLAB_WIDTH,), repeats: int = 1) -> dict:
+                    slab_widths: tuple[float, ...] = (SLAB_WIDTH,), repeats: int = 1,
+                    refit_shift: float = DEFAULT_REFIT_SHIFT) -> dict:
     """Wall time of the coupled pair against one channel at the inner spacing everywhere.
 
     Also the split of the pair's time (outer steps, inner sub-steps, captures for the MLS
@@ -131,8 +133,9 @@ def subcycling_cost(d_outer: int, d_inner: int, re: float, duration: float,
         return make_poiseuille(d_inner, re, shifting=SHIFTING, continuity_form=continuity_form)[0]
 
     def pair_model(width):
-        return make_poiseuille_pair(d_outer, d_inner, re, mls_order=mls_order, continuity_form=continuity_form,
-                         slab_width=width)
+        return make_poiseuille_pair(d_outer, d_inner, re, mls_order=mls_order,
+                                    continuity_form=continuity_form, slab_width=width,
+                                    refit_shift=refit_shift)
 
     single_times, pair_times = [], {width: [] for width in slab_widths}
     pairs = {}
@@ -217,6 +220,9 @@ def main(argv: list[str] | None = None) -> int:
                         help=f"order of the MLS fit the ghosts take (default {MLS_ORDER})")
     parser.add_argument("--continuity", default=CONTINUITY_FORM, choices=("plain", "renormalised"),
                         help=f"continuity form of both domains (default {CONTINUITY_FORM})")
+    parser.add_argument("--refit-shift", type=float, default=DEFAULT_REFIT_SHIFT,
+                        help="ghosts moved less than this many donor h reuse the donor's MLS fit "
+                             f"(0: a new fit every time; default {DEFAULT_REFIT_SHIFT}, range [0, 0.5])")
     parser.add_argument("--quick", action="store_true", help="outer 16, inner 32, t* <= 0.5")
     add_sweep_arguments(parser)
     args = parser.parse_args(argv)
@@ -232,6 +238,8 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--cost-slab-widths: {widths!r} is not a list of numbers")
     if not slab_widths or not all(0.0 < w < CHANNEL_LENGTH for w in slab_widths):
         parser.error(f"--cost-slab-widths: every width must be in (0, {CHANNEL_LENGTH:g})")
+    if not 0.0 <= args.refit_shift <= 0.5:
+        parser.error(f"--refit-shift: {args.refit_shift} must be in [0, 0.5]")
     repeats = args.cost_repeats if args.cost_repeats is not None else (1 if args.quick else 2)
     if not 1 <= repeats <= 10:
         parser.error(f"--cost-repeats: {repeats} must be in [1, 10]")
@@ -258,15 +266,17 @@ def main(argv: list[str] | None = None) -> int:
     options = sweep_options(args, parser)
     print(f"{len(configurations)} rows on {sweep_description(options)}", file=sys.stderr)
     row_arguments = argparse.Namespace(re=args.re, t_end=args.t_end, sample_dt=args.sample_dt,
-                                       mls_order=args.mls_order, continuity=args.continuity)
+                                       mls_order=args.mls_order, continuity=args.continuity,
+                                       refit_shift=args.refit_shift)
     runs = run_sweep(run_sweep_row, [(name, d_outer, d_inner, row_arguments)
                                      for name, (d_outer, d_inner) in configurations.items()],
                      **options)
     # the cost ratio is a timing: measured alone, after the rows
     cost = subcycling_cost(*cost_config, args.re, args.cost_time, args.mls_order, args.continuity,
-                           slab_widths, repeats)
+                           slab_widths, repeats, args.refit_shift)
 
     results: dict = {"re": args.re, "mls_order": args.mls_order, "continuity_form": args.continuity,
+                     "refit_shift": args.refit_shift,
                      "t_end_star": args.t_end, "probe": list(PROBE),
                      "subcycling_cost_ratio": cost["ratio"], "subcycling_cost": cost,
                      "subcycling_fine_particle_fraction": cost["fine_particle_fraction"],

@@ -19,7 +19,7 @@ import numpy as np
 
 from hybrid.cases.poiseuille import channel_viscous_options, make_poiseuille
 from hybrid.cases.poiseuille_exact import PoiseuilleStartup
-from hybrid.coupling.sph_sph import CoupledSPH
+from hybrid.coupling.sph_sph import DEFAULT_REFIT_SHIFT, CoupledSPH
 from hybrid.interfaces.bands import Interface, InterfaceBands
 from hybrid.interfaces.geometry import Boundary
 from hybrid.sph.model import SPHModel, SPHParameters
@@ -105,14 +105,15 @@ def slab_width_problem(outer_params, d_outer: int, slab_width: float) -> str | N
 
 def make_poiseuille_pair(d_outer: int, d_inner: int, re: float = 20.0, fill_threshold: float = 0.03,
                          mls_order: int = MLS_ORDER, continuity_form: str = CONTINUITY_FORM,
-                         slab_width: float = SLAB_WIDTH) -> CoupledSPH:
+                         slab_width: float = SLAB_WIDTH,
+                         refit_shift: float = DEFAULT_REFIT_SHIFT) -> CoupledSPH:
     """The channel at d/dx = ``d_outer`` with the slab at d/dx = ``d_inner`` inside, both at
     rest (module docstring), as a :class:`~hybrid.coupling.sph_sph.CoupledSPH` named
     ``("outer", "inner")``. Table II's rows: (25, 25), (50, 50), (50, 100), (50, 200).
 
     ``fill_threshold``: the bands' count threshold for seeding and packing; ``mls_order``,
     ``continuity_form``: see :data:`MLS_ORDER` and :data:`CONTINUITY_FORM` for why these
-    defaults. A slab too narrow for the outer bands raises ``ValueError`` (see
+    defaults; ``refit_shift``: :class:`~hybrid.coupling.sph_sph.CoupledSPH`'s. A slab too narrow for the outer bands raises ``ValueError`` (see
     :func:`slab_width_problem`).
     """
     x0, x1 = slab_range(d_outer, slab_width)
@@ -142,4 +143,4 @@ def make_poiseuille_pair(d_outer: int, d_inner: int, re: float = 20.0, fill_thre
     inner_bands = InterfaceBands(inner, inner_interfaces,
                                  lattice_origin=(x0 + 0.5 * inner.params.dx, 0.5 * inner.params.dx))
     return CoupledSPH(outer, inner, outer_bands, inner_bands, names=("outer", "inner"),
-                      mls_order=mls_order)
+                      mls_order=mls_order, refit_shift=refit_shift)
