@@ -55,6 +55,8 @@ def test_poiseuille_two_domains_quick(tmp_path):
     assert 0 < results["subcycling_fine_particle_fraction"] < 1
     cost = results["subcycling_cost"]
     assert cost["inner_step_s"] > 0 and cost["outer_step_s"] > 0
+    # the default refit shift lets the sub-cycled stages reuse held MLS fits
+    assert cost["mls_fits"] > 0 and cost["mls_fit_reuses"] > 0
     assert (tmp_path / "subcycling_cost.md").is_file()
     # a narrower slab holds fewer of the fine particles
     fractions = results["subcycling_fine_particle_fraction_by_slab_width"]

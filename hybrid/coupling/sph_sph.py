@@ -58,8 +58,8 @@ DEFAULT_REFIT_SHIFT = 0.02
 ``|u| dt``, about ``Ma CFL h`` (0.025 h at Ma = 0.1, CFL 0.25): the fit serves a step's
 stages and, while the ghosts are slow, the next sub-steps; a band's packing (up to 0.09 h)
 gets a new fit. Measured on the sub-cycled channel (``validation/poiseuille_two_domains.py``):
-row C's resolutions, slab 0.25 d, 0.5 time units from rest: 1,167 + 713 fits instead of
-7,887 + 1,856 (at 0.1 h: 1,167 + 578). Table II row A (probe over 5 < t* < 20), by the
+row C's resolutions, slab 0.25 d, 0.5 time units from rest: 1,830 fits and 7,705 reuses
+against 9,487 fits without reuse (its ``mls_fits``, ``mls_fit_reuses``). Table II row A (probe over 5 < t* < 20), by the
 shift: 0 (new fits only) mean U 0.99266, std V 0.000283; 0.02: 0.99286, 0.000295; 0.05:
 0.99307, 0.000307; 0.099: 0.99414, 0.000383; 0.1: 0.99463, 0.000421. The transverse
 noise grows with the shift once packing moves are reused; 0.02 is within the scatter of
