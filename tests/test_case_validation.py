@@ -184,3 +184,17 @@ def test_every_case_default_is_inside_its_own_range():
                 with pytest.raises(ValueError, match=f"parameter '{parameter.name}'"):
                     parameter.validate(parameter.maximum * 2 + 1)
     assert np.isfinite(get_case("toy").default_stop_time)
+
+
+def test_the_listed_kernel_names_are_the_compiled_kernels():
+    from hybrid.cases.registry import SPH_KERNEL_NAMES
+    from hybrid.sph.kernels import KERNELS
+
+    assert SPH_KERNEL_NAMES == tuple(sorted(KERNELS))
+
+
+def test_an_unknown_sph_kernel_is_refused_by_name():
+    spec = get_case("standing-wave-fv")
+    with pytest.raises(ValueError, match="parameter 'sph_kernel' = 'cubic'.*wendland_c4"):
+        spec.validate({"sph_kernel": "cubic"})
+    assert spec.validate({"sph_kernel": "wendland_c4"})["sph_kernel"] == "wendland_c4"

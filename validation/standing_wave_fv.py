@@ -26,13 +26,17 @@ their observed orders, the wall times, and the time-to-accuracy comparison:
 * ``long_run_periods``: wave periods the coarsest coupled run completes without blowing
   up when run for ``--long-periods`` periods (skipped with ``--long-periods 0``).
 
-Why h/dx = 2.5 and lambda/dx = 50, 70, 100 by default (both runs alike): with the package's
-default h/dx = 2 the square lattice's shear stiffness under pressure shortens the period
-of any SPH wave in deep water by ~0.5 % past lambda/dx = 50 (coupled at 100: 3.3 %, pure
-SPH 3.2 %; ``tests/sph/test_lattice_stiffness.py``), so the error stops falling there;
-h/dx = 2.5 has a third of it (the diagonal modulus; the axis one vanishes there) but
-smooths more, and its band does not fit the tank at
-lambda/dx = 25 (``--sph-h-over-dx 2 --resolutions 25,50,100`` runs the other setting).
+Why Wendland C4 with h/dx = 2.5 and lambda/dx = 100, 140, 200 by default (both runs
+alike): under pressure the square lattice resists shear (``tests/sph/test_lattice_stiffness.py``),
+which shortens the period of any SPH wave in deep water at every resolution. With C2 the
+moduli's mean is 0.0063 at h/dx = 2 (period -0.5 %: the coupled error stops falling past
+lambda/dx = 50, 3.3 % at 100) and 0.0021 at 2.5 (period -0.16 %: the error rises again
+past 140, 1.04 % at 200); with C4 at 2.5 it is 0.0004, and the errors keep falling. C4 damps
+the wave more at coarse spacings (coupled E_k error at 100: 1.37 % against C2's 0.71 %), so
+the table starts at 100; its enstrophy is the closer at every resolution (12.4 % against
+16.9 % at 100). ``--sph-kernel wendland_c2 --resolutions 50,70,100`` runs the C2 table,
+``--sph-h-over-dx 2 --sph-kernel wendland_c2 --resolutions 25,50,100`` the package's
+default smoothing length (its band fits the tank at 25, 2.5's does not).
 
     python validation/standing_wave_fv.py --out out/standing_wave_fv
     python validation/standing_wave_fv.py --quick --out out/standing_wave_fv_quick
@@ -51,6 +55,7 @@ from hybrid.cases.standing_wave import SPH_FV_CFL, make_standing_wave
 from hybrid.cases.standing_wave_fv import make_standing_wave_fv
 from hybrid.cases.standing_wave_reference import StandingWaveReference, oscillation_errors
 from hybrid.output.tables import write_results, write_table
+from hybrid.sph.kernels import KERNELS
 
 
 def advance(model, times: np.ndarray, label: str) -> tuple[np.ndarray, np.ndarray, float, float]:
@@ -119,8 +124,8 @@ def sph_time_at_error(errors: list[float], times: list[float], target: float) ->
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", type=Path, default=Path("out/standing_wave_fv"))
-    parser.add_argument("--resolutions", default="50,70,100",
-                        help="SPH lambda/dx values, comma-separated (default 50,70,100)")
+    parser.add_argument("--resolutions", default="100,140,200",
+                        help="SPH lambda/dx values, comma-separated (default 100,140,200)")
     parser.add_argument("--cells-ratio", type=float, default=1.0,
                         help="FV cells per lambda over SPH lambda/dx (default 1)")
     parser.add_argument("--re", type=float, default=500.0, help="Re = lambda sqrt(g lambda) / nu")
@@ -130,6 +135,8 @@ def main(argv: list[str] | None = None) -> int:
                         help="wave periods of the long coarsest coupled run (0: skip)")
     parser.add_argument("--sph-h-over-dx", type=float, default=2.5,
                         help="SPH smoothing length over spacing, coupled and pure SPH alike (default 2.5)")
+    parser.add_argument("--sph-kernel", default="wendland_c4", choices=sorted(KERNELS),
+                        help="SPH kernel, coupled and pure SPH alike (default wendland_c4)")
     parser.add_argument("--sph-c0", type=float, default=None,
                         help="sound speed of the coupled run's SPH domain (default: 10 sqrt(g d) "
                              "of the depth d it holds; pure SPH's is 10 sqrt(g H) = 7.07)")
@@ -146,16 +153,18 @@ def main(argv: list[str] | None = None) -> int:
 
     rows, histories = [], {}
     results: dict = {"re": args.re, "t_end": args.t_end, "resolutions": resolutions,
-                     "sph_h_over_dx": args.sph_h_over_dx, "sph_c0": args.sph_c0}
+                     "sph_h_over_dx": args.sph_h_over_dx, "sph_kernel": args.sph_kernel,
+                     "sph_c0": args.sph_c0}
     finest_stages = None
     for n in resolutions:
         cells = max(8, int(round(args.cells_ratio * n)))
         runs = [("coupled", lambda n=n, cells=cells: make_standing_wave_fv(
-            n, args.re, cells, sph_h_over_dx=args.sph_h_over_dx, sph_c0=args.sph_c0))]
+            n, args.re, cells, sph_h_over_dx=args.sph_h_over_dx, sph_kernel=args.sph_kernel,
+            sph_c0=args.sph_c0))]
         if not args.no_sph:
             # the same acoustic CFL and smoothing length as the coupled run's SPH domain
             runs.append(("sph", lambda n=n: make_standing_wave(
-                n, args.re, cfl=SPH_FV_CFL, h_over_dx=args.sph_h_over_dx).model))
+                n, args.re, cfl=SPH_FV_CFL, h_over_dx=args.sph_h_over_dx, kernel=args.sph_kernel).model))
         for label, build in runs:
             start = time.perf_counter()
             model = build()
@@ -204,7 +213,8 @@ def main(argv: list[str] | None = None) -> int:
 
     if args.long_periods > 0:
         model = make_standing_wave_fv(resolutions[0], args.re, max(8, int(round(args.cells_ratio * resolutions[0]))),
-                                      sph_h_over_dx=args.sph_h_over_dx)
+                                      sph_h_over_dx=args.sph_h_over_dx, sph_kernel=args.sph_kernel,
+                                      sph_c0=args.sph_c0)
         period = 2.0 * math.pi / model.setup.frequency
         target = args.long_periods * period
         start = time.perf_counter()

@@ -49,6 +49,7 @@ from hybrid.cases.standing_wave import (  # noqa: E402
 )
 from hybrid.cases.standing_wave_reference import oscillation_errors, standing_wave_history  # noqa: E402
 from hybrid.output.tables import write_results, write_table  # noqa: E402
+from hybrid.sph.kernels import KERNELS  # noqa: E402
 
 PAPER = {  # (dom1, dom2): (Table III, Table IV), errors in %
     (25, 25): (1.1, 1.2), (50, 50): (0.5, 0.5), (100, 100): (0.3, 0.4),
@@ -107,7 +108,7 @@ def _advance(model, energy, t_end: float, label: str, sample_dt: float) -> dict:
 
 def run_single(n: int, args) -> dict:
     domain = make_standing_wave(n, args.re, amplitude=args.amplitude, cfl=args.cfl,
-                                h_over_dx=args.h_over_dx)
+                                h_over_dx=args.h_over_dx, kernel=args.kernel)
     result = _advance(domain.model, lambda: fluid_kinetic_energy(domain.model), args.t_end,
                       f"single {n}", args.sample_dt)
     result["particles"] = int(domain.model.particles.n)
@@ -117,7 +118,7 @@ def run_single(n: int, args) -> dict:
 def run_pair(n_upper: int, n_lower: int, manage_filling: bool, args) -> dict:
     pair = make_standing_wave_pair(n_upper, n_lower, args.re, args.interface_level,
                                    manage_filling=manage_filling, amplitude=args.amplitude,
-                                   cfl=args.cfl, h_over_dx=args.h_over_dx)
+                                   cfl=args.cfl, h_over_dx=args.h_over_dx, kernel=args.kernel)
     table = 4 if manage_filling else 3
     result = _advance(pair.coupled, pair.kinetic_energy, args.t_end,
                       f"table{table} {n_upper}x{n_lower}", args.sample_dt)
@@ -174,6 +175,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--h-over-dx", type=float, default=2.0,
                         help="smoothing length over particle spacing (default 2.0; 2.5 removes the "
                              "lattice's pressure-induced shear stiffness, see the module docstring)")
+    parser.add_argument("--kernel", default="wendland_c2", choices=sorted(KERNELS),
+                        help="SPH kernel of every domain (default wendland_c2)")
     parser.add_argument("--sample-dt", type=float, default=0.02, help="history CSV spacing")
     parser.add_argument("--quick", action="store_true", help="lambda/dx = 16, t <= 1")
     args = parser.parse_args(argv)
@@ -190,7 +193,7 @@ def main(argv: list[str] | None = None) -> int:
 
     runs: dict = {}
     results: dict = {"re": args.re, "amplitude": args.amplitude, "t_end": args.t_end,
-                     "h_over_dx": args.h_over_dx, "rows": [f"{a}x{b}" for a, b in rows]}
+                     "h_over_dx": args.h_over_dx, "kernel": args.kernel, "rows": [f"{a}x{b}" for a, b in rows]}
     if not args.no_single:
         for n in sorted({n for row in rows for n in row}):
             runs[("single", n)] = run_single(n, args)

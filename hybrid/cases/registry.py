@@ -289,11 +289,18 @@ def _plot_energy_decay(path: Path, times: np.ndarray, energy: np.ndarray, rate: 
 
 
 # ---- standing waves ----------------------------------------------------------------------------
-def _build_standing_wave_fv(resolution: int, re: float, fv_cells: int, fv_refinement: int = 1) -> Any:
+# the names of hybrid.sph.kernels.KERNELS, spelled out so that listing the cases does not
+# import the compiled kernels (a test keeps the two equal)
+SPH_KERNEL_NAMES = ("gaussian", "wendland_c2", "wendland_c4")
+
+
+def _build_standing_wave_fv(resolution: int, re: float, fv_cells: int, fv_refinement: int = 1,
+                            sph_h_over_dx: float = 2.0, sph_kernel: str = "wendland_c2") -> Any:
     from hybrid.cases.standing_wave_fv import make_standing_wave_fv
 
     return make_standing_wave_fv(resolution, re, fv_cells if fv_cells > 0 else None,
-                                 fv_refinement=fv_refinement)
+                                 fv_refinement=fv_refinement, sph_h_over_dx=sph_h_over_dx,
+                                 sph_kernel=sph_kernel)
 
 
 def _build_standing_wave(resolution: int, re: float) -> Any:
@@ -472,6 +479,9 @@ _CASES: tuple[CaseSpec, ...] = (
                       "cells", 0, 1024),
             Parameter("fv_refinement", int, 1, "refinement of a finer FV block over the overlap "
                       "(1: none)", "", 1, 4),
+            Parameter("sph_h_over_dx", float, 2.0, "SPH smoothing length over spacing (2.5 with "
+                      "wendland_c4: the validation's setting, from lambda/dx = 100 up)", "", 1.3, 3.0),
+            Parameter("sph_kernel", str, "wendland_c2", "SPH kernel", choices=SPH_KERNEL_NAMES),
         ),
         build=_build_standing_wave_fv, default_stop_time=10.0, **_WAVE_OUTPUT),
     CaseSpec(

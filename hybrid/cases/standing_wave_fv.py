@@ -53,6 +53,10 @@ at lambda/dx = 100, Re = 500 the coupled run's E_k error over 0 <= t <= 10 is 3.
 h/dx = 2 (period -0.5 %, as pure SPH's) and 0.71 % with 2.5 (pure SPH: 3.2 % and 0.84 %).
 At coarse spacings the wider kernel smooths the wave more (50: 0.60 % with 2, 6.9 % with
 2.5), and at 25 its band does not fit the tank; so 2 stays the default.
+``sph_kernel`` (default ``"wendland_c2"``): Wendland C4 at h/dx = 2.5 leaves almost no
+lattice stiffness (moduli's mean 0.0004 against C2's 0.0021), so the error keeps falling
+past lambda/dx = 140 where C2's turns up again; it damps more at coarse spacings. The
+validation's table (``validation/standing_wave_fv.py``) uses it from lambda/dx = 100 up.
 
 Time step. The FV step is at most ``period / fv_steps_per_period`` (default 80), cut to a
 whole number of SPH steps. The SPH sub-cycles inside it against the FV field extrapolated
@@ -79,6 +83,7 @@ from hybrid.cases.standing_wave_reference import standing_wave_initial_velocity
 from hybrid.coupling.sph_fv import CoupledSPHFV
 from hybrid.fv.block import FVBlock
 from hybrid.fv.layout import FVLayout
+from hybrid.sph.kernels import get_kernel
 from hybrid.sph.model import MACH_FACTOR
 
 CHIMERA_ROWS = 6
@@ -107,6 +112,7 @@ def make_standing_wave_fv(
     sph_cfl: float | None = None,
     sph_c0: float | None = None,
     sph_h_over_dx: float = 2.0,
+    sph_kernel: str = "wendland_c2",
     time_coupling: str = "extrapolated",
     fv_refinement: int = 1,
     fine_block_margin: int = 4,
@@ -118,7 +124,7 @@ def make_standing_wave_fv(
     if isinstance(cells_per_lambda, bool) or int(cells_per_lambda) != cells_per_lambda or cells_per_lambda < 8:
         raise ValueError(f"cells_per_lambda={cells_per_lambda!r} must be an integer >= 8")
     dx = wavelength / int(lambda_over_dx)
-    radius = 2.0 * float(sph_h_over_dx) * dx  # Wendland C2: R = 2 h
+    radius = get_kernel(sph_kernel).radius(float(sph_h_over_dx) * dx)
     dy = wavelength / int(cells_per_lambda)
     if sph_level is None:
         sph_level = -min(0.6 * depth, max(0.24, 2.0 * radius + 2.0 * amplitude + 3.0 * dy))
@@ -141,7 +147,7 @@ def make_standing_wave_fv(
         if isinstance(value, bool) or int(value) != value or value < 1:
             raise ValueError(f"{name}={value!r} must be an integer >= 1")
     overrides: dict[str, Any] = {"cfl": SPH_FV_CFL if sph_cfl is None else sph_cfl,
-                                 "h_over_dx": float(sph_h_over_dx)}
+                                 "h_over_dx": float(sph_h_over_dx), "kernel": sph_kernel}
     # the default band: the kernel radius plus the particle excursion, twice the amplitude
     band = radius + 2.0 * amplitude if band_width is None else float(band_width)
     if sph_c0 is None:
