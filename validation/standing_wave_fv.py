@@ -16,7 +16,9 @@ their observed orders, the wall times, and the time-to-accuracy comparison:
 * ``coupled_vs_sph_time_ratio``: for the finest coupled run, its wall time over the wall
   time pure SPH needs for the same E_k error (log-log interpolation along the SPH runs'
   cost-accuracy front; extrapolated by its fitted power law past its most accurate run;
-  :func:`sph_time_at_error`);
+  :func:`sph_time_at_error`); where that extrapolates, ``coupled_vs_sph_time_ratio_bound``
+  is the ratio to pure SPH's most accurate run, still less accurate than the coupled
+  run: pure SPH needs at least that run's time, so this upper bound takes no model;
 * ``fv_fraction``, ``exchange_fraction``: shares of the finest coupled run's wall time in
   the FV steps and in the exchange (FV field on the ghosts, SPH capture and MLS on the
   fringe);
@@ -210,6 +212,13 @@ def main(argv: list[str] | None = None) -> int:
                                    coupled[-1]["ke_error_percent"])
         results["coupled_vs_sph_time_ratio"] = coupled[-1]["wall_time_s"] / needed
         results["sph_wall_time_at_coupled_error_s"] = needed
+        # past pure SPH's most accurate run the time above is a power law's; that run's own
+        # time is a bound that takes no model: it is less accurate and already costs this
+        best = min(sph, key=lambda r: r["ke_error_percent"])
+        extrapolated = coupled[-1]["ke_error_percent"] < best["ke_error_percent"]
+        results["coupled_vs_sph_time_ratio_extrapolated"] = bool(extrapolated)
+        if extrapolated:
+            results["coupled_vs_sph_time_ratio_bound"] = coupled[-1]["wall_time_s"] / best["wall_time_s"]
 
     if args.long_periods > 0:
         model = make_standing_wave_fv(resolutions[0], args.re, max(8, int(round(args.cells_ratio * resolutions[0]))),
@@ -243,7 +252,8 @@ def main(argv: list[str] | None = None) -> int:
     write_table(out, "histories", history_rows, title="E_k / E_k(0) and enstrophy histories")
     write_results(out, results, " ".join(sys.argv))
     for key in ("fv_coupled_ke_error_finest", "fv_coupled_enstrophy_error_finest", "fv_coupled_ke_order",
-                "coupled_vs_sph_time_ratio", "exchange_fraction", "long_run_periods"):
+                "coupled_vs_sph_time_ratio", "coupled_vs_sph_time_ratio_bound", "exchange_fraction",
+                "long_run_periods"):
         if key in results:
             print(f"{key} = {results[key]:.4g}")
     return 0
