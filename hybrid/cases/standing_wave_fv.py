@@ -124,7 +124,12 @@ def make_standing_wave_fv(
     if isinstance(cells_per_lambda, bool) or int(cells_per_lambda) != cells_per_lambda or cells_per_lambda < 8:
         raise ValueError(f"cells_per_lambda={cells_per_lambda!r} must be an integer >= 8")
     dx = wavelength / int(lambda_over_dx)
-    radius = get_kernel(sph_kernel).radius(float(sph_h_over_dx) * dx)
+    kernel = get_kernel(sph_kernel)
+    low, high = kernel.h_over_dx_range
+    if not low <= float(sph_h_over_dx) <= high:
+        raise ValueError(f"sph_h_over_dx={sph_h_over_dx!r} is outside [{low}, {high}] "
+                         f"for sph_kernel {sph_kernel!r}")
+    radius = kernel.radius(float(sph_h_over_dx) * dx)
     dy = wavelength / int(cells_per_lambda)
     if sph_level is None:
         sph_level = -min(0.6 * depth, max(0.24, 2.0 * radius + 2.0 * amplitude + 3.0 * dy))

@@ -72,3 +72,12 @@ def test_a_finer_fv_block_that_does_not_fit_is_refused_before_any_work():
         make_standing_wave_fv(25, 500.0, fv_refinement=2)
     with pytest.raises(ValueError, match=r"fv_refinement=5 must be an integer in \[1, 4\]"):
         make_standing_wave_fv(50, 500.0, fv_refinement=5)
+
+
+def test_the_sph_kernel_choice_reaches_the_sph_domain_and_sizes_its_band():
+    """The default band is the kernel radius plus twice the amplitude (C2's is checked by
+    the layouts above)."""
+    model = make_standing_wave_fv(50, 500.0, sph_kernel="wendland_c4", sph_h_over_dx=2.5)
+    assert model.sph.params.kernel == "wendland_c4"
+    band = model.layout_levels["sph_interface"] - model.layout_levels["band_bottom"]
+    assert band == pytest.approx(model.sph.params.radius + 2.0 * 0.01)
