@@ -75,8 +75,8 @@ def test_a_finer_fv_block_that_does_not_fit_is_refused_before_any_work():
 
 
 def test_the_sph_kernel_choice_reaches_the_sph_domain_and_sizes_its_band():
-    """The default band is the kernel radius plus twice the amplitude (C2's is checked by
-    the layouts above)."""
+    """The kernel named is the SPH domain's, and the default band is its radius plus twice
+    the amplitude."""
     model = make_standing_wave_fv(50, 500.0, sph_kernel="wendland_c4", sph_h_over_dx=2.5)
     assert model.sph.params.kernel == "wendland_c4"
     band = model.layout_levels["sph_interface"] - model.layout_levels["band_bottom"]
