@@ -208,3 +208,12 @@ def test_the_coupled_wave_refuses_a_smoothing_length_outside_its_kernels_range()
         make_standing_wave_fv(40, sph_kernel="wendland_c4", sph_h_over_dx=1.4)
     with pytest.raises(ValueError, match="kernel='cubic' is not known"):
         make_standing_wave_fv(40, sph_kernel="cubic")
+
+
+def test_the_smoothing_range_of_the_wave_cases_spans_every_kernel():
+    from hybrid.sph.kernels import KERNELS
+
+    for name in ("standing-wave", "standing-wave-pair", "standing-wave-fv"):
+        parameter = next(p for p in get_case(name).parameters if p.name.endswith("h_over_dx"))
+        assert parameter.minimum == min(k.h_over_dx_range[0] for k in KERNELS.values())
+        assert parameter.maximum == max(k.h_over_dx_range[1] for k in KERNELS.values())

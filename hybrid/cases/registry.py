@@ -294,6 +294,15 @@ def _plot_energy_decay(path: Path, times: np.ndarray, energy: np.ndarray, rate: 
 SPH_KERNEL_NAMES = ("gaussian", "wendland_c2", "wendland_c4")
 
 
+def _smoothing_parameters(prefix: str = "") -> tuple[Parameter, Parameter]:
+    """The SPH smoothing length over spacing and the kernel, as the wave cases take them.
+    The range is the union of the kernels' ranges (gaussian 0.9-2, Wendland from 1.3 or
+    1.5 to 3); the chosen kernel's own range is checked when the case is built."""
+    return (Parameter(f"{prefix}h_over_dx", float, 2.0, "SPH smoothing length over spacing "
+                      "(within the kernel's own range)", "", 0.9, 3.0),
+            Parameter(f"{prefix}kernel", str, "wendland_c2", "SPH kernel", choices=SPH_KERNEL_NAMES))
+
+
 def _build_standing_wave_fv(resolution: int, re: float, fv_cells: int, fv_refinement: int = 1,
                             sph_h_over_dx: float = 2.0, sph_kernel: str = "wendland_c2") -> Any:
     from hybrid.cases.standing_wave_fv import make_standing_wave_fv
@@ -303,11 +312,11 @@ def _build_standing_wave_fv(resolution: int, re: float, fv_cells: int, fv_refine
                                  sph_kernel=sph_kernel)
 
 
-def _build_standing_wave(resolution: int, re: float) -> Any:
+def _build_standing_wave(resolution: int, re: float, h_over_dx: float = 2.0,
+                         kernel: str = "wendland_c2") -> Any:
     from hybrid.cases.standing_wave import make_standing_wave
 
-    model = make_standing_wave(resolution, re).model
-    return model
+    return make_standing_wave(resolution, re, h_over_dx=h_over_dx, kernel=kernel).model
 
 
 def _report_standing_wave(run_dir: Path, history: Mapping[str, np.ndarray],
@@ -358,11 +367,12 @@ def _standing_wave_bounds(model: Any) -> dict[str, tuple[float | None, float | N
 
 
 def _build_standing_wave_pair(resolution: int, lower_resolution: int, re: float,
-                              interface_level: float, seeding: bool) -> Any:
+                              interface_level: float, seeding: bool, h_over_dx: float = 2.0,
+                              kernel: str = "wendland_c2") -> Any:
     from hybrid.cases.standing_wave import make_standing_wave_pair
 
     pair = make_standing_wave_pair(resolution, lower_resolution or resolution, re, interface_level,
-                                   manage_filling=seeding)
+                                   manage_filling=seeding, h_over_dx=h_over_dx, kernel=kernel)
     pair.coupled.setup = pair.upper.setup
     return pair.coupled
 
@@ -479,9 +489,7 @@ _CASES: tuple[CaseSpec, ...] = (
                       "cells", 0, 1024),
             Parameter("fv_refinement", int, 1, "refinement of a finer FV block over the overlap "
                       "(1: none)", "", 1, 4),
-            Parameter("sph_h_over_dx", float, 2.0, "SPH smoothing length over spacing (2.5 with "
-                      "wendland_c4: the validation's setting, from lambda/dx = 100 up)", "", 1.3, 3.0),
-            Parameter("sph_kernel", str, "wendland_c2", "SPH kernel", choices=SPH_KERNEL_NAMES),
+            *_smoothing_parameters("sph_"),
         ),
         build=_build_standing_wave_fv, default_stop_time=10.0, **_WAVE_OUTPUT),
     CaseSpec(
@@ -492,6 +500,7 @@ _CASES: tuple[CaseSpec, ...] = (
             Parameter("resolution", int, 25, "particles per wavelength (lambda/dx)",
                       "particles", 8, 400, cli_flag="resolution"),
             _WAVE_REYNOLDS,
+            *_smoothing_parameters(),
         ),
         build=_build_standing_wave, default_stop_time=10.0, **_WAVE_OUTPUT),
     CaseSpec(
@@ -513,6 +522,7 @@ _CASES: tuple[CaseSpec, ...] = (
                       "lambda", -0.4, -0.1),
             Parameter("seeding", bool, False, "removal, seeding and packing in the bands "
                       "(Table IV; off: Table III)"),
+            *_smoothing_parameters(),
         ),
         build=_build_standing_wave_pair, default_stop_time=10.0, max_stop_time=1e4,
         time_unit="sqrt(lambda/g)", report=_report_standing_wave,
