@@ -303,8 +303,8 @@ def _smoothing_parameters(prefix: str = "") -> tuple[Parameter, Parameter]:
             Parameter(f"{prefix}kernel", str, "wendland_c2", "SPH kernel", choices=SPH_KERNEL_NAMES))
 
 
-def _build_standing_wave_fv(resolution: int, re: float, fv_cells: int, fv_refinement: int = 1,
-                            sph_h_over_dx: float = 2.0, sph_kernel: str = "wendland_c2") -> Any:
+def _build_standing_wave_fv(resolution: int, re: float, fv_cells: int, fv_refinement: int,
+                            sph_h_over_dx: float, sph_kernel: str) -> Any:
     from hybrid.cases.standing_wave_fv import make_standing_wave_fv
 
     return make_standing_wave_fv(resolution, re, fv_cells if fv_cells > 0 else None,
@@ -312,8 +312,7 @@ def _build_standing_wave_fv(resolution: int, re: float, fv_cells: int, fv_refine
                                  sph_kernel=sph_kernel)
 
 
-def _build_standing_wave(resolution: int, re: float, h_over_dx: float = 2.0,
-                         kernel: str = "wendland_c2") -> Any:
+def _build_standing_wave(resolution: int, re: float, h_over_dx: float, kernel: str) -> Any:
     from hybrid.cases.standing_wave import make_standing_wave
 
     return make_standing_wave(resolution, re, h_over_dx=h_over_dx, kernel=kernel).model
@@ -367,8 +366,8 @@ def _standing_wave_bounds(model: Any) -> dict[str, tuple[float | None, float | N
 
 
 def _build_standing_wave_pair(resolution: int, lower_resolution: int, re: float,
-                              interface_level: float, seeding: bool, h_over_dx: float = 2.0,
-                              kernel: str = "wendland_c2") -> Any:
+                              interface_level: float, seeding: bool, h_over_dx: float,
+                              kernel: str) -> Any:
     from hybrid.cases.standing_wave import make_standing_wave_pair
 
     pair = make_standing_wave_pair(resolution, lower_resolution or resolution, re, interface_level,

@@ -68,7 +68,7 @@ the cheaper choice, not the more accurate one. The damping of the terms that sca
 (the delta term's diffusion ``delta h c0`` above all) falls with it, and with d = 0.31 of the tank's 0.5 the coupled envelope at t ~ 9 is
 +0.47 / +0.74 % at lambda/dx = 100 / 140 where pure SPH's c0 (``10 sqrt(g H)``) gives +0.12 /
 +0.29 % (E_k error 0.708 / 0.467 against 0.678 / 0.425 %) for 27 % more SPH steps
-(``validation/standing_wave_fv.py --sph-c0`` runs it). Both
+(``validation/standing_wave_fv.py --sph-kernel wendland_c2 --sph-c0`` runs it). Both
 sides start from the linear potential-flow velocity and the hydrostatic total pressure.
 """
 from __future__ import annotations
