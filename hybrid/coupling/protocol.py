@@ -4,6 +4,8 @@
   an analytic field, another SPH domain, an FV layout all implement ``sample``.
 * :class:`Model` is what the :class:`~hybrid.simulation.Simulation` runner asks of any
   solver it advances (an SPH domain, an FV layout, a coupled pair).
+* :class:`Watched` is one quantity a model watches for the runner's instability check
+  (:meth:`Model.watch`): a value, the range it must stay in and why, and where it sits.
 """
 from __future__ import annotations
 
@@ -49,6 +51,37 @@ class GridOutput:
     fields: dict[str, np.ndarray] = field(default_factory=dict)
 
 
+@dataclass(frozen=True)
+class Watched:
+    """One quantity a model watches: its current extreme value, the range it must stay in
+    (``None`` for no bound on that side), why that range, and where the extreme sits (which
+    part of the model, and its (x, y) when it has one).
+
+    A value outside its range means the model has left the regime its parameters were
+    chosen for (a weakly compressible fluid compressed beyond its design Mach number, an
+    incompressible field that is no longer divergence-free): the run is stopped, as for a
+    non-finite value."""
+
+    value: float
+    lower: float | None
+    upper: float | None
+    reason: str
+    location: str | None = None
+    position: tuple[float, float] | None = None
+
+    def inside(self) -> bool:
+        """True when the value is finite and within its range."""
+        value = float(self.value)
+        if value != value or value in (float("inf"), float("-inf")):
+            return False
+        return (self.lower is None or value >= self.lower) and (self.upper is None or value <= self.upper)
+
+    def prefixed(self, prefix: str) -> "Watched":
+        """The same quantity with its location named inside a larger model."""
+        location = prefix if self.location is None else f"{prefix}: {self.location}"
+        return Watched(self.value, self.lower, self.upper, self.reason, location, self.position)
+
+
 @runtime_checkable
 class Model(Protocol):
     """A solver that owns its state and advances it."""
@@ -82,4 +115,9 @@ class Model(Protocol):
 
     def output_fields(self) -> dict[str, ParticleOutput | GridOutput]:
         """Named particle sets and grids for snapshots and ParaView export."""
+        ...
+
+    def watch(self) -> dict[str, Watched]:
+        """The quantities whose range the runner's instability check enforces, by name
+        (empty if the model watches nothing beyond finiteness)."""
         ...

@@ -53,17 +53,20 @@ step spans many SPH steps at fine SPH resolution.
 from __future__ import annotations
 
 import math
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from hybrid.coupling.pressure import AsIncompressible, AsWeaklyCompressible
-from hybrid.coupling.protocol import GridOutput, ParticleOutput
+from hybrid.coupling.pressure import AsIncompressible, AsWeaklyCompressible, weakly_compressible_pressure
+from hybrid.coupling.protocol import GridOutput, ParticleOutput, Watched
 from hybrid.coupling.sph_domain import SPHDomainSolution
 from hybrid.sph.particles import ParticleKind
 from hybrid.timing import StageTimers
 
 TIME_COUPLINGS = ("extrapolated", "predictor-corrector", "lagged")
+
+SHARE_POINTS = 4
+"""Sub-points per cell side with which the diagnostics split an FV cell cut by ``sph_region``."""
 
 
 class _GhostView:
@@ -82,28 +85,47 @@ class CoupledSPHFV:
 
     ``sph_bands`` are the SPH domain's interface bands; ``interfaces`` selects which of
     them the FV field feeds (default all). ``fringe_block`` / ``fringe_region`` mark the FV
-    cells fed by the SPH (see :meth:`FVLayout.set_external_fringe`). ``split_level`` is the
-    height below which the FV layout, and above which the SPH domain, counts in the
-    combined kinetic energy and enstrophy (the SPH interface line). ``fv_velocity(x, y)``
-    and ``fv_pressure(x, y)`` give the FV initial state (see :meth:`FVLayout.set_initial`).
-    ``time_coupling`` is one of :data:`TIME_COUPLINGS` (see the module docstring).
+    cells fed by the SPH (see :meth:`FVLayout.set_external_fringe`). ``sph_region(x, y) ->
+    bool array`` is True where the SPH domain, and False where the FV layout, counts in the
+    combined kinetic energy and enstrophy (the SPH side of its interface lines);
+    ``split_level`` is the shortcut for ``y >= split_level`` (give one of the two).
+    ``fv_velocity(x, y)`` and ``fv_pressure(x, y)`` give the FV initial state (see
+    :meth:`FVLayout.set_initial`). ``time_coupling`` is one of :data:`TIME_COUPLINGS` (see
+    the module docstring). ``mls_order`` (1 or 2) is the order of the MLS fit of the SPH
+    field on the FV fringe (:class:`~hybrid.coupling.sph_domain.SPHDomainSolution`).
     """
 
     def __init__(self, sph, sph_bands, fv, fringe_block: int | str, fringe_region: Any,
-                 split_level: float, interfaces: Sequence[int] | None = None,
+                 split_level: float | None = None, interfaces: Sequence[int] | None = None,
                  fv_velocity: Any = None, fv_pressure: Any = None,
-                 time_coupling: str = "extrapolated", match_pressure: bool = True) -> None:
+                 time_coupling: str = "extrapolated", match_pressure: bool = True,
+                 sph_region: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
+                 mls_order: int = 1) -> None:
         if sph_bands is None:
             raise ValueError("sph_bands: the SPH domain needs an interface band fed by the FV layout")
-        if not math.isfinite(split_level):
+        if (split_level is None) == (sph_region is None):
+            raise ValueError("give one of split_level (the SPH above a level) and sph_region "
+                             "(a callable (x, y) -> bool, True on the SPH side)")
+        if split_level is not None and not math.isfinite(split_level):
             raise ValueError(f"split_level={split_level} must be finite")
+        if sph_region is not None and not callable(sph_region):
+            raise ValueError(f"sph_region={sph_region!r} must be a callable (x, y) -> bool array")
         if time_coupling not in TIME_COUPLINGS:
             raise ValueError(f"time_coupling={time_coupling!r} must be one of {TIME_COUPLINGS}")
+        if mls_order not in (1, 2):
+            raise ValueError(f"mls_order={mls_order!r} must be 1 or 2")
         self.sph = sph
         self.sph_bands = sph_bands
         self.fv = fv
-        self.split_level = float(split_level)
+        self.split_level = None if split_level is None else float(split_level)
+        if sph_region is None:
+            level = self.split_level
+
+            def sph_region(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+                return np.asarray(y) >= level
+        self.sph_region = sph_region
         self.time_coupling = time_coupling
+        self.mls_order = int(mls_order)
         self.timers = StageTimers()
         self.step_count = 0
         self.sph_substeps = 0
@@ -115,7 +137,7 @@ class CoupledSPHFV:
             sph_bands.interfaces[k].source = (AsWeaklyCompressible(ghost_view, sph.params.rho0, sph.params.c0)
                                               if match_pressure else ghost_view)
         self.match_pressure = bool(match_pressure)
-        self.fringe_source = SPHDomainSolution(sph, capture_now=True)
+        self.fringe_source = SPHDomainSolution(sph, capture_now=True, mls_order=self.mls_order)
         fringe_view = (AsIncompressible(self.fringe_source, sph.params.rho0, sph.params.c0)
                        if match_pressure else self.fringe_source)
         fv.set_external_fringe(fringe_block, fringe_region, fringe_view)
@@ -133,13 +155,22 @@ class CoupledSPHFV:
 
     # -- stepping -------------------------------------------------------------------------
     def stable_dt(self) -> float:
-        """The FV step, shortened to a whole number of stable SPH steps (at least one): the
-        SPH then sub-cycles at its own stable step instead of ``ceil`` rounding every FV step
-        up to one more, shorter SPH step."""
-        dt_fv = self.fv.stable_dt()
+        """The FV step, shortened to what the FV accepts to be sampled ahead of its time
+        (the extrapolated scheme's ghosts read it up to the end of the step,
+        :meth:`FVLayout.extrapolation_horizon`) and then to a whole number of stable SPH
+        steps (at least one): the SPH then sub-cycles at its own stable step instead of
+        ``ceil`` rounding every FV step up to one more, shorter SPH step."""
+        dt_fv = min(self.fv.stable_dt(), self._extrapolation_limit())
         dt_sph = self.sph.stable_dt()
         whole = math.floor(dt_fv / dt_sph * (1.0 + 1e-9))
         return dt_fv if whole < 1 else whole * dt_sph
+
+    def _extrapolation_limit(self) -> float:
+        """The longest step whose end the FV field may be sampled at (inf when the scheme
+        steps the FV first and never extrapolates it)."""
+        if self.time_coupling != "extrapolated":
+            return math.inf
+        return self.fv.extrapolation_horizon() - self.fv.time
 
     def substeps_for(self, dt: float) -> int:
         return max(1, int(math.ceil(dt / self.sph.stable_dt() * (1.0 - 1e-12))))
@@ -147,6 +178,10 @@ class CoupledSPHFV:
     def step(self, dt: float) -> None:
         if not (math.isfinite(dt) and dt > 0):
             raise ValueError(f"dt={dt} must be a finite number > 0")
+        limit = self._extrapolation_limit()
+        if dt > limit * (1.0 + 1e-9):
+            raise ValueError(f"dt={dt:.6g} is longer than the {limit:.6g} ahead of its time the FV "
+                             "field may be extrapolated to (stable_dt() respects it)")
         t_old, fv_steps = self.fv.time, self.fv.step_count
         t_new = t_old + dt
         saved = None
@@ -173,17 +208,31 @@ class CoupledSPHFV:
         self.step_count += 1
 
     # -- diagnostics ----------------------------------------------------------------------
-    def _fv_below_split(self) -> tuple[float, float]:
-        """FV kinetic energy and enstrophy of the cells below the split level."""
+    def _fv_share(self, record: GridOutput) -> np.ndarray:
+        """The share of each cell of an FV grid on the FV side (outside ``sph_region``):
+        exact for the ``split_level`` shortcut, else from a 4 x 4 sub-grid of points."""
+        xc, yc = record.x_centres, record.y_centres
+        dx, dy = float(xc[1] - xc[0]), float(yc[1] - yc[0])
+        if self.split_level is not None:
+            below = np.clip((self.split_level - (yc - 0.5 * dy)) / dy, 0.0, 1.0)
+            return np.broadcast_to(below[:, None], (yc.size, xc.size))
+        offsets = (np.arange(SHARE_POINTS) + 0.5) / SHARE_POINTS - 0.5
+        share = np.zeros((yc.size, xc.size))
+        for oy in offsets:
+            for ox in offsets:
+                xx, yy = np.meshgrid(xc + ox * dx, yc + oy * dy)
+                share += ~np.asarray(self.sph_region(xx, yy), dtype=bool)
+        return share / SHARE_POINTS ** 2
+
+    def _fv_part(self) -> tuple[float, float]:
+        """FV kinetic energy and enstrophy of the cells on the FV side."""
         energy = 0.0
         enstrophy = 0.0
         rho0 = self.fv.rho0
         for name, record in self.fv.output_fields().items():
-            yc = record.y_centres
-            dy = float(yc[1] - yc[0])
+            dy = float(record.y_centres[1] - record.y_centres[0])
             dx = float(record.x_centres[1] - record.x_centres[0])
-            # share of each cell row below the split level
-            weight = np.clip((self.split_level - (yc - 0.5 * dy)) / dy, 0.0, 1.0)[:, None]
+            weight = self._fv_share(record)
             # active cells not under a finer block (not fringe, not external, not twice)
             counted = self.fv.counted_cells(name)
             u, v, w = record.fields["u"], record.fields["v"], record.fields["vorticity"]
@@ -191,17 +240,21 @@ class CoupledSPHFV:
             enstrophy += float(np.nansum(np.where(counted, weight * w * w, 0.0))) * dx * dy
         return energy, enstrophy
 
-    def _sph_above_split(self) -> tuple[float, float]:
+    def _sph_fluid_in_region(self) -> np.ndarray:
         pa = self.sph.particles
-        fluid = (pa.kind == ParticleKind.FLUID) & (pa.y >= self.split_level)
+        return (pa.kind == ParticleKind.FLUID) & np.asarray(self.sph_region(pa.x, pa.y), dtype=bool)
+
+    def _sph_part(self) -> tuple[float, float]:
+        pa = self.sph.particles
+        fluid = self._sph_fluid_in_region()
         omega = self.sph.vorticity()[fluid]
         energy = 0.5 * float(np.sum(pa.m[fluid] * (pa.u[fluid] ** 2 + pa.v[fluid] ** 2)))
         enstrophy = float(np.sum(pa.m[fluid] / pa.rho[fluid] * omega * omega))
         return energy, enstrophy
 
     def diagnostics(self) -> dict[str, float]:
-        fv_energy, fv_enstrophy = self._fv_below_split()
-        sph_energy, sph_enstrophy = self._sph_above_split()
+        fv_energy, fv_enstrophy = self._fv_part()
+        sph_energy, sph_enstrophy = self._sph_part()
         out = {"time": self.time, "kinetic_energy": fv_energy + sph_energy,
                "enstrophy": fv_enstrophy + sph_enstrophy,
                "kinetic_energy_fv": fv_energy, "kinetic_energy_sph": sph_energy,
@@ -210,6 +263,30 @@ class CoupledSPHFV:
         sph = self.sph.diagnostics()
         out["max_speed"] = sph["max_speed"]
         out["mass_sph"] = sph["mass"]
+        return out
+
+    def watch(self) -> dict[str, Watched]:
+        """The SPH domain's and the FV layout's watched quantities, and the FV pressure as
+        the SPH would see it, ``|p| / (rho0 c0^2)`` mapped (:mod:`hybrid.coupling.pressure`),
+        within the SPH's density bound: the pressure the loop between the two can drive."""
+        out = {f"sph.{k}": w.prefixed("sph") for k, w in self.sph.watch().items()}
+        out.update({f"fv.{k}": w.prefixed("fv") for k, w in self.fv.watch().items()})
+        params = self.sph.params
+        worst = None
+        for name, record in self.fv.output_fields().items():
+            counted = self.fv.counted_cells(name)
+            p = weakly_compressible_pressure(record.fields["p"], params.rho0, params.c0) \
+                if self.match_pressure else record.fields["p"]
+            values = np.where(counted, np.abs(p), 0.0) / (params.rho0 * params.c0 ** 2)
+            j, i = np.unravel_index(int(np.argmax(values)), values.shape)
+            if worst is None or values[j, i] > worst[0]:
+                worst = (float(values[j, i]), name, j, i, record)
+        value, name, j, i, record = worst
+        out["fv.pressure_as_density"] = Watched(
+            value, None, float(self.sph.density_variation_bound),
+            "|p|/(rho0 c0^2) of the FV pressure in the SPH's weakly compressible range",
+            f"fv: cell (row {j}, column {i}) of block {name!r}",
+            (float(record.x_centres[i]), float(record.y_centres[j])))
         return out
 
     def stage_seconds(self) -> dict[str, float]:
@@ -254,7 +331,7 @@ class CoupledSPHFV:
 
     def parameters(self) -> dict[str, Any]:
         return {"model": "sph-fv", "split_level": self.split_level, "time_coupling": self.time_coupling,
-                "match_pressure": self.match_pressure,
+                "match_pressure": self.match_pressure, "mls_order": self.mls_order,
                 "sph": self.sph.parameters(), "fv": self.fv.parameters()}
 
     def output_fields(self) -> dict[str, ParticleOutput | GridOutput]:

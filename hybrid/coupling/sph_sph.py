@@ -44,7 +44,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from hybrid.coupling.protocol import GridOutput, ParticleOutput
+from hybrid.coupling.protocol import GridOutput, ParticleOutput, Watched
 from hybrid.coupling.sph_domain import SPHDomainSolution
 from hybrid.timing import StageTimers
 
@@ -220,6 +220,11 @@ class CoupledSPH:
                 if key != "time":
                     out[f"{name}.{key}"] = value
         return out
+
+    def watch(self) -> dict[str, Watched]:
+        """Both domains' watched quantities (:meth:`SPHModel.watch`), prefixed ``<name>.``."""
+        return {f"{name}.{key}": watched.prefixed(name)
+                for name, model in self.domains for key, watched in model.watch().items()}
 
     def state_arrays(self) -> dict[str, np.ndarray]:
         arrays: dict[str, np.ndarray] = {}

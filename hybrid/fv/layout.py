@@ -33,7 +33,7 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from hybrid.coupling.protocol import ExternalSolution, FieldSample, GridOutput, ParticleOutput
+from hybrid.coupling.protocol import ExternalSolution, FieldSample, GridOutput, ParticleOutput, Watched
 from hybrid.fv import stencil_kernels as sk
 from hybrid.fv.block import FVBlock
 from hybrid.fv.boundary import PrescribedVelocity
@@ -56,6 +56,13 @@ EXTRAPOLATION_STEPS = 1.5
 its last step and ``max_dt``: a coupled SPH domain sub-cycles through the next FV step
 against the extrapolated field, and that step may be longer than the last one (a caller
 landing on an output time takes a short step, then a full one)."""
+
+RELATIVE_DIVERGENCE_BOUND = 1e-4
+"""Largest ``h max|div u| / max|u|`` over the active cells that :meth:`FVLayout.watch` lets a
+run reach: the projection leaves the divergence at the Poisson solve's tolerance, far
+below it; above it the field is no longer the incompressible one the solver stands for (a
+failed solve, an incompatible fringe). See docs/decisions.md, section "Weakly compressible
+watch"."""
 
 VelocityField = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
 ScalarField = Callable[[np.ndarray, np.ndarray], np.ndarray]
@@ -940,14 +947,22 @@ class FVLayout:
         fs = rt.topo.faces[comp]
         return fs.kind != 0
 
+    def extrapolation_horizon(self) -> float:
+        """The latest time :meth:`sample` accepts: ``EXTRAPOLATION_STEPS`` times the longer of
+        the last step and ``max_dt`` ahead of the current time (any time before the first
+        step, when the current state is returned)."""
+        if self.time_old is None:
+            return math.inf
+        return self.time + EXTRAPOLATION_STEPS * max(self.time - self.time_old, self.max_dt or 0.0)
+
     def _time_weight(self, t: float) -> float:
         if self.time_old is None:
             return 1.0
         span = self.time - self.time_old
         theta = (t - self.time_old) / span
-        ahead = EXTRAPOLATION_STEPS * max(span, self.max_dt or 0.0)
-        if theta < -1e-9 or t > self.time + ahead * (1.0 + 1e-9):
-            raise ValueError(f"t = {t} outside [{self.time_old}, {self.time + ahead}] (previous step "
+        horizon = self.extrapolation_horizon()
+        if theta < -1e-9 or t > self.time + (horizon - self.time) * (1.0 + 1e-9):
+            raise ValueError(f"t = {t} outside [{self.time_old}, {horizon}] (previous step "
                              f"to {EXTRAPOLATION_STEPS} times the longer of the last step and max_dt ahead)")
         return theta
 
@@ -1031,6 +1046,27 @@ class FVLayout:
                "max_speed": max_speed, "time": self.time}
         out.update({k: float(v) for k, v in self.last_stats.items()})
         return out
+
+    def watch(self) -> dict[str, Watched]:
+        """The relative divergence ``h max|div u| / max|u|`` of the active cells (bounded by
+        :data:`RELATIVE_DIVERGENCE_BOUND`): what an incompressible solver can lose."""
+        self._require_initialised()
+        worst = (0.0, None, None)
+        speed = 0.0
+        for rt in self._runtime:
+            fields = self._centre_fields(rt)
+            active = rt.topo.cells.status == CELL_ACTIVE
+            speed = max(speed, float(np.sqrt(fields["u"] ** 2 + fields["v"] ** 2)[active].max()))
+            div = np.where(active, np.abs(fields["divergence"]), 0.0) * min(rt.block.dx, rt.block.dy)
+            j, i = np.unravel_index(int(np.argmax(div)), div.shape)
+            if div[j, i] >= worst[0]:
+                worst = (float(div[j, i]), rt, (j, i))
+        value, rt, (j, i) = worst
+        x, y = rt.topo.cells.x[j, i], rt.topo.cells.y[j, i]
+        return {"relative_divergence": Watched(
+            value / max(speed, 1e-300), None, RELATIVE_DIVERGENCE_BOUND,
+            "h max|div u| / max|u| of the active cells at the projection's tolerance",
+            f"cell (row {j - 1}, column {i - 1}) of block {rt.block.name!r}", (float(x), float(y)))}
 
     def state_arrays(self) -> dict[str, np.ndarray]:
         """Every array needed to restart bit for bit."""

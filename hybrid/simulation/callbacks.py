@@ -149,9 +149,11 @@ def locate(model: Any, array_name: str, array: np.ndarray,
 
 
 class InstabilityCheck:
-    """Stops the run when a state array holds a non-finite value or a bounded quantity
-    leaves its bounds; writes the last state that passed (kept in memory) to
-    ``last_good_path`` first.
+    """Stops the run when a state array holds a non-finite value, a quantity a model
+    watches leaves its range (``model.watch()``, :class:`~hybrid.coupling.protocol.Watched`:
+    an SPH domain's density beyond the weakly compressible range, say; ``watch=False``
+    skips them) or a bounded quantity leaves its bounds; writes the last state that passed
+    (kept in memory) to ``last_good_path`` first.
 
     ``bounds`` maps names to ``(lower, upper)`` (``None`` for no bound). A name that is a
     state array bounds every entry of it (cheap, and the offending entry is located, e.g.
@@ -166,8 +168,9 @@ class InstabilityCheck:
 
     def __init__(self, last_good_path: str | os.PathLike | None = None,
                  bounds: Mapping[str, tuple[float | None, float | None]] | None = None,
-                 metadata: Mapping[str, Any] | None = None) -> None:
+                 metadata: Mapping[str, Any] | None = None, watch: bool = True) -> None:
         self.last_good_path = None if last_good_path is None else Path(last_good_path)
+        self.watch = bool(watch)
         self.bounds = dict(bounds or {})
         for key, pair in self.bounds.items():
             if not isinstance(pair, (tuple, list)) or len(pair) != 2:
@@ -190,6 +193,14 @@ class InstabilityCheck:
                 raise SimulationUnstable("non-finite value", sim.time, sim.iteration,
                                          array=prefix + name, index=index, value=value,
                                          position=position, location=label)
+            watch = getattr(model, "watch", None) if self.watch else None
+            for name, watched in (watch() if watch is not None else {}).items():
+                if not watched.inside():
+                    raise SimulationUnstable(
+                        f"watched quantity outside [{watched.lower}, {watched.upper}] "
+                        f"({watched.reason})", sim.time, sim.iteration, array=prefix + name,
+                        value=float(watched.value), position=watched.position,
+                        location=watched.location)
             for name in [key for key in diagnostic_bounds if key in arrays]:
                 lower, upper = diagnostic_bounds[name]
                 values = np.asarray(arrays[name])

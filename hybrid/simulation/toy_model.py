@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from hybrid.coupling.protocol import GridOutput, ParticleOutput
+from hybrid.coupling.protocol import GridOutput, ParticleOutput, Watched
 from hybrid.timing import StageTimers
 
 
@@ -166,6 +166,15 @@ class ToyModel:
                 "particle_count": float(self.x.size),
                 "max_speed": self.max_speed(),
                 "mean_age": float(np.mean(ages)) if ages.size else 0.0}
+
+    def watch(self) -> dict[str, Watched]:
+        """The temperature within [0, 2], the range of its initial field, which the explicit
+        scheme keeps at Fourier numbers up to 1/4 (discrete maximum principle)."""
+        j, i = np.unravel_index(int(np.argmax(np.abs(self.temperature - 1.0))), self.temperature.shape)
+        return {"temperature": Watched(float(self.temperature[j, i]), 0.0, 2.0,
+                                       "the initial range, kept by the maximum principle",
+                                       f"cell (row {j}, column {i})",
+                                       (float(self.x_centres[i]), float(self.y_centres[j])))}
 
     def state_arrays(self) -> dict[str, np.ndarray]:
         return {"temperature": self.temperature, "x": self.x, "y": self.y, "x0": self.x0,

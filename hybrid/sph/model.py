@@ -63,7 +63,7 @@ from typing import Any
 
 import numpy as np
 
-from hybrid.coupling.protocol import GridOutput, ParticleOutput
+from hybrid.coupling.protocol import GridOutput, ParticleOutput, Watched
 from hybrid.sph import rhs_kernels as rk
 from hybrid.sph import update_kernels as uk
 from hybrid.sph.kernels import get_kernel, kernel_value
@@ -82,6 +82,14 @@ CFL_DEFAULT = 1.5
 VISCOUS_DT_FACTOR = 0.125
 ACCELERATION_DT_FACTOR = 0.25
 MACH_FACTOR = 10.0
+
+DENSITY_VARIATION_BOUND = 5.0 / MACH_FACTOR**2
+"""Largest ``|rho / rho0 - 1|`` the instability check lets a run reach
+(:meth:`SPHModel.watch`). The sound speed is chosen for a Mach number of at most
+``1 / MACH_FACTOR`` (``c0 >= 10 U``, and ``10 sqrt(g H)`` under gravity), for which the density
+varies by about ``Ma^2``, 1 %; five times that leaves room for a flow's peaks and its
+hydrostatic compression, and a run past it no longer is the weakly compressible flow c0
+was chosen for. See docs/decisions.md, section "Weakly compressible watch"."""
 
 VORTICITY_ORDERS = (1, 2, 3)
 
@@ -621,6 +629,33 @@ class SPHModel:
             "max_speed": float(np.sqrt(np.max(u * u + v * v))) if u.size else 0.0,
             "n_fluid": float(np.count_nonzero(fluid)),
         }
+
+    density_variation_bound: float = DENSITY_VARIATION_BOUND
+    """The bound of :meth:`watch` (per model; the module's :data:`DENSITY_VARIATION_BOUND`)."""
+
+    def watch(self) -> dict[str, Watched]:
+        """The density of the FLUID particles, ``|rho / rho0 - 1|``, and the pressure the
+        ghosts carry from another solution seen as a density, ``|p| / (rho0 c0^2)``: both
+        within :attr:`density_variation_bound` (see :data:`DENSITY_VARIATION_BOUND`)."""
+        pa = self.particles
+        params = self.params
+        fluid = np.flatnonzero(pa.kind == ParticleKind.FLUID)
+        ghost = np.flatnonzero(pa.kind == ParticleKind.GHOST)
+        measured = {
+            "density_variation": (fluid, np.abs(pa.rho[fluid] / params.rho0 - 1.0), "fluid",
+                                  "|rho/rho0 - 1| of the fluid in the weakly compressible range"),
+            "ghost_pressure": (ghost, np.abs(pa.p[ghost]) / (params.rho0 * params.c0 ** 2), "ghost",
+                               "|p|/(rho0 c0^2) the ghosts carry in the weakly compressible range"),
+        }
+        out: dict[str, Watched] = {}
+        for name, (index, values, label, reason) in measured.items():
+            if index.size == 0:
+                continue
+            worst = int(np.argmax(np.where(np.isfinite(values), values, np.inf)))
+            i = int(index[worst])
+            out[name] = Watched(float(values[worst]), None, float(self.density_variation_bound),
+                                reason, f"{label} particle {i}", (float(pa.x[i]), float(pa.y[i])))
+        return out
 
     def state_arrays(self) -> dict[str, np.ndarray]:
         """The particle arrays and, as ``boundary<i>.<name>``, the state of every boundary

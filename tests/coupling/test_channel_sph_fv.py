@@ -1,0 +1,70 @@
+"""The SPH-FV channel, whose flow crosses the interfaces: watch, step control, region split."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hybrid.cases.channel_sph_fv import make_channel_sph_fv
+from hybrid.simulation import InstabilityCheck, Simulation, SimulationUnstable
+from hybrid.sph.particles import ParticleKind
+
+DENSITY_WATCHES = ("sph.density_variation", "sph.ghost_pressure", "fv.pressure_as_density")
+
+
+def _fluid_density_variation(model) -> float:
+    pa = model.sph.particles
+    fluid = pa.kind == ParticleKind.FLUID
+    return float(np.max(np.abs(pa.rho[fluid] / model.sph.params.rho0 - 1.0)))
+
+
+def test_the_old_defaults_are_stopped_by_the_density_watch_before_rho_reaches_1_1(tmp_path):
+    """The extrapolated scheme with a first-order fringe fit at 20 per width blows up (its
+    density would pass 1.5 rho0 by t = 2); the watch stops it with where and when, and the
+    last good state on disk, while the SPH density is still within 10 % of rho0."""
+    model = make_channel_sph_fv(20, time_coupling="extrapolated", mls_order=1)
+    sim = Simulation(model, stop_time=2.0)
+    seen: list[float] = []
+    sim.add_callback(lambda s: seen.append(_fluid_density_variation(model)), name="probe",
+                     priority=-200)
+    sim.add_callback(InstabilityCheck(tmp_path / "last_good.h5"), name="check")
+    with pytest.raises(SimulationUnstable) as caught:
+        sim.run()
+    error = caught.value
+    assert error.array in DENSITY_WATCHES, str(error)
+    assert error.position is not None and error.location
+    assert (tmp_path / "last_good.h5").is_file() and error.last_good_path
+    assert max(seen) < 0.1, max(seen)
+    assert error.time < 2.0
+
+
+def test_the_step_never_runs_past_the_fv_extrapolation_window():
+    model = make_channel_sph_fv(16, time_coupling="extrapolated")
+    model.step(model.stable_dt())
+    short = 0.2 * model.stable_dt()
+    model.step(short)  # a step landing on an output time
+    horizon = model.fv.extrapolation_horizon() - model.time
+    assert horizon == pytest.approx(1.5 * short)
+    assert model.stable_dt() <= horizon * (1 + 1e-9)
+    with pytest.raises(ValueError, match="extrapolated"):
+        model.step(2.0 * horizon)
+
+
+def test_the_diagnostics_split_the_solvers_by_region():
+    """At the start the flow is the exact profile u = 4 y (1 - y) on both sides: the SPH
+    holds the kinetic energy of its third of the channel, 8/30, the FV the rest, 16/30, once
+    the fringe fit is of second order (exact on the parabola). A first-order fit reads the
+    parabola low, and the FV's projection makes its whole flow rate follow the fringe's."""
+    energy = {}
+    for order in (1, 2):
+        d = make_channel_sph_fv(20, mls_order=order).diagnostics()
+        energy[order] = (d["kinetic_energy_sph"], d["kinetic_energy_fv"])
+    assert energy[2][0] == pytest.approx(8.0 / 30.0, rel=1e-3)
+    assert energy[2][1] == pytest.approx(16.0 / 30.0, rel=1e-3)
+    assert energy[1][1] < 0.99 * 16.0 / 30.0
+
+
+def test_give_either_a_split_level_or_a_region():
+    with pytest.raises(ValueError, match="split_level"):
+        make_channel_sph_fv(16, split_level=0.5)
+    with pytest.raises(ValueError, match="mls_order=3"):
+        make_channel_sph_fv(16, mls_order=3)
