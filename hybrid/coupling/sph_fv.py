@@ -65,8 +65,42 @@ from hybrid.timing import StageTimers
 
 TIME_COUPLINGS = ("extrapolated", "predictor-corrector", "lagged")
 
+PERIODIC_FLUX_COUPLING = "extrapolated"
+PERIODIC_FLUX_MLS_ORDER = 1
+FLOW_THROUGH_COUPLING = "predictor-corrector"
+FLOW_THROUGH_MLS_ORDER = 2
+"""The defaults by the flux the bands declare (``Interface.manage_filling``): a periodic
+flux (the standing wave) takes the extrapolated scheme with a first-order fringe fit, a
+flux through the interface the predictor-corrector one with a second-order fit (exact on
+a parabola). The measurements that decided: docs/decisions.md, section "SPH-FV time
+coupling"."""
+
+DEFAULT_COUPLING_TOLERANCE = 1e-3
+"""The iterated exchange stops when the FV velocities, and the pressure over rho0 U, change
+by less than this times the largest speed U between passes."""
+
+INITIAL_RELAXATION = 0.5
+"""Aitken's rule's first factor (later steps start from the previous step's)."""
+
+MIN_RELAXATION = 0.05
+"""Smallest under-relaxation factor Aitken's rule may choose in the iterated exchange."""
+
 SHARE_POINTS = 4
 """Sub-points per cell side with which the diagnostics split an FV cell cut by ``sph_region``."""
+
+
+def _exchange_vector(state: dict[str, np.ndarray], pressure_scale: float) -> np.ndarray:
+    """An FV state's velocities and pressure over ``pressure_scale`` (rho0 times a speed),
+    one vector: the iterated exchange's residual. The pressure enters because the loop
+    lives in it: a small change of the fringe velocity moves the FV pressure by the whole
+    FV region's inertia."""
+    parts = []
+    for key, value in sorted(state.items()):
+        if key.endswith(".u") or key.endswith(".v"):
+            parts.append(value.ravel())
+        elif key.endswith(".p"):
+            parts.append(value.ravel() / pressure_scale)
+    return np.concatenate(parts)
 
 
 class _GhostView:
@@ -98,11 +132,21 @@ class CoupledSPHFV:
     def __init__(self, sph, sph_bands, fv, fringe_block: int | str, fringe_region: Any,
                  split_level: float | None = None, interfaces: Sequence[int] | None = None,
                  fv_velocity: Any = None, fv_pressure: Any = None,
-                 time_coupling: str = "extrapolated", match_pressure: bool = True,
+                 time_coupling: str | None = None, match_pressure: bool = True,
                  sph_region: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
-                 mls_order: int = 1) -> None:
+                 mls_order: int | None = None, coupling_iterations: int = 1,
+                 coupling_tolerance: float = DEFAULT_COUPLING_TOLERANCE) -> None:
         if sph_bands is None:
             raise ValueError("sph_bands: the SPH domain needs an interface band fed by the FV layout")
+        # flux through a band (it seeds and removes ghosts) or a periodic one: the scheme
+        # follows (docs/decisions.md, section "SPH-FV time coupling")
+        fed = range(len(sph_bands.interfaces)) if interfaces is None else interfaces
+        self.flow_through = any(sph_bands.interfaces[k].manage_filling for k in fed
+                                if 0 <= k < len(sph_bands.interfaces))
+        if time_coupling is None:
+            time_coupling = FLOW_THROUGH_COUPLING if self.flow_through else PERIODIC_FLUX_COUPLING
+        if mls_order is None:
+            mls_order = FLOW_THROUGH_MLS_ORDER if self.flow_through else PERIODIC_FLUX_MLS_ORDER
         if (split_level is None) == (sph_region is None):
             raise ValueError("give one of split_level (the SPH above a level) and sph_region "
                              "(a callable (x, y) -> bool, True on the SPH side)")
@@ -114,6 +158,16 @@ class CoupledSPHFV:
             raise ValueError(f"time_coupling={time_coupling!r} must be one of {TIME_COUPLINGS}")
         if mls_order not in (1, 2):
             raise ValueError(f"mls_order={mls_order!r} must be 1 or 2")
+        if isinstance(coupling_iterations, bool) or int(coupling_iterations) != coupling_iterations \
+                or not 1 <= coupling_iterations <= 100:
+            raise ValueError(f"coupling_iterations={coupling_iterations!r} must be an integer in [1, 100]")
+        if not (math.isfinite(coupling_tolerance) and 0 < coupling_tolerance < 1):
+            raise ValueError(f"coupling_tolerance={coupling_tolerance!r} must be in (0, 1)")
+        self.iterations = int(coupling_iterations)
+        self.coupling_tolerance = float(coupling_tolerance)
+        self.relaxation = INITIAL_RELAXATION
+        self.last_iterations = 1
+        self.iterations_total = 0
         self.sph = sph
         self.sph_bands = sph_bands
         self.fv = fv
@@ -184,13 +238,30 @@ class CoupledSPHFV:
                              "field may be extrapolated to (stable_dt() respects it)")
         t_old, fv_steps = self.fv.time, self.fv.step_count
         t_new = t_old + dt
-        saved = None
-        if self.time_coupling != "extrapolated":
-            with self.timers.stage("fv"):
-                if self.time_coupling == "predictor-corrector":
-                    saved = {k: v.copy() for k, v in self.fv.state_arrays().items()}
-                self.fv.step(dt)
         substeps = self.substeps_for(dt)
+        if self.iterations > 1:
+            self._iterated_step(dt, substeps)
+        else:
+            saved = None
+            if self.time_coupling != "extrapolated":
+                with self.timers.stage("fv"):
+                    if self.time_coupling == "predictor-corrector":
+                        saved = self.fv_state()
+                    self.fv.step(dt)
+            self._sph_substeps(t_new, substeps)
+            if self.time_coupling != "lagged":
+                with self.timers.stage("fv"):
+                    if saved is not None:
+                        self.fv.load_state(saved, t_old, fv_steps)
+                    self.fv.step(dt)
+        self.sph_substeps += substeps
+        self.step_count += 1
+
+    def fv_state(self) -> dict[str, np.ndarray]:
+        return {k: np.array(v, copy=True) for k, v in self.fv.state_arrays().items()}
+
+    def _sph_substeps(self, t_new: float, substeps: int) -> None:
+        """The SPH from its time to t_new in ``substeps`` equal steps, then captured."""
         with self.timers.stage("sph"):
             for i in range(substeps):
                 # land exactly on the FV time
@@ -199,13 +270,57 @@ class CoupledSPHFV:
         self.sph.time = t_new
         with self.timers.stage("exchange"):
             self.fringe_source.capture()
-        if self.time_coupling != "lagged":
+
+    def _iterated_step(self, dt: float, substeps: int) -> None:
+        """The exchange iterated within the step, under-relaxed (Aitken's rule, as
+        partitioned fluid-structure codes do for added mass; Kuettler & Wall, Comput. Mech.
+        43 (2008)): see docs/decisions.md, section "SPH-FV time coupling".
+
+        Pass k: the SPH from t^n to t^{n+1} against the FV field (pass 0: extrapolated from
+        t^{n-1}, t^n; later: interpolated between t^n and the relaxed FV iterate at
+        t^{n+1}, pressure included), then the FV step from t^n with its fringe at the new
+        SPH state. The FV iterate is relaxed, ``x <- x + w (F(x) - x)``, until the largest
+        change of its velocities, and of its pressure over rho0 times the largest speed,
+        falls below ``coupling_tolerance`` times the largest speed."""
+        t_old, fv_steps = self.fv.time, self.fv.step_count
+        t_new = t_old + dt
+        sph_start = {k: np.array(v, copy=True) for k, v in self.sph.state_arrays().items()}
+        sph_time, sph_steps = self.sph.time, self.sph.step_count
+        fv_start = self.fv_state()
+        current = None
+        residual = None
+        omega = self.relaxation
+        for k in range(self.iterations):
+            if k > 0:
+                self.sph.load_state({n: v.copy() for n, v in sph_start.items()}, sph_time, sph_steps)
+            self._sph_substeps(t_new, substeps)
             with self.timers.stage("fv"):
-                if saved is not None:
-                    self.fv.load_state(saved, t_old, fv_steps)
+                self.fv.load_state({n: v.copy() for n, v in fv_start.items()}, t_old, fv_steps)
                 self.fv.step(dt)
-        self.sph_substeps += substeps
-        self.step_count += 1
+                if current is None:
+                    current = self.fv_state()
+                    self.last_iterations = 1
+                    continue
+                new = self.fv_state()
+                speed = max(self.fv.diagnostics()["max_speed"], 1e-300)
+                scale = self.fv.rho0 * speed
+                new_residual = _exchange_vector(new, scale) - _exchange_vector(current, scale)
+                if residual is not None:
+                    change = new_residual - residual
+                    denominator = float(change @ change)
+                    if denominator > 0:
+                        omega = float(np.clip(-omega * float(residual @ change) / denominator,
+                                              MIN_RELAXATION, 1.0))
+                residual = new_residual
+                current = {n: current[n] + omega * (new[n] - current[n])
+                           if np.issubdtype(current[n].dtype, np.floating) else new[n] for n in new}
+                self.fv.load_state({n: v.copy() for n, v in current.items()}, t_new, fv_steps + 1)
+                self.last_iterations = k + 1
+                if float(np.max(np.abs(new_residual))) <= self.coupling_tolerance * speed:
+                    break
+        # the next step starts from the relaxation this one needed (its loop is the same)
+        self.relaxation = omega
+        self.iterations_total += self.last_iterations
 
     # -- diagnostics ----------------------------------------------------------------------
     def _fv_share(self, record: GridOutput) -> np.ndarray:
@@ -259,7 +374,9 @@ class CoupledSPHFV:
                "enstrophy": fv_enstrophy + sph_enstrophy,
                "kinetic_energy_fv": fv_energy, "kinetic_energy_sph": sph_energy,
                "enstrophy_fv": fv_enstrophy, "enstrophy_sph": sph_enstrophy,
-               "sph_substeps": float(self.sph_substeps)}
+               "sph_substeps": float(self.sph_substeps),
+               "coupling_iterations": float(self.last_iterations),
+               "coupling_relaxation": float(self.relaxation)}
         sph = self.sph.diagnostics()
         out["max_speed"] = sph["max_speed"]
         out["mass_sph"] = sph["mass"]
@@ -316,6 +433,7 @@ class CoupledSPHFV:
         arrays["coupling.counters"] = np.array([self.sph_substeps, self.sph.step_count,
                                                 self.fv.step_count], dtype=np.int64)
         arrays["coupling.sph_time"] = np.array([self.sph.time])
+        arrays["coupling.relaxation"] = np.array([self.relaxation, float(self.iterations_total)])
         return arrays
 
     def load_state(self, arrays: dict[str, np.ndarray], time: float, step_count: int) -> None:
@@ -327,11 +445,16 @@ class CoupledSPHFV:
         self.fringe_source.import_levels({k[len("coupling."):]: v for k, v in arrays.items()
                                           if k.startswith("coupling.level")})
         self.sph_substeps = int(counters[0])
+        relaxation = arrays.get("coupling.relaxation")
+        if relaxation is not None:
+            self.relaxation = float(relaxation[0])
+            self.iterations_total = int(relaxation[1])
         self.step_count = int(step_count)
 
     def parameters(self) -> dict[str, Any]:
         return {"model": "sph-fv", "split_level": self.split_level, "time_coupling": self.time_coupling,
                 "match_pressure": self.match_pressure, "mls_order": self.mls_order,
+                "coupling_iterations": self.iterations, "coupling_tolerance": self.coupling_tolerance,
                 "sph": self.sph.parameters(), "fv": self.fv.parameters()}
 
     def output_fields(self) -> dict[str, ParticleOutput | GridOutput]:
