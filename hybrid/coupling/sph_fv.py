@@ -63,16 +63,19 @@ from hybrid.coupling.sph_domain import SPHDomainSolution
 from hybrid.sph.particles import ParticleKind
 from hybrid.timing import StageTimers
 
-TIME_COUPLINGS = ("extrapolated", "predictor-corrector", "lagged")
+TIME_COUPLINGS = ("extrapolated", "step-pressure", "predictor-corrector", "lagged")
+AHEAD_COUPLINGS = ("extrapolated", "step-pressure")
+"""The schemes whose SPH runs ahead of the FV, against its extrapolated velocity."""
 
 PERIODIC_FLUX_COUPLING = "extrapolated"
 PERIODIC_FLUX_MLS_ORDER = 1
-FLOW_THROUGH_COUPLING = "predictor-corrector"
+FLOW_THROUGH_COUPLING = "step-pressure"
 FLOW_THROUGH_MLS_ORDER = 2
+FLOW_THROUGH_ITERATIONS = 10
 """The defaults by the flux the bands declare (``Interface.manage_filling``): a periodic
-flux (the standing wave) takes the extrapolated scheme with a first-order fringe fit, a
-flux through the interface the predictor-corrector one with a second-order fit (exact on
-a parabola). The measurements that decided: docs/decisions.md, section "SPH-FV time
+flux (the standing wave) takes the extrapolated scheme with a first-order fringe fit and
+one exchange per step, a flux through the interface the step-pressure scheme, iterated
+(at most ``FLOW_THROUGH_ITERATIONS`` passes), with a second-order fit (exact on a parabola). The measurements that decided: docs/decisions.md, section "SPH-FV time
 coupling"."""
 
 DEFAULT_COUPLING_TOLERANCE = 1e-3
@@ -104,13 +107,17 @@ def _exchange_vector(state: dict[str, np.ndarray], pressure_scale: float) -> np.
 
 
 class _GhostView:
-    """The FV field as the ghosts see it in the extrapolated scheme: u, v at t (extrapolated
-    ahead of the FV time), p at the FV's current time at the latest."""
+    """The FV field as the ghosts see it: u, v at t (extrapolated ahead of the FV time), p
+    at the FV's current time at the latest (``"extrapolated"``) or the pressure of the FV's
+    last step, the one that accelerated its field over that step (``"step-pressure"``)."""
 
-    def __init__(self, fv) -> None:
+    def __init__(self, fv, step_pressure: bool = False) -> None:
         self.fv = fv
+        self.step_pressure = bool(step_pressure)
 
     def sample(self, x: np.ndarray, y: np.ndarray, t: float):
+        if self.step_pressure:
+            return self.fv.sample(x, y, t, step_pressure=True)
         return self.fv.sample(x, y, t, pressure_time=min(float(t), self.fv.time))
 
 
@@ -134,7 +141,7 @@ class CoupledSPHFV:
                  fv_velocity: Any = None, fv_pressure: Any = None,
                  time_coupling: str | None = None, match_pressure: bool = True,
                  sph_region: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
-                 mls_order: int | None = None, coupling_iterations: int = 1,
+                 mls_order: int | None = None, coupling_iterations: int | None = None,
                  coupling_tolerance: float = DEFAULT_COUPLING_TOLERANCE) -> None:
         if sph_bands is None:
             raise ValueError("sph_bands: the SPH domain needs an interface band fed by the FV layout")
@@ -147,6 +154,8 @@ class CoupledSPHFV:
             time_coupling = FLOW_THROUGH_COUPLING if self.flow_through else PERIODIC_FLUX_COUPLING
         if mls_order is None:
             mls_order = FLOW_THROUGH_MLS_ORDER if self.flow_through else PERIODIC_FLUX_MLS_ORDER
+        if coupling_iterations is None:
+            coupling_iterations = FLOW_THROUGH_ITERATIONS if self.flow_through else 1
         if (split_level is None) == (sph_region is None):
             raise ValueError("give one of split_level (the SPH above a level) and sph_region "
                              "(a callable (x, y) -> bool, True on the SPH side)")
@@ -184,7 +193,8 @@ class CoupledSPHFV:
         self.step_count = 0
         self.sph_substeps = 0
         indices = range(len(sph_bands.interfaces)) if interfaces is None else interfaces
-        ghost_view = _GhostView(fv) if time_coupling == "extrapolated" else fv
+        ghost_view = (_GhostView(fv, step_pressure=time_coupling == "step-pressure")
+                      if time_coupling in AHEAD_COUPLINGS else fv)
         for k in indices:
             if not 0 <= k < len(sph_bands.interfaces):
                 raise ValueError(f"interfaces: index {k} is not in [0, {len(sph_bands.interfaces) - 1}]")
@@ -222,7 +232,7 @@ class CoupledSPHFV:
     def _extrapolation_limit(self) -> float:
         """The longest step whose end the FV field may be sampled at (inf when the scheme
         steps the FV first and never extrapolates it)."""
-        if self.time_coupling != "extrapolated":
+        if self.time_coupling not in AHEAD_COUPLINGS:
             return math.inf
         return self.fv.extrapolation_horizon() - self.fv.time
 
@@ -243,7 +253,7 @@ class CoupledSPHFV:
             self._iterated_step(dt, substeps)
         else:
             saved = None
-            if self.time_coupling != "extrapolated":
+            if self.time_coupling not in AHEAD_COUPLINGS:
                 with self.timers.stage("fv"):
                     if self.time_coupling == "predictor-corrector":
                         saved = self.fv_state()

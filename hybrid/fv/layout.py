@@ -862,7 +862,7 @@ class FVLayout:
 
     # -- sampling (ExternalSolution) ------------------------------------------------------
     def sample(self, x: np.ndarray, y: np.ndarray, t: float,
-               pressure_time: float | None = None) -> FieldSample:
+               pressure_time: float | None = None, step_pressure: bool = False) -> FieldSample:
         """p, u, v at points by bilinear interpolation, linear in time between steps.
 
         Each value comes from the finest block whose own solution covers the bilinear
@@ -872,6 +872,9 @@ class FVLayout:
         ``EXTRAPOLATION_STEPS`` times the longer of the last step and ``max_dt`` (linear
         extrapolation); before the first step the current state is returned.
         ``pressure_time`` (default ``t``) is the time of the pressure, within the same range.
+        ``step_pressure``: instead the pressure of the step that ended at the current time
+        (it lives at the half step and is what accelerated the field over that step; by
+        default it is extrapolated to the integer time levels), not interpolated in time.
         """
         self._require_initialised()
         x = np.asarray(x, dtype=float)
@@ -899,7 +902,7 @@ class FVLayout:
                 bx, by = wrapped[k]
                 a, b = rt.block.index_offsets(comp)
                 owned = rt.topo.cells.owned if comp == "p" else rt.topo.faces[comp].owned
-                now, old = self._time_arrays(rt, comp)
+                now, old = self._time_arrays(rt, comp, step_pressure)
                 use_old = old is not None and theta != 1.0
                 sk.sample_owned_bilinear(bx, by, rows, a - rt.block.x0 / rt.block.dx,
                                          b - rt.block.y0 / rt.block.dy, 1.0 / rt.block.dx,
@@ -923,7 +926,7 @@ class FVLayout:
                 weights = weights / np.where(total > 0, total, 1.0)[:, None]
                 if not ok.any():
                     continue
-                now, old = self._time_arrays(rt, comp)
+                now, old = self._time_arrays(rt, comp, step_pressure)
                 sel = rows[ok]
                 vals = np.empty(sel.size)
                 sk.gather_weighted(now.ravel(), flat[ok], weights[ok], vals)
@@ -966,11 +969,14 @@ class FVLayout:
                              f"to {EXTRAPOLATION_STEPS} times the longer of the last step and max_dt ahead)")
         return theta
 
-    def _time_arrays(self, rt: _BlockRuntime, comp: str) -> tuple[np.ndarray, np.ndarray | None]:
+    def _time_arrays(self, rt: _BlockRuntime, comp: str,
+                     step_pressure: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
         if comp == "u":
             return rt.u, rt.u_old
         if comp == "v":
             return rt.v, rt.v_old
+        if step_pressure:
+            return rt.p, None
         return rt.p_level, rt.p_level_old
 
     # -- diagnostics and output -----------------------------------------------------------
