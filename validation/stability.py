@@ -22,7 +22,11 @@ Rows (full run; ``--quick`` runs every row smaller and shorter):
 * Taylor-Green from a lattice displaced at random by up to 10 % of dx (seeded);
 * Poiseuille between analytic inflow and outflow interfaces for 100 flow-through times
   ``L / U_bulk`` (``U_bulk = 2 U0 / 3``) at d/dx = 10 and 16: the inflow band drains into
-  the fluid every step and is seeded and packed.
+  the fluid every step and is seeded and packed;
+* the SPH-FV channel (:mod:`hybrid.cases.channel_sph_fv`, 20 per width) on the old
+  defaults of the coupling (extrapolated time coupling, first-order fringe fit), which
+  blows up without producing a NaN: a row that must end ``stopped`` by the weakly
+  compressible watch (``expected``).
 
 Columns: case, parameter, outcome, time reached, ``max_density_variation``
 (max over the run of ``max |rho / rho0 - 1|`` of the fluid particles; the standing waves'
@@ -39,7 +43,8 @@ check's abort hook still saves the last good state).
 
 ``results.json``: ``stress_rows`` (the rows), ``stress_silent_failures`` (rows whose state
 holds NaN or inf without a diagnosis, or stopped without a last state on disk: must be 0),
-``stress_stable_count``, ``stress_refused_count``, ``stress_stopped_count``,
+``stress_unexpected_outcomes`` (rows that declare an ``expected`` outcome and ended
+otherwise: must be 0), ``stress_stable_count``, ``stress_refused_count``, ``stress_stopped_count``,
 ``stress_error_count``; ``stability.md`` / ``stability.csv``, ``stability.png``.
 
     python validation/stability.py --out out/stability            # about 10-30 min
@@ -81,11 +86,13 @@ def stress_rows(quick: bool, out: Path) -> list[dict[str, Any]]:
     flow_throughs = 2.0 if quick else 100.0
     rows: list[dict[str, Any]] = []
 
-    def add(case: str, parameter: str, builder: str, t_end: float | None = None, **options):
+    def add(case: str, parameter: str, builder: str, t_end: float | None = None,
+            expected: str | None = None, **options):
         slug = f"{len(rows):02d}_{case}_{parameter}".replace(" ", "").replace("=", "")
         slug = "".join(c if c.isalnum() or c in "._-" else "_" for c in slug)
         rows.append({"case": case, "parameter": parameter, "builder": builder,
-                     "t_end": t_end, "options": options, "directory": str(out / "rows" / slug)})
+                     "t_end": t_end, "options": options, "directory": str(out / "rows" / slug),
+                     "expected": expected})
 
     re_tg = 100.0
     add("taylor-green", f"{decay_times:g} decay times, nx={tg_nx_long}", "taylor_green",
@@ -99,6 +106,9 @@ def stress_rows(quick: bool, out: Path) -> list[dict[str, Any]]:
     for resolution in poiseuille_resolutions:
         add("poiseuille interfaces", f"{flow_throughs:g} flow-through times, d/dx={resolution}",
             "poiseuille", flow_throughs=flow_throughs, resolution=resolution, re=20.0)
+    # the old SPH-FV defaults on a flow through the interface: no NaN, the watch must stop it
+    add("channel SPH-FV", "old defaults, 20 per width", "channel_fv", 2.0, expected="stopped",
+        cells_per_width=20, time_coupling="extrapolated", mls_order=1, coupling_iterations=1)
     for re in (50.0, 500.0, 5000.0):
         add("taylor-green", f"Re={re:g}", "taylor_green", tg_t, nx=tg_nx, re=re)
     for cfl in (0.5, 1.0, 1.5, 2.5, 4.0):
@@ -164,6 +174,10 @@ def _build(row: dict[str, Any]) -> tuple[Any, float, dict[str, Any]]:
         period = 2.0 * math.pi / setup.frequency
         return coupled, options["periods"] * period, {"kind": "wave", "setup": setup,
                                                       "period": period}
+    if builder == "channel_fv":
+        from hybrid.cases.channel_sph_fv import make_channel_sph_fv
+
+        return make_channel_sph_fv(**options), row["t_end"], {"kind": "channel"}
     if builder == "poiseuille":
         from hybrid.cases.poiseuille import make_poiseuille
 
@@ -237,6 +251,8 @@ class _Probe:
         the initial energy (of the expected one for Poiseuille, which starts at rest), and
         the computed over the expected energy at the end (see the module docstring)."""
         kind = self.info["kind"]
+        if kind == "channel":
+            return math.nan, math.nan
         if len(self.times) < 2 or not (self.energy[0] > 0 or kind == "poiseuille"):
             return math.nan, math.nan
         times = np.asarray(self.times)
@@ -291,7 +307,8 @@ def run_row(row: dict[str, Any]) -> dict[str, Any]:
                               "steps": 0, "max_density_variation": math.nan,
                               "energy_drift": math.nan, "energy_ratio_to_expected": math.nan,
                               "wall_s": math.nan,
-                              "last_state": "", "state_finite": True, "message": ""}
+                              "last_state": "", "state_finite": True, "message": "",
+                              "expected": row.get("expected")}
     accepted = sph_model.CFL_MAX_STABLE
     if row["options"].get("lift_cfl_check"):
         sph_model.CFL_MAX_STABLE = max(accepted, row["options"]["cfl"])
@@ -417,6 +434,7 @@ def main(argv: list[str] | None = None) -> int:
     results = run_sweep(run_row, rows, **options)
     wall = time.perf_counter() - start
     silent = sum(silent_failure(r) for r in results)
+    unexpected = sum(1 for r in results if r.get("expected") and r["outcome"] != r["expected"])
     counts = {outcome: sum(r["outcome"] == outcome for r in results) for outcome in OUTCOMES}
     table = [{key: r[key] for key in ("case", "parameter", "outcome", "time_reached", "t_end",
                                       "steps", "max_density_variation", "energy_drift",
@@ -424,6 +442,7 @@ def main(argv: list[str] | None = None) -> int:
              for r in results]
     summary = {
         "stress_silent_failures": int(silent),
+        "stress_unexpected_outcomes": int(unexpected),
         "stress_stable_count": counts["stable"],
         "stress_refused_count": counts["refused"],
         "stress_stopped_count": counts["stopped"],
