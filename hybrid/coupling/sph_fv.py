@@ -10,9 +10,13 @@ a body force, the hydrostatic part included); each side sees the other's pressur
 to its own equation of state (:mod:`hybrid.coupling.pressure`, ``match_pressure``), so a
 column at rest is at rest on both sides of the overlap.
 
-Order of operations in one coupled step [t^n, t^{n+1}], dt = dt_FV (``time_coupling``):
+Order of operations in one coupled step [t^n, t^{n+1}], dt = dt_FV (``time_coupling``).
+The default follows the flux the SPH bands declare (``Interface.manage_filling``): a
+periodic flux (the standing wave) takes ``"extrapolated"`` with one exchange per step, a
+flux through the interface ``"step-pressure"`` iterated within the step
+(``coupling_iterations``); see docs/decisions.md, section "SPH-FV time coupling".
 
-``"extrapolated"`` (the default):
+``"extrapolated"``:
 
 1. **SPH sub-cycles** from t^n to t^{n+1} in k = ceil(dt / dt_SPH) equal steps. At every
    RK4 stage its ghosts take u, v from the FV field extrapolated linearly in time from its
@@ -24,6 +28,16 @@ Order of operations in one coupled step [t^n, t^{n+1}], dt = dt_FV (``time_coupl
 2. **Capture** the SPH state at t^{n+1}.
 3. **FV step** from t^n to t^{n+1} with its fringe at the SPH state at t^{n+1}, as the
    paper's scheme has it.
+
+``"step-pressure"``: as ``"extrapolated"``, but the ghosts' pressure is the one of the FV
+step the SPH sub-cycles lie in, the half-step pressure that accelerates the FV field over
+that step (:meth:`FVLayout.sample` with ``step_pressure``), not the FV pressure
+extrapolated to an integer time level. With ``coupling_iterations`` > 1 the exchange is
+repeated from t^n (the SPH against the FV iterate at t^{n+1}, interpolated in time, then
+the FV step against the new SPH state) and relaxed by Aitken's rule until the FV iterate
+settles (:meth:`CoupledSPHFV._iterated_step`): the two solvers then share the pressure that
+moves them both, which the flow through the interface needs (its FV region's whole
+inertia answers every change of the fringe's flow rate: the added-mass loop below).
 
 ``"predictor-corrector"`` (the scheme before it, kept for comparison): an FV predictor step
 with the fringe held at the SPH state of t^n, the SPH sub-cycles against the predicted field

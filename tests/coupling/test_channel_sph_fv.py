@@ -21,7 +21,7 @@ def test_the_old_defaults_are_stopped_by_the_density_watch_before_rho_reaches_1_
     """The extrapolated scheme with a first-order fringe fit at 20 per width blows up (its
     density would pass 1.5 rho0 by t = 2); the watch stops it with where and when, and the
     last good state on disk, while the SPH density is still within 10 % of rho0."""
-    model = make_channel_sph_fv(20, time_coupling="extrapolated", mls_order=1)
+    model = make_channel_sph_fv(20, time_coupling="extrapolated", mls_order=1, coupling_iterations=1)
     sim = Simulation(model, stop_time=2.0)
     seen: list[float] = []
     sim.add_callback(lambda s: seen.append(_fluid_density_variation(model)), name="probe",
@@ -38,7 +38,7 @@ def test_the_old_defaults_are_stopped_by_the_density_watch_before_rho_reaches_1_
 
 
 def test_the_step_never_runs_past_the_fv_extrapolation_window():
-    model = make_channel_sph_fv(16, time_coupling="extrapolated")
+    model = make_channel_sph_fv(16, time_coupling="extrapolated", coupling_iterations=1)
     model.step(model.stable_dt())
     short = 0.2 * model.stable_dt()
     model.step(short)  # a step landing on an output time
@@ -68,3 +68,24 @@ def test_give_either_a_split_level_or_a_region():
         make_channel_sph_fv(16, split_level=0.5)
     with pytest.raises(ValueError, match="mls_order=3"):
         make_channel_sph_fv(16, mls_order=3)
+
+
+def test_the_flow_through_default_holds_the_profile_and_the_pressure():
+    """On its defaults (bands that seed and remove ghosts: the iterated step-pressure
+    exchange, second-order fringe fit) the channel at 16 per width holds the Poiseuille
+    profile to t = 1 on both sides (the old defaults are stopped, above), and its
+    FV pressure jump between the interfaces stays at the level of the flow's own."""
+    model = make_channel_sph_fv(16)
+    assert (model.time_coupling, model.mls_order, model.iterations) == ("step-pressure", 2, 10)
+    sim = Simulation(model, stop_time=1.0)
+    sim.add_callback(InstabilityCheck(), name="check")
+    sim.run()
+    pa = model.sph.particles
+    fluid = pa.kind == ParticleKind.FLUID
+    exact = model.exact.steady_velocity(pa.y[fluid])
+    assert np.sqrt(np.sum((pa.u[fluid] - exact) ** 2) / np.sum(exact ** 2)) < 0.01
+    y = (np.arange(64) + 0.5) / 64
+    fv = model.fv.sample(np.full(64, 0.5), y, model.time)
+    assert np.max(np.abs(fv.u - 4 * y * (1 - y))) < 0.01
+    assert model.watch()["fv.pressure_as_density"].value < 0.002
+    assert 1.0 < model.iterations_total / model.step_count < 5.0
