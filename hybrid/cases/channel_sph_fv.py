@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from hybrid.cases.poiseuille import channel_viscous_options
+from hybrid.cases.poiseuille import channel_lattice, channel_viscous_options
 from hybrid.cases.poiseuille_exact import PoiseuilleStartup
 from hybrid.coupling.sph_fv import CoupledSPHFV
 from hybrid.fv.block import FVBlock
@@ -95,13 +95,7 @@ def make_channel_sph_fv(
     params = SPHParameters(dx=dx, c0=MACH_FACTOR * u0, velocity_scale=u0, nu=exact.nu,
                            gravity=(exact.body_force, 0.0), box=Box(), **options)
     wall_layers = int(math.ceil(radius / dx - 1e-9))
-    nx = int(round((x_hi - x_lo) / dx))
-    xs = x_lo + (np.arange(nx) + 0.5) * dx
-    ys = (np.arange(n_sph) + 0.5) * dx
-    wall_ys = np.concatenate([-(np.arange(wall_layers) + 0.5) * dx,
-                              width + (np.arange(wall_layers) + 0.5) * dx])
-    fx, fy = (a.ravel() for a in np.meshgrid(xs, ys))
-    wx, wy = (a.ravel() for a in np.meshgrid(xs, wall_ys))
+    fx, fy, wx, wy = channel_lattice(x_lo, x_hi, n_sph, wall_layers, width)
     n_fluid, n_wall = fx.size, wx.size
     kind = np.concatenate([np.full(n_fluid, int(ParticleKind.FLUID), np.int8),
                            np.full(n_wall, int(ParticleKind.WALL), np.int8)])

@@ -35,6 +35,22 @@ def channel_viscous_options(nu: float) -> dict[str, Any]:
     return {"viscosity_form": "morris", "bulk_viscosity": 2.0 * nu}
 
 
+def channel_lattice(x_lo: float, x_hi: float, per_width: int, wall_layers: int,
+                    width: float = 1.0) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Fluid and wall particle positions of a channel ``[x_lo, x_hi] x [0, width]`` on the
+    lattice of spacing ``width / per_width`` (cell centres), with ``wall_layers`` rows of
+    wall particles beyond each wall: ``(fluid x, fluid y, wall x, wall y)``."""
+    dx = width / per_width
+    nx = int(round((x_hi - x_lo) / dx))
+    xs = x_lo + (np.arange(nx) + 0.5) * dx
+    ys = (np.arange(per_width) + 0.5) * dx
+    wall_ys = np.concatenate([-(np.arange(wall_layers) + 0.5) * dx,
+                              width + (np.arange(wall_layers) + 0.5) * dx])
+    fx, fy = (a.ravel() for a in np.meshgrid(xs, ys))
+    wx, wy = (a.ravel() for a in np.meshgrid(xs, wall_ys))
+    return fx, fy, wx, wy
+
+
 def make_poiseuille(
     d_over_dx: int = 50,
     re: float = 20.0,
@@ -93,13 +109,7 @@ def make_poiseuille(
         box = Box(0.0, length, None, None, periodic_x=True)
     params = SPHParameters(dx=dx, c0=mach_factor * u0, velocity_scale=u0, nu=exact.nu,
                            gravity=(exact.body_force, 0.0), box=box, **overrides)
-    nx = int(round((x_hi - x_lo) / dx))
-    xs = x_lo + (np.arange(nx) + 0.5) * dx
-    ys = (np.arange(d_over_dx) + 0.5) * dx
-    wall_ys = np.concatenate([-(np.arange(wall_layers) + 0.5) * dx,
-                              width + (np.arange(wall_layers) + 0.5) * dx])
-    fx, fy = (a.ravel() for a in np.meshgrid(xs, ys))
-    wx, wy = (a.ravel() for a in np.meshgrid(xs, wall_ys))
+    fx, fy, wx, wy = channel_lattice(x_lo, x_hi, d_over_dx, wall_layers, width)
     if initial == "packed":
         rng = np.random.default_rng(seed)
         fx = fx + packing_disorder * dx * rng.uniform(-1, 1, fx.size)
