@@ -14,16 +14,11 @@ from __future__ import annotations
 import os
 
 # How long an OpenMP worker spins for the next parallel loop before it sleeps. Sleeping at
-# once (OMP_WAIT_POLICY=PASSIVE) costs a wake-up for every loop: 67 us against 2 us spinning
-# for a loop of 1,000 entries, on this 2-core machine. The coupled models run ~20 loops per
-# RK stage and many stages per step (the two-domain channel, row C: ~10,000 loops in 0.1
-# time units, ~0.65 s of its ~4.5 s); spinning without end (the libgomp default, 300,000
-# iterations, or ACTIVE) steals the core from another job on a busy machine (measured 5-20x
-# slower). 10,000 iterations bridge the gaps between one step's loops (64 us of Python
-# between two loops then costs no wake-up) and give the core back soon after: with a second
-# two-thread job beside it the channel ran 25 % slower than with PASSIVE. Wall times of
-# single runs on this shared machine scatter by +-30 %, more than the difference.
-# A user's OMP_WAIT_POLICY or GOMP_SPINCOUNT wins.
+# once (OMP_WAIT_POLICY=PASSIVE) costs a wake-up for each of the many small parallel loops
+# of a coupled step; spinning without end (the libgomp default, or ACTIVE) takes the core
+# from other jobs on the machine. 10,000 iterations bridge the Python gaps between one
+# step's loops and give the core back soon after (see docs/decisions.md, "OpenMP workers
+# spin briefly, then sleep"). A user's OMP_WAIT_POLICY or GOMP_SPINCOUNT wins.
 os.environ.setdefault("GOMP_SPINCOUNT", "10000")
 
 import numba  # noqa: E402

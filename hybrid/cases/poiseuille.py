@@ -53,17 +53,16 @@ def make_poiseuille(
 
     The viscous term is Morris's component-wise Laplacian (``viscosity_form="morris"``,
     override to change): on the particle lattice the Monaghan-Cleary form's viscosity is
-    4 % low for shear along the lattice axes (``tests/sph/test_rhs.py``), and the channel's
-    centre velocity then settles 2.2 % above U0 at any resolution (1.0201 / 1.0237 at d/dx =
-    20 / 40, t U0 / 2d = 10); with Morris's form 1.0046 / 1.0003. Morris's form carries
-    no bulk viscosity, so ``bulk_viscosity = 2 nu`` puts back the acoustic damping the
-    Monaghan-Cleary form has (std V at mid-channel over [5, 20], d/dx = 50: periodic
-    0.00028 -> 0.00019, interfaces 0.00219 -> 0.00204).
+    low for shear along the lattice axes (``tests/sph/test_rhs.py``), and the channel then
+    runs fast at any resolution. Morris's form carries no bulk viscosity, so
+    ``bulk_viscosity = 2 nu`` puts back the acoustic damping the Monaghan-Cleary form has
+    (see docs/decisions.md, "Viscous term: Monaghan-Cleary by default, Morris's with bulk
+    viscosity for confined flows").
 
     Particle shifting is on (``shifting=True``): the particles seeded and packed in the
     inflow band reach the fluid off the lattice, and without shifting that disorder
     travels down the channel as a transverse-velocity noise at the advective time scale
-    (std V over [5, 20] with interfaces 0.00204 without shifting, 0.00007 with it).
+    (see docs/decisions.md, "Poiseuille: initial particles on a lattice, shifting on").
     """
     if not (isinstance(d_over_dx, (int, np.integer)) and d_over_dx >= 8):
         raise ValueError(f"d_over_dx={d_over_dx} must be an integer >= 8")

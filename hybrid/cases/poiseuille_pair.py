@@ -31,26 +31,21 @@ SLAB_CENTRE = 1.0
 SLAB_WIDTH = 1.0  # Table II's slab [0.5, 1.5]
 MACH_FACTOR = 10.0
 # Particle shifting in both domains, as in the single channel. With the plain continuity
-# sum it made the pair worse (row A, t* <= 20: mean U 0.89 / std V 0.0027 without shifting;
-# 0.87 / 0.0040 with it in the outer domain only, 0.83 / 0.0066 in the inner only, 0.69 /
-# 0.023 in both); with the renormalised continuity (CONTINUITY_FORM) and second-order
-# ghosts it takes row A's std V from 0.0043 to 0.00027 (mean U 1.007 -> 0.993).
+# sum it made the pair worse; with the renormalised continuity (CONTINUITY_FORM) and
+# second-order ghosts it removes the transverse noise (see docs/decisions.md, "The
+# two-domain channel: renormalised continuity, second-order ghosts, shifting").
 SHIFTING = True
 # The ghosts take the other domain's field by second-order MLS (``--mls-order``): the
 # first-order fit smooths the parabolic profile by (sigma^2 / 2) u'' (sigma^2 the kernel's
-# second moment per direction), 0.7 % of the centre speed at d/dx = 25, and the slow ghost
-# bands hold the channel back. Both fixes together (this and CONTINUITY_FORM), over
-# 5 < t* < 20, mean U / std V:
-#   row A  plain + first order 0.892 / 0.0027, plain + second 0.996 / 0.0034,
-#          renormalised + first 0.942 / 0.0046, renormalised + second 1.007 / 0.0043;
-#   row B  plain + first 0.997 / 0.0023, plain + second 1.044 / 0.0024 (climbing with the
-#          density), renormalised + second 1.026 / 0.0034.
-# Only the last puts both rows' mean U within the paper's; the noise grows with it.
+# second moment per direction), and the slow ghost bands hold the channel back. Only this
+# and CONTINUITY_FORM together put both rows' mean U within the paper's (validation/
+# RESULTS.md, "Poiseuille with a second SPH domain inside", the continuity / MLS table).
 MLS_ORDER = 2
 # Both domains integrate density with the renormalised velocity divergence
 # (SPHParameters.continuity_form): with the plain sum the disordered particles the bands
 # seed and pass on read the shear as compression, and the mean density of both domains
-# climbed 1.1 % by t* = 5 (row A), so the pressure ramped up along each domain.
+# climbs, so the pressure ramps up along each domain (see docs/decisions.md, "The
+# two-domain channel: renormalised continuity, second-order ghosts, shifting").
 CONTINUITY_FORM = "renormalised"
 
 

@@ -10,22 +10,18 @@ default, ``U`` the largest initial speed ``A w coth(kH)``.
 
 Hydrostatic start. validation.md prescribes ``p = -rho0 g y`` with rho from the state
 equation (``hydrostatic="linear"``). That state is not at rest in the discrete equations:
-the bulk accelerates by ``g (1 - rho0 / rho)`` (about ``-g^2 |y| / c0^2``, 1 % of g at the
-bottom) and the rows within a kernel radius of the surface by up to 0.16 g (the truncated
-kernel), which rings the column's acoustic mode at about 0.7 % of ``sqrt(g H)``: the
-kinetic energy of that ringing is ~10 % of the wave's at ``A = 0.01``. The default
-(``hydrostatic="exact"``) is the weakly compressible rest state ``dp/dy = -rho g``
-(:func:`hydrostatic_pressure`, 0.5 % from the linear one at the bottom) and the still tank
-is then settled (``settle_time`` with the velocity damped at rate ``settle_damping``) before
-the wave's velocity is put on the settled particles; a still tank started so stays at rest
-to ``1e-3 sqrt(g H)`` (``tests/test_standing_wave_case.py``).
+the bulk accelerates by ``g (1 - rho0 / rho)`` (about ``-g^2 |y| / c0^2``) and the rows
+within a kernel radius of the surface more (the truncated kernel), which rings the column's
+acoustic mode. The default (``hydrostatic="exact"``) is the weakly compressible rest state
+``dp/dy = -rho g`` (:func:`hydrostatic_pressure`) and the still tank is then settled
+(``settle_time`` with the velocity damped at rate ``settle_damping``) before the wave's
+velocity is put on the settled particles (see docs/decisions.md, "The standing wave starts
+from the exact hydrostatic state, settled").
 
-Particle shifting is off by default: with ``A = 0.01`` the lattice deforms by less than a
-tenth of a spacing over the run, and switching it on changes the single-domain kinetic-energy
-error by less than 0.2 % (of 4-6 %) at lambda/dx = 25-100, while in the coupled pair it
-moves fluid particles against ghosts that are never shifted and an interface mode
-(wavenumbers 2-4 in the line) grows from t ~ 9 at lambda/dx = 100-200 until it swamps
-the wave; without shifting the pair stays stable to t = 20 at lambda/dx = 100.
+Particle shifting is off by default: the lattice deforms little at ``A = 0.01``, and in the
+coupled pair shifting moves fluid particles against ghosts that are never shifted, which
+grows an interface mode (see docs/decisions.md, "Particle shifting off for the standing
+wave").
 
 A domain covers the fluid rows in ``y_range``. Where that range ends inside the water
 (not at the bottom or at the surface) the domain is bounded by a horizontal periodic
@@ -65,11 +61,9 @@ from hybrid.sph.particles import ParticleKind, Particles
 SPH_FV_CFL = 2.0
 """Acoustic CFL of the SPH domain of the SPH-FV standing wave
 (:func:`hybrid.cases.standing_wave_fv.make_standing_wave_fv`; the package default is 1.5):
-there the error is the same at 1.5 and 2.0 (Re = 500: 2.06 / 1.88 % at lambda/dx = 50,
-1.46 / 1.55 % at 100; one SPH domain alone 0.962 / 0.961 % at 50) for 3/4 of the steps, and
-50 periods at lambda/dx = 50 run stable. The two-SPH-domain pair keeps 1.5: at 2.0 an
-interface mode grows from t ~ 30 and the run fails at t = 55-70 (lambda/dx = 50, Re = 1500;
-stable past t = 50 at 1.5)."""
+there 2.0 gives the same error for 3/4 of the steps, while the two-SPH-domain pair keeps
+1.5, where its interface mode stays stable (see docs/decisions.md, "CFL 2.0 for the SPH of
+the SPH-FV standing wave")."""
 
 DEFAULT_BAND_FRACTION = 0.1
 """Default band width in wavelengths: far more than the particle excursion (about A)."""
@@ -205,8 +199,8 @@ def hydrostatic_pressure(y: np.ndarray, rho0: float, gravity: float, c0: float,
 
     ``"linear"``: ``-rho0 g y``. ``"exact"``: the rest state of the weakly compressible fluid,
     ``dp/dy = -rho g`` with ``rho = rho0 + p / c0^2``, i.e. ``rho0 c0^2 (exp(-g y / c0^2) - 1)``,
-    which differs from the linear one by ``g |y| / (2 c0^2)`` (0.5 % at the bottom for the
-    default ``c0``) and leaves the discrete bulk at rest (the linear one accelerates it by
+    which differs from the linear one by ``g |y| / (2 c0^2)`` (``1/200`` at the bottom for
+    the default ``c0 = 10 sqrt(g H)``) and leaves the discrete bulk at rest (the linear one accelerates it by
     ``g (1 - rho0 / rho)``, about ``-g^2 |y| / c0^2``).
     """
     if kind == "linear":

@@ -57,10 +57,10 @@ thickness ``sqrt(nu t)`` forms at once under the surface. The consistent initial
 ``dt -> 0`` limit of any L-stable step of the descriptor system) keeps ``B q``: the interior
 vorticity (zero), ``Psi'(0)`` and ``E``; so ``Psi`` is the potential-flow ``Psi`` to spectral
 accuracy and only the surface vorticity jumps, to ``-2 k^2 Psi(0)``: ``E_k`` is continuous at
-``t = 0`` as it is for the exact solution. (A fourth-order collocation in ``Psi`` alone, with
-the rows next to the boundaries dropped, projects the start onto a state with 3.6 % (N = 32)
-or 0.9 % (N = 64) too much kinetic energy, and its ``D^4`` loses the wave eigenvalue to
-round-off from N ~ 100 on; that is why the vorticity-stream-function form is used.)
+``t = 0`` as it is for the exact solution. (A fourth-order collocation in ``Psi`` alone
+projects the start onto a state with too much kinetic energy and loses the wave eigenvalue
+to round-off at large N; that is why the vorticity-stream-function form is used: see
+docs/decisions.md, "The wave reference integrates vorticity and stream function".)
 
 Diagnostics per wavelength and unit width: ``E_k = (rho lambda / 4) int (Psi'^2 + k^2 Psi^2)``,
 ``E_p = rho g lambda E^2 / 4``, enstrophy ``(lambda / 2) int Om^2 = int int omega^2 dx dy``,
@@ -751,7 +751,7 @@ def period_error_sensitivity(
     A history whose only fault is a period error d (in %) has an error of about this figure
     times d while the drift stays small, so an error target e asks for a period within
     e / sensitivity. The time stretch ``t / (1 + d)`` also slows the viscous decay by d; its
-    share is the decay rate over the phase rate 2 omega, about 2 % at Re = 1500."""
+    share is the decay rate over the phase rate 2 omega, small at Re = 1500."""
     if not (math.isfinite(t_end) and t_end > 0):
         raise ValueError(f"t_end={t_end!r} must be a finite number > 0")
     if not (0 < relative_change <= 1e-2):

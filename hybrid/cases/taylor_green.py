@@ -6,27 +6,14 @@ On a periodic square of side ``period`` P (k = 2 pi / P):
 On [0, 1]^2 this is ``F = exp(-8 pi^2 t / Re)``; the paper's square [0, 2 pi L]^2 is
 ``period = 2 pi L``.
 
-What limits the SPH error (Re = 100, U = 1, c0 = 10 U, 50 x 50, Wendland C2, h = 2 dx,
-shifting C = 3; measured with ``validation/taylor_green.py`` and kinetic-energy fits):
-
-* the laminar (Monaghan-Gingold) viscous term sums fourth moments of the neighbour
-  offsets. On the square lattice these are anisotropic: for the diagonal Taylor-Green
-  modes the term is 3.3 % too strong at 50 x 50 (3.8 % as dx -> 0 at fixed h/dx), so a
-  lattice start decays too fast until the lattice has broken up, and the break-up itself
-  costs kinetic energy (velocity divergence on the deformed lattice compresses particles);
-* on a disordered arrangement the decay is too slow instead, by 1.3-1.6 % of the rate:
-  0.6 % from the kernel smoothing of the viscous term (continuous-kernel multiplier
-  0.9942 at |k| h = 0.355; second order in h), about 0.7 % from compressibility (O(Ma^2):
-  it drops to about 0.2 % at c0 = 20 U) and about 0.45 % because the second moment of the
-  kernel gradient over a disordered cloud is below one (``viscosity_normalisation``
-  removes that part);
-* time stepping (CFL 1 to 2.5), the delta coefficient (0 to 0.2) and the initial pressure
-  (set from the exact solution) hardly matter.
-
-So with a lattice start the two effects partly cancel at t = 2 (max |u| within 0.0-0.8 %,
-L1 0.7-1.0 % over runs that differ only in the step sequence); the pairwise errors
-do not keep falling between 50 x 50 and 100 x 100. The tests measure convergence from a
-disordered start instead, where the decay-rate error falls with order above one.
+What limits the SPH error: the laminar (Monaghan-Gingold) viscous term sums fourth moments
+of the neighbour offsets, which are anisotropic on the square lattice, so a lattice start
+decays too fast until the lattice has broken up (and the break-up itself costs kinetic
+energy); on a disordered arrangement the decay is too slow instead (kernel smoothing of the
+viscous term, compressibility, and the kernel gradient's second moment below one, which
+``viscosity_normalisation`` removes). With a lattice start the two partly cancel, so the
+tests measure convergence from a disordered start, where the decay-rate error falls with
+order above one (see docs/decisions.md, "What limits the Taylor-Green SPH error").
 """
 from __future__ import annotations
 
@@ -117,8 +104,8 @@ def make_taylor_green(
     ``start="packed"`` relaxes the particles first (a lattice displaced at random by 0.3 dx,
     then :func:`~hybrid.interfaces.packing.pack_particles` in the periodic box): the lattice
     is an unstable arrangement under the vortex's strain, and its break-up is the largest
-    early error of a lattice start (relative L2 velocity error 3.5 % at t = 1.6 for
-    nx = 64 over 2 pi, Re = 100, against 0.5 % from a packed start).
+    early error of a lattice start (see docs/decisions.md, "Taylor-Green with interfaces
+    starts from packed particles").
 
     ``c0 = mach_factor U``; the initial pressure is the exact one and the density follows
     from the state equation, masses ``m = rho dx^2`` (so V = dx^2 at t = 0).

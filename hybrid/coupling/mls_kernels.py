@@ -18,10 +18,9 @@ taken where the larger system is ill-conditioned.
 
 The donors are walked straight from a cell list (:class:`hybrid.sph.neighbours.CellList`,
 particles in cell order, arrays ``_s``), twice per point: the moments, then the weighted
-sum. Why not a neighbour list first: building it cost as much as the first-order fit, and
-the coupled channel spent a quarter of its time in this interpolation (one call for its 800
-ghosts took 1.54 / 1.19 ms with the list and separate fits, 1.06 / 0.66 ms so, on one / two
-threads). ``validation/benchmarks.py`` reports the rate (``mls_points_per_s_order1|2``).
+sum. Why not a neighbour list first: building it costs as much as the first-order fit (see
+docs/decisions.md, "MLS walks the donors straight from the cell list").
+``validation/benchmarks.py`` reports the rate (``mls_points_per_s_order1|2``).
 
 On request the kernel also returns the gradient of the interpolant (the weights' change
 with the point included, not only the fit's slope), at the cost of a third walk: a caller

@@ -10,11 +10,10 @@ with density ``rho0``. Their momentum equations agree when the incompressible pr
 The two differ at second order in ``p / (rho0 c0^2)``; under gravity that is not small
 next to the wave. The SPH column at rest has ``dp/dy = -rho g`` (exponential in depth), the
 FV one ``-rho0 g y``: passing the FV pressure through unchanged gives the ghosts a
-hydrostatic gradient ``g^2 |y| / c0^2`` off the fluid's (1 % of g at the bottom of the
-standing wave's SPH band, a sixth of the wave's own acceleration ``w^2 A``), a force the
-fluid next to the band then feels at every step. Mapped, both columns are at rest. (On the
-standing wave at lambda/dx = 50 the fluid absorbs that force almost entirely: the mapping
-moves the kinetic-energy envelope at t ~ 9.4 by 0.03 % only.)
+hydrostatic gradient ``g^2 |y| / c0^2`` off the fluid's (comparable with the wave's own
+acceleration ``w^2 A`` at the bottom of the standing wave's SPH band), a force the fluid
+next to the band then feels at every step. Mapped, both columns are at rest (see
+docs/decisions.md, "Pressures mapped across the SPH-FV overlap").
 """
 from __future__ import annotations
 

@@ -82,8 +82,8 @@ class SPHDomainSolution:
     fit made within ``refit_shift h`` of it. Off, only the very same points reuse a level's
     values (an FV fringe asked twice). The fits held are dropped at every capture, so a run
     continued from a checkpoint (written between coupled steps, after the captures) refits
-    exactly where the uninterrupted run did. The default of a coupled pair and its
-    measurements: :data:`hybrid.coupling.sph_sph.DEFAULT_REFIT_SHIFT`.
+    exactly where the uninterrupted run did. The default of a coupled pair:
+    :data:`hybrid.coupling.sph_sph.DEFAULT_REFIT_SHIFT`.
     """
 
     def __init__(self, model, *, capture_now: bool = True,

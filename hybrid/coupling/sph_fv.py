@@ -19,8 +19,7 @@ Order of operations in one coupled step [t^n, t^{n+1}], dt = dt_FV (``time_coupl
    states at t^{n-1} and t^n (:meth:`FVLayout.sample`; the first step holds the initial
    state) and move with that velocity; their pressure is the FV's at t^n, held through
    the step. Extrapolating the pressure as well raises the gain of the loop described
-   below: at lambda/dx = 100 with h/dx = 2.5 the energy then climbs to 1.32 times the
-   reference by t = 3, where the held pressure tracks it (error 0.5 % over 0 <= t <= 3).
+   below (see docs/decisions.md, "The SPH-FV time coupling extrapolates the FV velocity").
 2. **Capture** the SPH state at t^{n+1}.
 3. **FV step** from t^n to t^{n+1} with its fringe at the SPH state at t^{n+1}, as the
    paper's scheme has it.
@@ -32,9 +31,9 @@ fringe at t^{n+1} (``"lagged"``: without that corrector step). Why it is not the
 holding the fringe velocity makes the predicted fringe acceleration zero, and the pressure
 of an incompressible solver is the answer to that acceleration, so the ghosts' wave
 pressure swings from its value at t^n to about -1.25 times it at t^{n+1}: on average they
-carry almost none of it. That error damps the wave (energy envelope -5 % over 0 <= t <= 10
-at lambda/dx = 100, Re = 500; -10 % in the FV part at 50) and, by luck, also a coupling
-instability (below). The extrapolated scheme gives the ghosts the FV velocity to second
+carry almost none of it. That error damps the wave and, by luck, also a coupling
+instability (below); the figures: docs/decisions.md, "The SPH-FV time coupling
+extrapolates the FV velocity". The extrapolated scheme gives the ghosts the FV velocity to second
 order in time and the FV pressure of t^n (half an FV step behind on average), and takes one
 FV step per coupled step instead of two.
 
@@ -44,8 +43,10 @@ reaches the fringe again through the MLS sample (the explicit exchange between a
 incompressible and a compressible solver behaves like the added-mass effect of
 partitioned fluid-structure coupling: it does not go away with a shorter step). Its gain
 falls with the distance d between the SPH interface and the FV fringe (for the wave's mode
-as a potential field decays, roughly exp(-k d)); the layout keeps that overlap at least ``MIN_OVERLAP_WAVELENGTHS`` wavelengths
-(:mod:`hybrid.cases.standing_wave_fv`).
+as a potential field decays, roughly exp(-k d)); the layout keeps that overlap at least
+``MIN_OVERLAP_WAVELENGTHS`` wavelengths (:mod:`hybrid.cases.standing_wave_fv`; see
+docs/decisions.md, "The SPH interface and the FV fringe are at least 0.13 wavelengths
+apart").
 
 The FV time step is limited by its convective CFL only (capped by ``max_dt``), so one FV
 step spans many SPH steps at fine SPH resolution.

@@ -25,9 +25,8 @@ order in which they advance. ``stable_dt()`` is the coarse domain's.
 
 Why extrapolate: the coarse step is the one that runs ahead of its donor. Read frozen at
 ``t^n``, the fine field lags by up to one coarse step, a first-order error in time that
-shows as extra damping of the standing wave (at lambda/dx = 50 the last kinetic-energy
-maximum falls 14 % below the reference against 9 % for one domain; halving dt halves the
-difference). The extrapolation makes that lag second order.
+shows as extra damping of the standing wave. The extrapolation makes that lag second order
+(see docs/decisions.md, "Two SPH domains: the coarse step extrapolates the fine field").
 
 Restart: :meth:`~CoupledSPH.state_arrays` holds every particle array of both domains
 (prefixed ``<name>.``), each domain's step count and the fine domain's captured levels
@@ -55,15 +54,11 @@ COMBINED_SUMS = ("kinetic_energy", "enstrophy", "mass", "momentum_x", "momentum_
 DEFAULT_REFIT_SHIFT = 0.02
 """Ghosts within 0.02 h of where a level's MLS fit was made reuse it, moved by its gradient
 (:class:`~hybrid.coupling.sph_domain.SPHDomainSolution`). An RK4 step moves a ghost by
-``|u| dt``, about ``Ma CFL h`` (0.025 h at Ma = 0.1, CFL 0.25): the fit serves a step's
-stages and, while the ghosts are slow, the next sub-steps; a band's packing (up to 0.09 h)
-gets a new fit. Measured on the sub-cycled channel (``validation/poiseuille_two_domains.py``):
-row C's resolutions, slab 0.25 d, 0.5 time units from rest: 1,830 fits and 7,705 reuses
-against 9,487 fits without reuse (its ``mls_fits``, ``mls_fit_reuses``). Table II row A (probe over 5 < t* < 20), by the
-shift: 0 (new fits only) mean U 0.99266, std V 0.000283; 0.02: 0.99286, 0.000295; 0.05:
-0.99307, 0.000307; 0.099: 0.99414, 0.000383; 0.1: 0.99463, 0.000421. The transverse
-noise grows with the shift once packing moves are reused; 0.02 is within the scatter of
-runs that differ by rounding only (0.000266 before the single-kernel MLS)."""
+``|u| dt``, about ``Ma CFL h``: the fit serves a step's stages and, while the ghosts are
+slow, the next sub-steps; a band's packing moves ghosts farther and gets a new fit. The
+transverse noise grows with the shift once packing moves are reused (see
+docs/decisions.md, "Ghosts reuse a donor's MLS fit while they have moved less than
+0.02 h")."""
 
 
 class CoupledSPH:

@@ -30,10 +30,10 @@ AMG_METHODS = ("ruge_stuben", "smoothed_aggregation")
 POISSON_METHODS = AMG_METHODS + ("direct",)
 
 DIRECT_MAX_UNKNOWNS = 20000
-"""Largest Poisson system ``poisson_method="auto"`` factorises directly. On the 50 x 35
-block of the SPH-FV standing wave a direct solve takes a small fraction of the 1.9 ms of
-the AMG-preconditioned CG; the LU fill of a 2-D grid grows like n log n, so large grids
-keep the AMG hierarchy."""
+"""Largest Poisson system ``poisson_method="auto"`` factorises directly: a small system is
+solved faster by LU than by the AMG-preconditioned CG, and the LU fill of a 2-D grid grows
+like n log n, so large grids keep the AMG hierarchy (see docs/decisions.md, "Small Poisson
+systems are factorised directly")."""
 
 ROUND_OFF = 1e-13
 """Relative size below which a Poisson right-hand side is rounding noise."""

@@ -13,13 +13,10 @@ Then, once per step: particle shifting (if switched on) and the ``end_step(model
 
 Time step: ``dt = min(cfl h / (c0 + U_max), 0.125 h^2 / nu, 0.25 sqrt(h / a_max))``.
 
-Largest stable CFL (acoustic, ``c0 dt / h``). Measured on the Taylor-Green vortex
-(``validation/taylor_green.py``: Re = 100, 50 x 50, c0 = 10 U, t = 2, Wendland C2, h = 2 dx,
-shifting on): CFL 1.0 to 2.5 give the same errors within their scatter (L1 speed error
-0.8-1.0 %); at 2.8 the error starts to grow (2.6 % at t = 2, a slowly growing instability,
-27 % in another run) and at 3.2 the run is lost (27 %). RK4's stability interval on the
-imaginary axis is 2.83, so the acoustic modes of the kernel reach about ``c0 k_max h ~ 1.1``.
-:data:`CFL_MAX_STABLE` = 2.5 is the largest value accepted; :data:`CFL_DEFAULT` = 1.5.
+Largest stable CFL (acoustic, ``c0 dt / h``): RK4's stability interval on the imaginary
+axis is 2.83, so the acoustic modes of the kernel reach about ``c0 k_max h ~ 1.1``.
+:data:`CFL_MAX_STABLE` = 2.5 is the largest value accepted; :data:`CFL_DEFAULT` = 1.5 (see
+docs/decisions.md, "Largest stable CFL 2.5, default 1.5").
 
 Particle shifting (delta-plus form of Sun et al. 2017): after the step every FLUID
 particle moves by ``dr_i = -C U dt h sum_j [1 + R (W_ij/W(dx))^4] grad_i W_ij V_j``
@@ -36,22 +33,14 @@ weighted by ``w_i w_j`` (``delta_surface_taper = (low, high)``: ``w`` goes from 
 ``lambda_i = low`` to 1 at ``high``, ``lambda_i`` the smallest eigenvalue of ``L_i^-1``;
 ``None`` switches the taper off). In the truncated kernel support the term no longer
 vanishes on the wave's curved density field and damps a standing gravity wave at first
-order in h: inviscid, lambda/dx = 50, t <= 10, the kinetic-energy envelope falls 11 % with
-the full term, 1.8 % without any delta term and 6 % with the taper; at Re = 1500 the
-kinetic-energy error falls from 4.2 % to 2.4 % (``hybrid.cases.standing_wave``).
+order in h; the weight is symmetric, so mass is conserved (see docs/decisions.md, "Density
+diffusion tapered at a free surface").
 
-What shifting does (Taylor-Green, Re = 100, 50 x 50, lattice start, t = 2, one run each;
-``validation/taylor_green.py`` regenerates the table): without it the lattice breaks up and
-the L1 speed error reaches 15.6 % (max |u| 16 % low); ``C`` = 1, 2, 3, 4, 6 give L1 errors
-4.7, 2.0, 0.82, 0.84, 4.4 %. Weak shifting leaves a lattice-breakup transient that
-dissipates energy (kinetic energy 9 % low at C = 1); at ``C`` >= 5 the shift outruns its own
-stability (particles zig-zag) and, through the velocity correction, feeds energy into the
-flow (max |u| 5 % high at C = 6). The default ``C = 3`` sits between; at C = 3 the
-``grad f . dr`` correction changes the Taylor-Green errors little (0.82 % either way).
-These figures scatter by about +-0.3 % between runs that differ only in round-off (another
-step sequence), and the lattice start partly offsets the scheme's own too-slow decay on a
-disordered arrangement (see :mod:`hybrid.cases.taylor_green`). Shifting does not conserve
-momentum exactly (the correction is an interpolation).
+Why ``C = 3``: weak shifting leaves a lattice-breakup transient that dissipates energy; at
+``C`` >= 5 the shift outruns its own stability (particles zig-zag) and, through the velocity
+correction, feeds energy into the flow (see docs/decisions.md, "Particle shifting
+coefficient C = 3"). Shifting does not conserve momentum exactly (the correction is an
+interpolation).
 """
 from __future__ import annotations
 
@@ -88,10 +77,10 @@ VORTICITY_ORDERS = (1, 2, 3)
 GRADIENT_MIN_RCOND = {2: 1e-3, 3: 1e-5}
 """Per fit degree: below this reciprocal condition number (1-norm, offsets over h) of its
 5 x 5 (degree 2) or 9 x 9 (degree 3) moment matrix a particle's fitted velocity gradient
-falls back to the next lower degree's. Measured on a lattice at h/dx = 2.5, jittered by
-0.3 dx or not: degree 2 0.11-0.13 inside, 7e-3 on a free edge, 6e-3 at a corner; degree 3
-4e-3-6e-3 inside, 1e-4 on an edge, 4e-5-8e-5 at a corner. A thin film or a line of
-particles leaves the cubic (or quadratic) undetermined and its rcond far below these."""
+falls back to the next lower degree's. The thresholds sit below what a lattice's interior,
+edges and corners give and far above a thin film or a line of particles, which leaves the
+cubic (or quadratic) undetermined (see docs/decisions.md, "Vorticity and enstrophy from a
+third-order fit")."""
 
 
 def _require(condition: bool, message: str) -> None:
@@ -108,15 +97,15 @@ class SPHParameters:
     must respect the stability limits at U. ``stencil`` picks the cell size of the
     neighbour search (1: cells of one kernel radius, 2: half a radius); ``sort_interval``
     how often (in steps) the particle storage is reordered by cell (default 10: in ten steps
-    a particle moves a small fraction of a cell, so the storage stays nearly in cell order,
-    and the sort cost 6 % of the SPH-FV standing wave's wall time when done every step).
+    a particle moves a small fraction of a cell, so the storage stays nearly in cell order;
+    see docs/decisions.md, "Particle storage re-sorted every 10 steps").
 
     ``viscosity_form``: ``"monaghan"`` (Monaghan-Cleary, default) or ``"morris"``
     (component-wise Laplacian). Morris's form is isotropic on a lattice (the Monaghan-Cleary
-    viscosity is 4 % low for shear along the lattice axes, 4 % high along the diagonal) but
-    misses the free surface's share of the dissipation: a standing wave at lambda/dx = 50,
-    Re = 500, ends with 3x the reference's energy envelope at t = 10. Use it for confined
-    flows; keep the default with a free surface.
+    viscosity is anisotropic there, ``tests/sph/test_rhs.py``) but misses the free surface's
+    share of the dissipation. Use it for confined flows; keep the default with a free
+    surface (see docs/decisions.md, "Viscous term: Monaghan-Cleary by default, Morris's with
+    bulk viscosity for confined flows").
 
     ``bulk_viscosity`` (kinematic, zeta >= 0, default 0) adds ``zeta grad(div u)`` through
     a bulk-viscous pressure ``-rho zeta div u`` (renormalised divergence). It damps the
@@ -133,22 +122,18 @@ class SPHParameters:
     not zero where the arrangement is tilted the way the shear tilts it: it reads the tilt
     as compression (``tests/sph/test_rhs.py``). A lattice whose rows slide past each other
     only wobbles about zero; the disordered particles a channel's interface bands seed and
-    pass on are tilted for good (two-domain channel, d/dx = 25: the mean density climbs
-    1.1 % by t U0 / 2d = 5 with the plain form, less than 0.01 % renormalised).
+    pass on are tilted for good, and the density climbs with the plain form (see
+    docs/decisions.md, "The two-domain channel: renormalised continuity, second-order
+    ghosts, shifting").
 
     ``vorticity_order`` (1, 2 or 3, default 3): the velocity gradient behind the vorticity
     and enstrophy of the diagnostics (:meth:`SPHModel.velocity_gradient`); it does not enter
     the dynamics. The first-order (renormalised) gradient is the kernel-smoothed one: a layer
-    thinner than the kernel loses most of its vorticity in it. The standing wave's surface
-    layer at Re = 500 (thickness ``sqrt(2 nu / w)`` = 1.6 h at lambda/dx = 100, h/dx = 2.5)
-    keeps 76 % of its peak enstrophy through the first-order gradient of the exact field,
-    101 % through the second-order fit and 99.7 % through the third-order one. Near the
-    enstrophy's minima the vorticity lies below the surface in a profile a quadratic cannot
-    follow over the kernel: over the whole history the exact field's enstrophy is off by
-    4.0 % (second order) and 1.3 % (third order) at lambda/dx = 100, 19.5 / 8.0 % at 50
-    (``tests/sph/test_velocity_gradient.py``). The third-order fit costs about one RK4
-    step's work per call (the standing wave at lambda/dx = 100, 5,500 particles: 0.031 s
-    against 0.026 s a step, two threads).
+    thinner than the kernel loses most of its vorticity in it; near the enstrophy's minima
+    the vorticity lies below the surface in a profile a quadratic cannot follow over the
+    kernel, so the default fit is cubic (``tests/sph/test_velocity_gradient.py``). It costs
+    about one RK4 step's work per call (see docs/decisions.md, "Vorticity and enstrophy from
+    a third-order fit").
     """
 
     dx: float

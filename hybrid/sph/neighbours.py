@@ -8,10 +8,10 @@ those ranges directly; arbitrary points are queried against the same structure w
 interfaces and MLS interpolation) and :func:`kernel_sum_at_points`.
 
 Cells have width ``radius / stencil`` (``stencil`` = 1: the classic 3 x 3 block; 2: a
-5 x 5 block of half-size cells that visits about 30 % fewer candidates). On a
-non-periodic axis the grid spans the particles' bounding box plus ``stencil`` empty
-margin cells, so any point within ``radius`` of a particle lands in a cell whose stencil
-is stored. On a periodic axis the grid spans the box exactly and needs at least
+5 x 5 block of half-size cells, whose area ``6.25 R^2`` against ``9 R^2`` holds fewer
+candidates). On a non-periodic axis the grid spans the particles' bounding box plus
+``stencil`` empty margin cells, so any point within ``radius`` of a particle lands in a
+cell whose stencil is stored. On a periodic axis the grid spans the box exactly and needs at least
 ``2 * stencil + 1`` cells (box length >= (2 + 1/stencil) radius).
 """
 from __future__ import annotations
