@@ -176,3 +176,38 @@ def test_no_docstring_or_comment_in_the_package_holds_run_figures():
     found = offending(sorted(PACKAGE.rglob("*.py")))
     assert not found, "run figures in docstrings or comments (move them to " \
         "validation/RESULTS.md or docs/decisions.md):\n" + "\n".join(found)
+
+
+DECISIONS = PACKAGE.parent / "docs" / "decisions.md"
+README = PACKAGE.parent / "README.md"
+
+
+def _decision_titles() -> list[str]:
+    return [line[3:].strip() for line in DECISIONS.read_text().splitlines()
+            if line.startswith("## ")]
+
+
+def _github_anchor(title: str) -> str:
+    """The anchor GitHub gives a heading: lower case, punctuation dropped, spaces to '-'."""
+    return re.sub(r"[^\w\- ]", "", title.lower()).replace(" ", "-")
+
+
+def test_every_pointer_into_the_decisions_names_a_section():
+    titles = set(_decision_titles())
+    pointer = re.compile(r'docs/decisions\.md,\s+"([^"]+)"')
+    missing = []
+    for path in sorted(PACKAGE.rglob("*.py")):
+        for line, text in _join_comment_blocks(documentation_in(path)):
+            flat = " ".join(text.replace("#", " ").split())
+            missing += [f"{path.relative_to(PACKAGE.parent)}:{line}: {title!r}"
+                        for title in pointer.findall(flat) if title not in titles]
+    assert not missing, "pointers to no section of docs/decisions.md:\n" + "\n".join(missing)
+
+
+def test_readme_links_into_the_decisions_resolve():
+    anchors = {_github_anchor(title) for title in _decision_titles()}
+    links = re.findall(r"\(docs/decisions\.md#([^)]+)\)", README.read_text())
+    assert links, "README lists no decisions"
+    assert not [link for link in links if link not in anchors], \
+        [link for link in links if link not in anchors]
+    assert _github_anchor("h = 2 dx by default, knowing") == "h--2-dx-by-default-knowing"

@@ -320,7 +320,8 @@ def rhs_pass(
     ``B``; non-fluid particles weigh 1). The weight is symmetric, so the term still
     conserves mass. Why: within a kernel radius of the surface the truncated sum no longer
     cancels the curvature of the wave's density field, and the term then damps gravity
-    waves at first order in h (measured in :mod:`hybrid.cases.standing_wave`).
+    waves at first order in h (see docs/decisions.md, "Density diffusion tapered at a free
+    surface").
     """
     r2max = radius * radius
     nseg = seg_start.shape[1]
