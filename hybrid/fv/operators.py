@@ -13,7 +13,9 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from hybrid.fv.topology import FACE_REFLECT, FACE_UNKNOWN, CellSet, FaceSet
+from hybrid.fv.faces import FaceSet
+from hybrid.fv.kinds import FACE_REFLECT, FACE_UNKNOWN
+from hybrid.fv.topology import CellSet
 
 
 def _neighbour_offsets(dx: float, dy: float) -> list[tuple[int, int, float]]:

@@ -18,10 +18,12 @@ Faces of each velocity component are
 
 A fringe face next to an active cell is a boundary face of that block's Poisson problem:
 its normal velocity is adjusted so that every Poisson problem is compatible.
+
+The codes live in :mod:`hybrid.fv.kinds`, the face rules in :mod:`hybrid.fv.faces`, the
+interpolation stencils in :mod:`hybrid.fv.stencils`.
 """
 from __future__ import annotations
 
-import logging
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -29,53 +31,11 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
 from hybrid.fv.block import FVBlock
-
-logger = logging.getLogger(__name__)
-
-CELL_ACTIVE, CELL_FRINGE, CELL_EXTERNAL, CELL_HOLE, CELL_WALL = 0, 1, 2, 3, 4
-FACE_UNUSED, FACE_UNKNOWN, FACE_WALL, FACE_REFLECT, FACE_FRINGE, FACE_EXTERNAL = 0, 1, 2, 3, 4, 5
-CELL_NAMES = {CELL_ACTIVE: "active", CELL_FRINGE: "fringe", CELL_EXTERNAL: "external",
-              CELL_HOLE: "hole", CELL_WALL: "wall"}
-
-SIDE_LEFT, SIDE_RIGHT, SIDE_BOTTOM, SIDE_TOP = 0, 1, 2, 3
-SIDE_NAMES = ("left", "right", "bottom", "top")
-
-WEIGHT_EPS = 1e-12
-
-INTERPOLATIONS = ("bilinear", "biquadratic")
-
-
-@dataclass
-class FaceSet:
-    """Classification of one velocity component's faces of one block."""
-
-    component: str
-    shape: tuple[int, int]
-    kind: np.ndarray
-    canonical: np.ndarray
-    unknown_flat: np.ndarray
-    unknown_number: np.ndarray
-    wall_flat: np.ndarray
-    wall_side: np.ndarray
-    wall_x: np.ndarray
-    wall_y: np.ndarray
-    reflect_dst: np.ndarray
-    reflect_src: np.ndarray
-    reflect_a: np.ndarray
-    reflect_side: np.ndarray
-    reflect_x: np.ndarray
-    reflect_y: np.ndarray
-    fringe_flat: np.ndarray
-    external_flat: np.ndarray
-    duplicate_dst: np.ndarray
-    duplicate_src: np.ndarray
-    owned: np.ndarray
-    x: np.ndarray
-    y: np.ndarray
-
-    @property
-    def n_unknown(self) -> int:
-        return int(self.unknown_flat.size)
+from hybrid.fv.faces import FaceSet, cell_of_face, check_and_trim, classify_faces
+from hybrid.fv.kinds import (CELL_ACTIVE, CELL_EXTERNAL, CELL_FRINGE, CELL_HOLE, CELL_WALL,
+                             FACE_EXTERNAL, FACE_FRINGE, FACE_UNKNOWN, SIDE_BOTTOM, SIDE_LEFT,
+                             SIDE_RIGHT, SIDE_TOP, canonical_map, propagate, side_kind)
+from hybrid.fv.stencils import biquadratic_stencil, bilinear_stencil, stencil_owned
 
 
 @dataclass
@@ -142,28 +102,6 @@ class BlockTopology:
     has_external: bool = False
 
 
-# -- small index helpers ------------------------------------------------------------------
-def _canonical_axis(k: np.ndarray, n: int, periodic: bool) -> np.ndarray:
-    return ((k - 1) % n) + 1 if periodic else k
-
-
-def _canonical_map(block: FVBlock, kind: str) -> np.ndarray:
-    """Flat canonical index of every entry of the ``kind`` array."""
-    ny_a, nx_a = block.array_shape(kind)
-    J, I = np.meshgrid(np.arange(ny_a), np.arange(nx_a), indexing="ij")
-    Jc = _canonical_axis(J, block.ny, block.periodic_y)
-    Ic = _canonical_axis(I, block.nx, block.periodic_x)
-    return (Jc * nx_a + Ic).astype(np.int64)
-
-
-def _side_kind(block: FVBlock, side: int) -> str:
-    return block.bc[SIDE_NAMES[side]].kind
-
-
-def _is_wall(block: FVBlock, side: int) -> bool:
-    return _side_kind(block, side) in ("no_slip", "free_slip", "velocity")
-
-
 # -- cells --------------------------------------------------------------------------------
 def initial_cell_status(block: FVBlock, external_mask: np.ndarray | None) -> np.ndarray:
     """Status of the extended cell grid before hole cutting (canonical entries only valid)."""
@@ -176,7 +114,7 @@ def initial_cell_status(block: FVBlock, external_mask: np.ndarray | None) -> np.
         SIDE_TOP: (ny + 1, slice(1, nx + 1)),
     }
     for side, where in ghost_slices.items():
-        kind = _side_kind(block, side)
+        kind = side_kind(block, side)
         if kind == "periodic":
             continue
         status[where] = CELL_FRINGE if kind == "fringe" else CELL_WALL
@@ -190,20 +128,17 @@ def initial_cell_status(block: FVBlock, external_mask: np.ndarray | None) -> np.
     return status
 
 
-def _propagate(values: np.ndarray, canonical: np.ndarray) -> np.ndarray:
-    return values.ravel()[canonical.ravel()].reshape(values.shape)
-
 
 def _core_rectangle(block: FVBlock, margin_x: float, margin_y: float) -> tuple[float, float, float, float]:
     """The part of ``block`` deep enough inside it to cut holes in lower-priority blocks."""
     x0, x1, y0, y1 = block.x0, block.x1, block.y0, block.y1
-    if _side_kind(block, SIDE_LEFT) == "fringe":
+    if side_kind(block, SIDE_LEFT) == "fringe":
         x0 += margin_x
-    if _side_kind(block, SIDE_RIGHT) == "fringe":
+    if side_kind(block, SIDE_RIGHT) == "fringe":
         x1 -= margin_x
-    if _side_kind(block, SIDE_BOTTOM) == "fringe":
+    if side_kind(block, SIDE_BOTTOM) == "fringe":
         y0 += margin_y
-    if _side_kind(block, SIDE_TOP) == "fringe":
+    if side_kind(block, SIDE_TOP) == "fringe":
         y1 -= margin_y
     return x0, x1, y0, y1
 
@@ -227,8 +162,8 @@ def cut_holes(block: FVBlock, status: np.ndarray, finer: list[FVBlock], overlap_
 
 def mark_fringe_around_active(block: FVBlock, status: np.ndarray) -> np.ndarray:
     """HOLE cells that touch (8-neighbourhood) an active cell become fringe."""
-    canonical = _canonical_map(block, "p")
-    full = _propagate(status, canonical)
+    canonical = canonical_map(block, "p")
+    full = propagate(status, canonical)
     active = full == CELL_ACTIVE
     near = np.zeros_like(active)
     near[1:-1, 1:-1] = (active[:-2, :-2] | active[:-2, 1:-1] | active[:-2, 2:]
@@ -238,191 +173,14 @@ def mark_fringe_around_active(block: FVBlock, status: np.ndarray) -> np.ndarray:
     interior[1:-1, 1:-1] = True
     status = status.copy()
     status[interior & near & (status == CELL_HOLE)] = CELL_FRINGE
-    return _propagate(status, canonical)
+    return propagate(status, canonical)
 
-
-# -- faces --------------------------------------------------------------------------------
-def classify_faces(block: FVBlock, status: np.ndarray, component: str) -> FaceSet:
-    """Kind of every face of one velocity component (see module docstring)."""
-    nx, ny = block.nx, block.ny
-    shape = block.array_shape(component)
-    ny_a, nx_a = shape
-    J, I = np.meshgrid(np.arange(ny_a), np.arange(nx_a), indexing="ij")
-    canonical = _canonical_map(block, component)
-    is_canonical = canonical.ravel() == np.arange(canonical.size)
-    is_canonical = is_canonical.reshape(shape)
-    x, y = block.mesh(component)
-    kind = np.full(shape, FACE_UNUSED, dtype=np.int8)
-    side_x = np.where(I <= nx // 2 + 1, SIDE_LEFT, SIDE_RIGHT)
-    side_y = np.where(J <= ny // 2 + 1, SIDE_BOTTOM, SIDE_TOP)
-    wall_left, wall_right = _is_wall(block, SIDE_LEFT), _is_wall(block, SIDE_RIGHT)
-    wall_bottom, wall_top = _is_wall(block, SIDE_BOTTOM), _is_wall(block, SIDE_TOP)
-    wall_x_side = np.where(side_x == SIDE_LEFT, wall_left, wall_right)
-    wall_y_side = np.where(side_y == SIDE_BOTTOM, wall_bottom, wall_top)
-    px, py = block.periodic_x, block.periodic_y
-    if component == "u":
-        outside_x = (~np.bool_(px)) & ((I == 0) | (I == nx + 2))
-        line_x = (~np.bool_(px)) & ((I == 1) | (I == nx + 1))
-        outside_y = (~np.bool_(py)) & ((J == 0) | (J == ny + 1))
-        line_y = np.zeros(shape, dtype=bool)
-        cell_a = (J, np.clip(I - 1, 0, nx + 1))
-        cell_b = (J, np.clip(I, 0, nx + 1))
-    else:
-        outside_x = (~np.bool_(px)) & ((I == 0) | (I == nx + 1))
-        line_x = np.zeros(shape, dtype=bool)
-        outside_y = (~np.bool_(py)) & ((J == 0) | (J == ny + 2))
-        line_y = (~np.bool_(py)) & ((J == 1) | (J == ny + 1))
-        cell_a = (np.clip(J - 1, 0, ny + 1), I)
-        cell_b = (np.clip(J, 0, ny + 1), I)
-    status_a = status[cell_a]
-    status_b = status[cell_b]
-    # the ordering of these rules matters: walls win over fringe, outside-corners are unused
-    normal_outside = outside_x if component == "u" else outside_y
-    tangential_outside = outside_y if component == "u" else outside_x
-    on_line = line_x if component == "u" else line_y
-    line_is_wall = wall_x_side if component == "u" else wall_y_side
-    tangential_is_wall = wall_y_side if component == "u" else wall_x_side
-    decided = normal_outside.copy()
-    wall = ~decided & on_line & line_is_wall
-    kind[wall & ~tangential_outside] = FACE_WALL
-    decided |= wall
-    reflect = ~decided & tangential_outside & tangential_is_wall
-    kind[reflect] = FACE_REFLECT
-    decided |= reflect
-    rest = ~decided
-    both_active = (status_a == CELL_ACTIVE) & (status_b == CELL_ACTIVE)
-    any_external = (status_a == CELL_EXTERNAL) | (status_b == CELL_EXTERNAL)
-    any_fringe = (status_a == CELL_FRINGE) | (status_b == CELL_FRINGE)
-    if component == "u":
-        valid_cells = (I >= 1) & (I <= nx + 1)
-    else:
-        valid_cells = (J >= 1) & (J <= ny + 1)
-    rest &= valid_cells
-    kind[rest & both_active] = FACE_UNKNOWN
-    kind[rest & ~both_active & any_external] = FACE_EXTERNAL
-    kind[rest & ~both_active & ~any_external & any_fringe] = FACE_FRINGE
-    kind = _propagate(kind, canonical)
-    # reflection rules (canonical destinations)
-    refl = (kind == FACE_REFLECT) & is_canonical
-    Jr, Ir = np.nonzero(refl)
-    if component == "u":
-        sides = np.where(Jr == 0, SIDE_BOTTOM, SIDE_TOP)
-        Js = np.where(Jr == 0, 1, ny)
-        Is = Ir
-        wall_xs, wall_ys = x[Jr, Ir], np.where(Jr == 0, block.y0, block.y1)
-    else:
-        sides = np.where(Ir == 0, SIDE_LEFT, SIDE_RIGHT)
-        Is = np.where(Ir == 0, 1, nx)
-        Js = Jr
-        wall_xs, wall_ys = np.where(Ir == 0, block.x0, block.x1), y[Jr, Ir]
-    src = canonical[Js, Is]
-    a = np.array([+1.0 if _side_kind(block, s) == "free_slip" else -1.0 for s in sides], dtype=float)
-    wall_sel = (kind == FACE_WALL) & is_canonical
-    Jw, Iw = np.nonzero(wall_sel)
-    if component == "u":
-        wsides = np.where(Iw == 1, SIDE_LEFT, SIDE_RIGHT)
-    else:
-        wsides = np.where(Jw == 1, SIDE_BOTTOM, SIDE_TOP)
-    flat = np.arange(kind.size).reshape(shape)
-    unknown_flat = flat[(kind == FACE_UNKNOWN) & is_canonical]
-    unknown_number = np.full(kind.size, -1, dtype=np.int64)
-    unknown_number[unknown_flat] = np.arange(unknown_flat.size)
-    unknown_number = unknown_number[canonical.ravel()]
-    dup = ~is_canonical
-    return FaceSet(
-        component=component,
-        shape=shape,
-        kind=kind,
-        canonical=canonical,
-        unknown_flat=unknown_flat,
-        unknown_number=unknown_number,
-        wall_flat=flat[Jw, Iw],
-        wall_side=wsides.astype(np.int64),
-        wall_x=x[Jw, Iw],
-        wall_y=y[Jw, Iw],
-        reflect_dst=flat[Jr, Ir],
-        reflect_src=src.ravel(),
-        reflect_a=a,
-        reflect_side=sides.astype(np.int64),
-        reflect_x=np.asarray(wall_xs, dtype=float),
-        reflect_y=np.asarray(wall_ys, dtype=float),
-        fringe_flat=flat[(kind == FACE_FRINGE) & is_canonical],
-        external_flat=flat[(kind == FACE_EXTERNAL) & is_canonical],
-        duplicate_dst=flat[dup],
-        duplicate_src=canonical[dup],
-        owned=np.zeros(shape, dtype=bool),
-        x=x,
-        y=y,
-    )
-
-
-def needed_faces(block: FVBlock, status: np.ndarray, faces: dict[str, FaceSet]) -> dict[str, np.ndarray]:
-    """Canonical flat indices every stencil of the active region reads, per component."""
-    fu, fv = faces["u"], faces["v"]
-    nxu = fu.shape[1]
-    nxv = fv.shape[1]
-    need = {"u": [], "v": []}
-    Ju, Iu = np.divmod(fu.unknown_flat, nxu)
-    for dJ, dI in ((0, -1), (0, 1), (-1, 0), (1, 0)):
-        need["u"].append(fu.canonical[Ju + dJ, Iu + dI])
-    for dJ, dI in ((0, -1), (0, 0), (1, -1), (1, 0)):
-        need["v"].append(fv.canonical[Ju + dJ, Iu + dI])
-    Jv, Iv = np.divmod(fv.unknown_flat, nxv)
-    for dJ, dI in ((0, -1), (0, 1), (-1, 0), (1, 0)):
-        need["v"].append(fv.canonical[Jv + dJ, Iv + dI])
-    for dJ, dI in ((-1, 0), (-1, 1), (0, 0), (0, 1)):
-        need["u"].append(fu.canonical[Jv + dJ, Iv + dI])
-    Jc, Ic = np.nonzero(status == CELL_ACTIVE)
-    need["u"] += [fu.canonical[Jc, Ic], fu.canonical[Jc, Ic + 1]]
-    need["v"] += [fv.canonical[Jc, Ic], fv.canonical[Jc + 1, Ic]]
-    return {c: np.unique(np.concatenate(v)) for c, v in need.items()}
-
-
-def _cell_of_face(component: str, J: int, I: int, status: np.ndarray) -> tuple[int, int]:
-    """The non-active cell next to a face (for error messages), interior (j, i) indices."""
-    candidates = [(J, I - 1), (J, I)] if component == "u" else [(J - 1, I), (J, I)]
-    for Jc, Ic in candidates:
-        if 0 <= Jc < status.shape[0] and 0 <= Ic < status.shape[1] and status[Jc, Ic] != CELL_ACTIVE:
-            return Jc - 1, Ic - 1
-    return candidates[0][0] - 1, candidates[0][1] - 1
-
-
-def check_and_trim(block: FVBlock, status: np.ndarray, faces: dict[str, FaceSet]) -> None:
-    """Raise if a stencil of the active region reads a face without a value source; drop
-    fringe and external faces nobody reads."""
-    need = needed_faces(block, status, faces)
-    for component, fs in faces.items():
-        kinds = fs.kind.ravel()
-        bad = need[component][kinds[need[component]] == FACE_UNUSED]
-        if bad.size:
-            J, I = np.divmod(int(bad[0]), fs.shape[1])
-            j, i = _cell_of_face(component, J, I, status)
-            raise ValueError(
-                f"block {block.name!r}: {component} face (J={J}, I={I}) at "
-                f"({fs.x[J, I]:.6g}, {fs.y[J, I]:.6g}) next to the active region has no value "
-                f"source (cell (j={j}, i={i}) is {CELL_NAMES.get(int(status[j + 1, i + 1]), '?')}); "
-                f"{bad.size} such faces in all"
-            )
-        needed_mask = np.zeros(kinds.size, dtype=bool)
-        needed_mask[need[component]] = True
-        unread = np.concatenate([fs.fringe_flat[~needed_mask[fs.fringe_flat]],
-                                 fs.external_flat[~needed_mask[fs.external_flat]]])
-        fs.fringe_flat = fs.fringe_flat[needed_mask[fs.fringe_flat]]
-        fs.external_flat = fs.external_flat[needed_mask[fs.external_flat]]
-        kinds[unread] = FACE_UNUSED
-        fs.kind = kinds[fs.canonical.ravel()].reshape(fs.shape)
-        kinds = fs.kind.ravel()
-        owned = (kinds == FACE_UNKNOWN) | (kinds == FACE_WALL)
-        refl_ok = np.zeros(kinds.size, dtype=bool)
-        refl_ok[fs.reflect_dst] = owned[fs.reflect_src]
-        owned = owned | refl_ok
-        fs.owned = owned[fs.canonical.ravel()].reshape(fs.shape)
 
 
 def classify_cells(block: FVBlock, status: np.ndarray, faces: dict[str, FaceSet]) -> CellSet:
     """Active-cell numbering, connected regions, pressure ghost rules, matching cells."""
     nx, ny = block.nx, block.ny
-    canonical = _canonical_map(block, "p")
+    canonical = canonical_map(block, "p")
     shape = status.shape
     flat = np.arange(status.size).reshape(shape)
     is_canonical = (canonical.ravel() == np.arange(canonical.size)).reshape(shape)
@@ -548,80 +306,6 @@ def boundary_faces(block: FVBlock, cells: CellSet, faces: dict[str, FaceSet]) ->
     )
 
 
-# -- bilinear stencils --------------------------------------------------------------------
-def bilinear_stencil(block: FVBlock, kind: str, x: np.ndarray, y: np.ndarray,
-                     wrap: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Bilinear stencils of points in the ``kind`` array of ``block``.
-
-    Returns (inside, flat (n, 4), weights (n, 4)); ``inside`` is False where the stencil
-    leaves the extended array. Periodic directions wrap the points first.
-    """
-    if wrap:
-        x, y = wrap_into_block(block, x, y)
-    else:
-        x = np.asarray(x, dtype=float).ravel()
-        y = np.asarray(y, dtype=float).ravel()
-    ny_a, nx_a = block.array_shape(kind)
-    a, b = block.index_offsets(kind)
-    fi = (x - block.x0) / block.dx + a
-    fj = (y - block.y0) / block.dy + b
-    tol = 1e-9
-    inside = (fi >= -tol) & (fi <= nx_a - 1 + tol) & (fj >= -tol) & (fj <= ny_a - 1 + tol)
-    i0 = np.clip(np.floor(fi), 0, nx_a - 2).astype(np.int64)
-    j0 = np.clip(np.floor(fj), 0, ny_a - 2).astype(np.int64)
-    tx = np.clip(fi - i0, 0.0, 1.0)
-    ty = np.clip(fj - j0, 0.0, 1.0)
-    base = j0 * nx_a + i0
-    flat = np.stack([base, base + 1, base + nx_a, base + nx_a + 1], axis=1)
-    weights = np.stack([(1 - tx) * (1 - ty), tx * (1 - ty), (1 - tx) * ty, tx * ty], axis=1)
-    return inside, flat, weights
-
-
-def biquadratic_stencil(block: FVBlock, kind: str, x: np.ndarray,
-                        y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """3 x 3 Lagrange stencils centred on the nearest entry (error O(h^3))."""
-    x, y = wrap_into_block(block, x, y)
-    ny_a, nx_a = block.array_shape(kind)
-    a, b = block.index_offsets(kind)
-    fi = (x - block.x0) / block.dx + a
-    fj = (y - block.y0) / block.dy + b
-    tol = 1e-9
-    # along a periodic axis every wrapped point has its three entries in the extended array
-    # (the ghost layer holds the images): one within half a cell of the seam is centred on
-    # the first or last interior entry
-    inside_x = np.ones(x.size, dtype=bool) if block.periodic_x else (fi >= 1 - tol) & (fi <= nx_a - 2 + tol)
-    inside_y = np.ones(y.size, dtype=bool) if block.periodic_y else (fj >= 1 - tol) & (fj <= ny_a - 2 + tol)
-    inside = inside_x & inside_y
-    ic = np.clip(np.rint(fi), 1, nx_a - 2).astype(np.int64)
-    jc = np.clip(np.rint(fj), 1, ny_a - 2).astype(np.int64)
-    tx = fi - ic
-    ty = fj - jc
-    wx = np.stack([0.5 * tx * (tx - 1.0), 1.0 - tx * tx, 0.5 * tx * (tx + 1.0)], axis=1)
-    wy = np.stack([0.5 * ty * (ty - 1.0), 1.0 - ty * ty, 0.5 * ty * (ty + 1.0)], axis=1)
-    flat = np.empty((x.size, 9), dtype=np.int64)
-    weights = np.empty((x.size, 9))
-    for q in range(3):
-        for r in range(3):
-            flat[:, 3 * q + r] = (jc + q - 1) * nx_a + (ic + r - 1)
-            weights[:, 3 * q + r] = wy[:, q] * wx[:, r]
-    return inside, flat, weights
-
-
-def wrap_into_block(block: FVBlock, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    x = np.asarray(x, dtype=float).ravel()
-    y = np.asarray(y, dtype=float).ravel()
-    if block.periodic_x:
-        x = block.x0 + np.mod(x - block.x0, block.size[0])
-    if block.periodic_y:
-        y = block.y0 + np.mod(y - block.y0, block.size[1])
-    return x, y
-
-
-def stencil_owned(owned: np.ndarray, flat: np.ndarray, weights: np.ndarray) -> np.ndarray:
-    """True where every stencil point with a non-zero weight is owned by the donor."""
-    ok = owned.ravel()[flat] | (weights <= WEIGHT_EPS)
-    return ok.all(axis=1)
-
 
 def find_donors(receiver: int, points: tuple[np.ndarray, np.ndarray], kind: str,
                 topologies: list[BlockTopology], candidates: list[int],
@@ -680,7 +364,7 @@ def build_topologies(blocks: list[FVBlock], external_masks: dict[int, np.ndarray
             if missing.any():
                 f = int(fs.fringe_flat[np.nonzero(missing)[0][0]])
                 J, I = divmod(f, fs.shape[1])
-                j, i = _cell_of_face(component, J, I, topo.cells.status)
+                j, i = cell_of_face(component, J, I, topo.cells.status)
                 raise ValueError(
                     f"block {block.name!r}: fringe cell (j={j}, i={i}) near "
                     f"({fs.x[J, I]:.6g}, {fs.y[J, I]:.6g}) has no donor: no other block owns a "

@@ -4,6 +4,7 @@ import pytest
 
 from hybrid.fv import FVBlock, FVLayout, PrescribedVelocity, TaylorGreenField
 from hybrid.fv import stencil_kernels as sk
+from hybrid.fv.block_runtime import apply_reflections, divergence
 
 
 def _layout(boundaries, external=False, shape=(9, 7)):
@@ -37,7 +38,7 @@ def test_velocity_laplacian_split_reproduces_full_stencil(name):
         sk.laplacian(arr, blk.dx, blk.dy, full)
         boundary_only = arr.copy()
         boundary_only.ravel()[fs.unknown_flat] = 0.0
-        layout._apply_reflections(rt, comp, boundary_only, layout.time)
+        apply_reflections(rt, comp, boundary_only, layout.time)
         offset = np.zeros_like(arr)
         sk.laplacian(boundary_only, blk.dx, blk.dy, offset)
         split = rt.lap[comp] @ arr.ravel()[fs.unknown_flat] + offset.ravel()[fs.unknown_flat]
@@ -59,7 +60,7 @@ def test_pressure_matrix_is_minus_divergence_of_gradient(name):
         fs = rt.topo.faces[comp]
         arr.ravel()[fs.unknown_flat] = rt.grad[comp] @ phi
         arr.ravel()[fs.duplicate_dst] = arr.ravel()[fs.duplicate_src]
-    div = layout._divergence(rt, gu, gv)
+    div = divergence(rt, gu, gv)
     np.testing.assert_allclose(matrix @ phi, -div, rtol=1e-11, atol=1e-9)
     assert abs(matrix - matrix.T).max() < 1e-12 * abs(matrix).max()
     np.testing.assert_allclose(matrix @ np.ones(matrix.shape[0]), 0.0, atol=1e-9)

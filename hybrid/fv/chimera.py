@@ -1,0 +1,133 @@
+"""Chimera coupling of overlapping blocks: fringe values interpolated from donor blocks, the
+Schwarz (Gauss-Seidel, coarsest first) iteration of a step, and the pressure levels of the
+blocks (each finer block follows its coarser donors or its external source)."""
+from __future__ import annotations
+
+import logging
+import math
+from typing import Callable
+
+import numpy as np
+
+from hybrid.fv import stencil_kernels as sk
+from hybrid.fv.block_runtime import BlockRuntime, apply_reflections, fill_pressure_ghosts
+from hybrid.fv.diagnostics import composite_mean
+from hybrid.timing import StageTimers
+
+logger = logging.getLogger(__name__)
+
+
+class ChimeraCoupling:
+    """The exchanges between the blocks of one built layout.
+
+    ``runtime`` are the blocks' runtimes; a block of higher topology priority (finer) is
+    a donor of lower ones where they overlap and samples there first.
+    """
+
+    def __init__(self, runtime: list[BlockRuntime], schwarz_tol: float,
+                 max_schwarz_iterations: int) -> None:
+        self.runtime = runtime
+        self.schwarz_tol = schwarz_tol
+        self.max_schwarz_iterations = max_schwarz_iterations
+        self.finest_first = sorted(range(len(runtime)), key=lambda k: -runtime[k].topo.priority)
+        self.coarsest_first = self.finest_first[::-1]
+
+    def interpolate(self, rt: BlockRuntime, comp: str, arrays: str) -> np.ndarray:
+        """Values of a receiver's fringe entries from the donors' ``arrays`` (new or current)."""
+        fs_flat = rt.topo.faces[comp].fringe_flat if comp != "p" else rt.topo.cells.fringe_flat
+        values = np.zeros(fs_flat.size)
+        for group in rt.topo.donors[comp]:
+            donor = self.runtime[group.donor]
+            src = getattr(donor, {"u": "u", "v": "v", "p": "p"}[comp] + arrays)
+            out = np.empty(group.receiver_rows.size)
+            sk.gather_weighted(src.ravel(), group.flat, group.weights, out)
+            values[group.receiver_rows] = out
+        return values
+
+    def exchange(self, t: float) -> None:
+        """Fringe values of every block's current arrays from its donors, then its ghosts."""
+        for rt in self.runtime:
+            for comp, arr in (("u", rt.u), ("v", rt.v), ("p", rt.p)):
+                flat_idx = rt.topo.faces[comp].fringe_flat if comp != "p" else rt.topo.cells.fringe_flat
+                if flat_idx.size:
+                    arr.ravel()[flat_idx] = self.interpolate(rt, comp, "")
+            for comp, arr in (("u", rt.u), ("v", rt.v)):
+                apply_reflections(rt, comp, arr, t)
+            fill_pressure_ghosts(rt, rt.p, rt.external_old.get("p"))
+
+    def iterate(self, solve_block: Callable[[BlockRuntime], None], stats: dict,
+                timers: StageTimers) -> None:
+        """Solve the blocks in turn (coarsest first) until no fringe value changes by more
+        than ``schwarz_tol`` times the largest speed; ``solve_block`` advances one block
+        with its current fringe. Writes the iteration count and last change into ``stats``."""
+        speed = max(max(float(np.abs(rt.u).max()), float(np.abs(rt.v).max())) for rt in self.runtime)
+        tol = self.schwarz_tol * max(speed, 1e-300)
+        chimera = any(rt.topo.has_chimera for rt in self.runtime)
+        change = 0.0
+        for iteration in range(self.max_schwarz_iterations + 1):
+            change = 0.0
+            for k in self.coarsest_first:
+                rt = self.runtime[k]
+                with timers.stage("exchange"):
+                    new_fringe = {c: self.interpolate(rt, c, "_new") for c in ("u", "v")}
+                    if rt.fringe:
+                        block_change = max((float(np.abs(new_fringe[c] - rt.fringe[c]).max())
+                                            if new_fringe[c].size else 0.0) for c in ("u", "v"))
+                    else:
+                        block_change = math.inf if rt.topo.has_chimera else 0.0
+                change = max(change, block_change)
+                if rt.fringe and block_change <= tol:
+                    continue
+                rt.fringe = new_fringe
+                solve_block(rt)
+            stats["schwarz_iterations"] = iteration
+            if not chimera or change <= tol:
+                break
+        else:
+            logger.warning("chimera iteration: fringe change %.3e above tol %.3e after %d iterations",
+                           change, tol, self.max_schwarz_iterations)
+        stats["schwarz_change"] = change / max(speed, 1e-300) if chimera else 0.0
+
+    def settle_pressure(self, pressure_gauge: float) -> None:
+        """Bring the new pressures of all blocks to one level: ghosts, each block matched to
+        its coarser donors or external source, the layout's gauge (without external
+        fringes), then the fringe cells from their donors."""
+        # ghosts first: level matching and the fringe read donors' wall ghosts
+        external_p = {}
+        for k, rt in enumerate(self.runtime):
+            if rt.topo.cells.external_flat.size:
+                external_p[k] = 0.5 * (rt.external_old["p"] + rt.external_new["p"])
+            fill_pressure_ghosts(rt, rt.p_new, external_p.get(k))
+        self.match_pressure_levels(external_p)
+        if not any(rt.topo.has_external for rt in self.runtime) and len(self.runtime) > 1:
+            shift = pressure_gauge - composite_mean(self.runtime, "p_new")
+            for k, rt in enumerate(self.runtime):
+                rt.p_new.ravel()[rt.topo.cells.active_flat] += shift
+                fill_pressure_ghosts(rt, rt.p_new, external_p.get(k))
+        for k, rt in enumerate(self.runtime):
+            if rt.topo.cells.fringe_flat.size:
+                rt.p_new.ravel()[rt.topo.cells.fringe_flat] = self.interpolate(rt, "p", "_new")
+            fill_pressure_ghosts(rt, rt.p_new, external_p.get(k))
+
+    def match_pressure_levels(self, external_p: dict[int, np.ndarray]) -> None:
+        """Shift each block's pressure to the level of its coarser donors or external source
+        (coarsest first, so every donor is final when a finer block reads it)."""
+        for k in self.coarsest_first:
+            rt = self.runtime[k]
+            cells = rt.topo.cells
+            match = cells.match_flat
+            if rt.topo.has_external and match.size and "match" in rt.external_new:
+                reference = 0.5 * (rt.external_old["match"] + rt.external_new["match"])
+                shift = float(np.mean(reference - rt.p_new.ravel()[match]))
+            elif rt.topo.match_donors:
+                diffs = []
+                for group in rt.topo.match_donors:
+                    donor = self.runtime[group.donor]
+                    out = np.empty(group.receiver_rows.size)
+                    sk.gather_weighted(donor.p_new.ravel(), group.flat, group.weights, out)
+                    diffs.append(out - rt.p_new.ravel()[match[group.receiver_rows]])
+                shift = float(np.mean(np.concatenate(diffs)))
+            else:
+                continue
+            rt.p_new.ravel()[cells.active_flat] += shift
+            fill_pressure_ghosts(rt, rt.p_new, external_p.get(k))

@@ -1,0 +1,176 @@
+"""The projection step of one block (the scheme in :mod:`hybrid.fv.layout`): explicit terms,
+implicit viscous predictor, pressure Poisson solve and correction, and the hand-over of the
+new time level."""
+from __future__ import annotations
+
+import numpy as np
+
+from hybrid.fv import stencil_kernels as sk
+from hybrid.fv.block_runtime import (BlockRuntime, apply_reflections, boundary_arrays, divergence,
+                                     wall_values)
+from hybrid.fv.external import correct_fluxes
+from hybrid.timing import StageTimers
+
+
+def max_speeds(runtime: list[BlockRuntime], t: float) -> list[float]:
+    """Per block, max(|u|) / dx + max(|v|) / dy over solved and wall faces."""
+    rates = []
+    for rt in runtime:
+        blk = rt.block
+        umax = vmax = 0.0
+        for comp, arr in (("u", rt.u), ("v", rt.v)):
+            fs = rt.topo.faces[comp]
+            vals = arr.ravel()
+            m = 0.0
+            if fs.unknown_flat.size:
+                m = float(np.abs(vals[fs.unknown_flat]).max())
+            if fs.wall_flat.size:
+                m = max(m, float(np.abs(vals[fs.wall_flat]).max()))
+            _, offsets = wall_values(rt, comp, t)
+            if offsets.size:
+                m = max(m, float(np.abs(offsets).max()) / 2.0)
+            if comp == "u":
+                umax = m
+            else:
+                vmax = m
+        rates.append(umax / blk.dx + vmax / blk.dy)
+    return rates
+
+
+def project_initial(rt: BlockRuntime, t: float) -> None:
+    """Make the block's current velocity discretely divergence-free (fringe fluxes first)."""
+    ub, vb = boundary_arrays(rt, t, use_current_fringe=True)
+    correct_fluxes(rt, ub, vb)
+    topo = rt.topo
+    for comp, arr, bnd in (("u", rt.u, ub), ("v", rt.v, vb)):
+        fs = topo.faces[comp]
+        unknown = arr.ravel()[fs.unknown_flat].copy()
+        arr[...] = bnd
+        arr.ravel()[fs.unknown_flat] = unknown
+        apply_reflections(rt, comp, arr, t)
+    div = divergence(rt, rt.u, rt.v)
+    phi = rt.poisson.solve(-div)
+    for comp, arr in (("u", rt.u), ("v", rt.v)):
+        fs = topo.faces[comp]
+        arr.ravel()[fs.unknown_flat] -= rt.grad[comp] @ phi
+        apply_reflections(rt, comp, arr, t)
+
+
+def explicit_terms(rt: BlockRuntime, dt: float, dt_old: float | None, nu: float, rho0: float,
+                   gravity: tuple[float, float]) -> None:
+    """Right-hand side of the predictor that does not depend on the t^{n+1} boundary."""
+    blk = rt.block
+    c = 0.5 * nu * dt
+    conv_u = np.empty_like(rt.u)
+    conv_v = np.empty_like(rt.v)
+    sk.convection_u(rt.u, rt.v, blk.dx, blk.dy, conv_u)
+    sk.convection_v(rt.u, rt.v, blk.dx, blk.dy, conv_v)
+    lap_u = np.empty_like(rt.u)
+    lap_v = np.empty_like(rt.v)
+    sk.laplacian(rt.u, blk.dx, blk.dy, lap_u)
+    sk.laplacian(rt.v, blk.dx, blk.dy, lap_v)
+    p_active = rt.p.ravel()[rt.topo.cells.active_flat]
+    rt.conv = {}
+    scale = 0.0
+    for comp, arr, conv, lap, g in (("u", rt.u, conv_u, lap_u, gravity[0]),
+                                    ("v", rt.v, conv_v, lap_v, gravity[1])):
+        fs = rt.topo.faces[comp]
+        n_conv = conv.ravel()[fs.unknown_flat]
+        rt.conv[comp] = n_conv
+        if rt.conv_old is not None and dt_old:
+            ratio = dt / dt_old
+            n_star = (1.0 + 0.5 * ratio) * n_conv - 0.5 * ratio * rt.conv_old[comp]
+        else:
+            n_star = n_conv
+        grad_p = rt.grad[comp] @ p_active / rho0
+        if grad_p.size:
+            scale = max(scale, dt * (abs(g) + float(np.abs(grad_p).max())))
+        rt.explicit[comp] = (arr.ravel()[fs.unknown_flat]
+                             + dt * (g - n_star - grad_p)
+                             + c * lap.ravel()[fs.unknown_flat])
+        rt.helmholtz[comp].set_coefficient(c)
+    rt.explicit_scale = scale
+
+
+def start_iterates(runtime: list[BlockRuntime]) -> None:
+    """First guesses of the new level (velocity extrapolated in time) and empty fringes."""
+    for rt in runtime:
+        if rt.u_old is not None:
+            rt.u_new = 2.0 * rt.u - rt.u_old
+            rt.v_new = 2.0 * rt.v - rt.v_old
+        else:
+            rt.u_new = rt.u.copy()
+            rt.v_new = rt.v.copy()
+        rt.p_new = rt.p.copy()
+        rt.phi_new = rt.phi.copy()
+        rt.fringe = {}
+
+
+def solve_block(rt: BlockRuntime, dt: float, t_new: float, nu: float, rho0: float, stats: dict,
+                timers: StageTimers) -> None:
+    """Predictor, pressure Poisson and correction of one block with its current fringe."""
+    blk = rt.block
+    topo = rt.topo
+    c = 0.5 * nu * dt
+    with timers.stage("predictor"):
+        ub, vb = boundary_arrays(rt, t_new)
+        correct_fluxes(rt, ub, vb)
+        stars = {}
+        for comp, bnd, work in (("u", ub, rt.u_new), ("v", vb, rt.v_new)):
+            fs = topo.faces[comp]
+            _, offsets = wall_values(rt, comp, t_new)
+            boundary_only = bnd.copy()
+            apply_reflections(rt, comp, boundary_only, t_new, offsets)
+            lap = np.zeros_like(bnd)
+            sk.laplacian(boundary_only, blk.dx, blk.dy, lap)
+            rhs = rt.explicit[comp] + c * lap.ravel()[fs.unknown_flat]
+            solver = rt.helmholtz[comp]
+            unknown = solver.solve(rhs, work.ravel()[fs.unknown_flat])
+            stats["helmholtz_iterations"] += solver.last_iterations
+            stats["helmholtz_residual"] = max(stats["helmholtz_residual"], solver.last_residual)
+            full = bnd
+            full.ravel()[fs.unknown_flat] = unknown
+            apply_reflections(rt, comp, full, t_new, offsets)
+            stars[comp] = (full, offsets)
+    u_star, v_star = stars["u"][0], stars["v"][0]
+    with timers.stage("poisson"):
+        div = divergence(rt, u_star, v_star)
+        speed = max(float(np.abs(u_star).max()), float(np.abs(v_star).max()), rt.explicit_scale)
+        phi = rt.poisson.solve(-div / dt, rt.phi_new, scale=speed / (min(blk.dx, blk.dy) * dt))
+        stats["poisson_iterations"] += rt.poisson.last_iterations
+        stats["poisson_residual"] = max(stats["poisson_residual"], rt.poisson.last_residual)
+    with timers.stage("correction"):
+        for comp, (full, offsets) in stars.items():
+            fs = topo.faces[comp]
+            full.ravel()[fs.unknown_flat] -= dt * (rt.grad[comp] @ phi)
+            apply_reflections(rt, comp, full, t_new, offsets)
+        rt.u_new, rt.v_new = u_star, v_star
+        rt.phi_new = phi
+        p_new = rt.p.copy()
+        p_new.ravel()[topo.cells.active_flat] += rho0 * (phi - 0.5 * nu * div)
+        rt.p_new = p_new
+
+
+def advance_levels(runtime: list[BlockRuntime]) -> None:
+    """The new level becomes the current one; the integer-level pressure is extrapolated
+    from the two half levels, ``p^{n+1} = 3/2 p^{n+1/2} - 1/2 p^{n-1/2}``."""
+    for rt in runtime:
+        rt.u_old, rt.v_old = rt.u, rt.v
+        rt.u, rt.v = rt.u_new, rt.v_new
+        rt.p_old, rt.p = rt.p, rt.p_new
+        rt.p_level_old = rt.p_level
+        rt.p_level = 1.5 * rt.p - 0.5 * rt.p_old
+        rt.conv_old = rt.conv
+        rt.phi = rt.phi_new
+        rt.external_old = rt.external_new
+        rt.u_new = rt.v_new = rt.p_new = rt.phi_new = None
+
+
+def flux_stats(runtime: list[BlockRuntime]) -> dict[str, float]:
+    """Largest net boundary flux of any block before and after the fringe flux correction."""
+    return {
+        "flux_before_correction": max(rt.flux_before for rt in runtime),
+        "flux_after_correction": max(rt.flux_after for rt in runtime),
+        "flux_relative_after_correction": max(
+            rt.flux_after / rt.flux_scale if rt.flux_scale > 0 else 0.0 for rt in runtime),
+    }
