@@ -11,7 +11,8 @@ from hybrid.fv import stencil_kernels as sk
 from hybrid.fv.block import FVBlock
 from hybrid.fv.boundary import PrescribedVelocity
 from hybrid.fv.kinds import SIDE_NAMES
-from hybrid.fv.solvers import HelmholtzSolver, PoissonSolver
+from hybrid.fv.operators import gradient_matrix, pressure_matrix, velocity_laplacian
+from hybrid.fv.solvers import DIRECT_MAX_UNKNOWNS, HelmholtzSolver, PoissonSolver
 from hybrid.fv.topology import BlockTopology
 
 
@@ -88,6 +89,33 @@ class BlockRuntime:
             self.conv_old = None
         self.external_old = {key[len(prefix + "external_"):]: np.array(value)
                              for key, value in arrays.items() if key.startswith(prefix + "external_")}
+
+
+def assemble_block(topo: BlockTopology, poisson_method: str, amg: str, poisson_tol: float,
+                   poisson_max_iterations: int, helmholtz_tol: float,
+                   helmholtz_max_iterations: int) -> BlockRuntime:
+    """Operators and solvers of one classified block, with its fields at zero.
+
+    ``poisson_method`` ``auto`` factorises blocks of at most ``DIRECT_MAX_UNKNOWNS`` cells
+    and solves larger ones by CG preconditioned with the ``amg`` hierarchy.
+    """
+    blk = topo.block
+    lap = {c: velocity_laplacian(topo.faces[c], blk.dx, blk.dy) for c in ("u", "v")}
+    grad = {"u": gradient_matrix(topo.cells, topo.faces["u"], blk.dx),
+            "v": gradient_matrix(topo.cells, topo.faces["v"], blk.dy)}
+    helm = {c: HelmholtzSolver(lap[c], helmholtz_tol, helmholtz_max_iterations,
+                               name=f"{blk.name}.{c}") for c in ("u", "v")}
+    matrix = pressure_matrix(topo.cells, topo.faces, blk.dx, blk.dy)
+    direct = poisson_method == "direct" or (
+        poisson_method == "auto" and matrix.shape[0] <= DIRECT_MAX_UNKNOWNS)
+    poisson = PoissonSolver(matrix, topo.cells.component, topo.cells.n_components,
+                            poisson_tol, poisson_max_iterations,
+                            "direct" if direct else amg, name=blk.name)
+    rt = BlockRuntime(topo=topo, lap=lap, grad=grad, helmholtz=helm, poisson=poisson,
+                      u=np.zeros(blk.array_shape("u")), v=np.zeros(blk.array_shape("v")),
+                      p=np.zeros(blk.array_shape("p")))
+    rt.phi = np.zeros(topo.cells.n_active)
+    return rt
 
 
 def wall_values(rt: BlockRuntime, comp: str, t: float) -> tuple[np.ndarray, np.ndarray]:

@@ -23,6 +23,12 @@ the blocks are solved in turn (coarsest first, Gauss-Seidel) until no fringe val
 changes by more than ``schwarz_tol`` (relative to the largest speed). External fringes
 take their values from any :class:`~hybrid.coupling.protocol.ExternalSolution` at
 t^{n+1}.
+
+:class:`FVLayout` composes the pieces: :mod:`~hybrid.fv.block_runtime` (one block's
+operators, state and boundary fills), :mod:`~hybrid.fv.stepping` (the projection step of a
+block), :mod:`~hybrid.fv.chimera` (donor exchange, Schwarz iteration, pressure levels),
+:mod:`~hybrid.fv.external` (external fringes, flux correction), :mod:`~hybrid.fv.sampling`
+and :mod:`~hybrid.fv.diagnostics`.
 """
 from __future__ import annotations
 
@@ -34,13 +40,12 @@ import numpy as np
 
 from hybrid.coupling.protocol import ExternalSolution, FieldSample, GridOutput, ParticleOutput
 from hybrid.fv.block import FVBlock
-from hybrid.fv.block_runtime import BlockRuntime, fill_boundaries
+from hybrid.fv.block_runtime import BlockRuntime, assemble_block, fill_boundaries
 from hybrid.fv.chimera import ChimeraCoupling
 from hybrid.fv.diagnostics import composite_mean, counted_cells, flow_diagnostics, output_grids
 from hybrid.fv.external import ExternalFringes, region_mask
-from hybrid.fv.operators import gradient_matrix, pressure_matrix, velocity_laplacian
 from hybrid.fv.sampling import EXTRAPOLATION_STEPS, sample_blocks, time_weight
-from hybrid.fv.solvers import AMG_METHODS, DIRECT_MAX_UNKNOWNS, HelmholtzSolver, PoissonSolver
+from hybrid.fv.solvers import AMG_METHODS
 from hybrid.fv.stencils import INTERPOLATIONS
 from hybrid.fv.stepping import (advance_levels, explicit_terms, flux_stats, max_speeds,
                                 project_initial, solve_block, start_iterates)
@@ -56,7 +61,6 @@ CFL_LIMIT = 1.0
 
 VelocityField = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
 ScalarField = Callable[[np.ndarray, np.ndarray], np.ndarray]
-
 
 
 def _check_positive(name: str, value: float, allow_zero: bool = False) -> float:
@@ -221,23 +225,10 @@ class FVLayout:
                                       self.interpolation)
         runtime = []
         for topo in topologies:
-            blk = topo.block
-            lap = {c: velocity_laplacian(topo.faces[c], blk.dx, blk.dy) for c in ("u", "v")}
-            grad = {"u": gradient_matrix(topo.cells, topo.faces["u"], blk.dx),
-                    "v": gradient_matrix(topo.cells, topo.faces["v"], blk.dy)}
-            helm = {c: HelmholtzSolver(lap[c], self.helmholtz_tol, self.helmholtz_max_iterations,
-                                       name=f"{blk.name}.{c}") for c in ("u", "v")}
-            matrix = pressure_matrix(topo.cells, topo.faces, blk.dx, blk.dy)
-            direct = self.poisson_method == "direct" or (
-                self.poisson_method == "auto" and matrix.shape[0] <= DIRECT_MAX_UNKNOWNS)
-            poisson = PoissonSolver(matrix, topo.cells.component, topo.cells.n_components,
-                                    self.poisson_tol, self.poisson_max_iterations,
-                                    "direct" if direct else self.amg, name=blk.name)
+            rt = assemble_block(topo, self.poisson_method, self.amg, self.poisson_tol,
+                                self.poisson_max_iterations, self.helmholtz_tol,
+                                self.helmholtz_max_iterations)
             self.poisson_setups += 1
-            rt = BlockRuntime(topo=topo, lap=lap, grad=grad, helmholtz=helm, poisson=poisson,
-                              u=np.zeros(blk.array_shape("u")), v=np.zeros(blk.array_shape("v")),
-                              p=np.zeros(blk.array_shape("p")))
-            rt.phi = np.zeros(topo.cells.n_active)
             self._external.assign_sources(len(runtime), rt)
             runtime.append(rt)
         self._runtime = runtime
