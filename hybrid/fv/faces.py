@@ -46,7 +46,6 @@ class FaceSet:
         return int(self.unknown_flat.size)
 
 
-
 def classify_faces(block: FVBlock, status: np.ndarray, component: str) -> FaceSet:
     """Kind of every face of one velocity component (see module docstring)."""
     nx, ny = block.nx, block.ny

@@ -151,7 +151,7 @@ def sample_owned_bilinear(x: np.ndarray, y: np.ndarray, rows: np.ndarray, origin
     """Bilinear values at the points ``rows`` of (x, y) whose stencil is owned by the block.
 
     Fractional array index ``I = x inv_dx + origin_i`` (``origin_i = a - x0 / dx``), same
-    for J; the stencil is that of :func:`hybrid.fv.topology.bilinear_stencil` (points
+    for J; the stencil is that of :func:`hybrid.fv.stencils.bilinear_stencil` (points
     within 1e-9 of the array edge are clamped in). Entries with weight <= ``weight_eps``
     need not be owned. ``old`` of size 0 means no previous level; otherwise
     ``theta now + (1 - theta) old``. Writes ``values[k]`` and sets ``done[k]`` for each

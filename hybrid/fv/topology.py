@@ -128,7 +128,6 @@ def initial_cell_status(block: FVBlock, external_mask: np.ndarray | None) -> np.
     return status
 
 
-
 def _core_rectangle(block: FVBlock, margin_x: float, margin_y: float) -> tuple[float, float, float, float]:
     """The part of ``block`` deep enough inside it to cut holes in lower-priority blocks."""
     x0, x1, y0, y1 = block.x0, block.x1, block.y0, block.y1
@@ -174,7 +173,6 @@ def mark_fringe_around_active(block: FVBlock, status: np.ndarray) -> np.ndarray:
     status = status.copy()
     status[interior & near & (status == CELL_HOLE)] = CELL_FRINGE
     return propagate(status, canonical)
-
 
 
 def classify_cells(block: FVBlock, status: np.ndarray, faces: dict[str, FaceSet]) -> CellSet:
@@ -304,7 +302,6 @@ def boundary_faces(block: FVBlock, cells: CellSet, faces: dict[str, FaceSet]) ->
         adjustable=np.concatenate(adjust),
         region=np.concatenate(regions).astype(np.int64),
     )
-
 
 
 def find_donors(receiver: int, points: tuple[np.ndarray, np.ndarray], kind: str,
