@@ -14,7 +14,7 @@ Order of operations in one coupled step [t^n, t^{n+1}], dt = dt_FV (``time_coupl
 The default follows the flux the SPH bands declare (``Interface.manage_filling``): a
 periodic flux (the standing wave) takes ``"extrapolated"`` with one exchange per step, a
 flux through the interface ``"step-pressure"`` iterated within the step
-(``coupling_iterations``); see docs/decisions.md, section "SPH-FV time coupling".
+(``coupling_iterations``); see docs/decisions.md, "SPH-FV time coupling".
 
 ``"extrapolated"``:
 
@@ -23,8 +23,7 @@ flux through the interface ``"step-pressure"`` iterated within the step
    states at t^{n-1} and t^n (:meth:`FVLayout.sample`; the first step holds the initial
    state) and move with that velocity; their pressure is the FV's at t^n, held through
    the step. Extrapolating the pressure as well raises the gain of the loop described
-   below: at lambda/dx = 100 with h/dx = 2.5 the energy then climbs to 1.32 times the
-   reference by t = 3, where the held pressure tracks it (error 0.5 % over 0 <= t <= 3).
+   below (see docs/decisions.md, "The SPH-FV time coupling extrapolates the FV velocity").
 2. **Capture** the SPH state at t^{n+1}.
 3. **FV step** from t^n to t^{n+1} with its fringe at the SPH state at t^{n+1}, as the
    paper's scheme has it.
@@ -46,9 +45,9 @@ fringe at t^{n+1} (``"lagged"``: without that corrector step). Why it is not the
 holding the fringe velocity makes the predicted fringe acceleration zero, and the pressure
 of an incompressible solver is the answer to that acceleration, so the ghosts' wave
 pressure swings from its value at t^n to about -1.25 times it at t^{n+1}: on average they
-carry almost none of it. That error damps the wave (energy envelope -5 % over 0 <= t <= 10
-at lambda/dx = 100, Re = 500; -10 % in the FV part at 50) and, by luck, also a coupling
-instability (below). The extrapolated scheme gives the ghosts the FV velocity to second
+carry almost none of it. That error damps the wave and, by luck, also a coupling
+instability (below); the figures: docs/decisions.md, "The SPH-FV time coupling
+extrapolates the FV velocity". The extrapolated scheme gives the ghosts the FV velocity to second
 order in time and the FV pressure of t^n (half an FV step behind on average), and takes one
 FV step per coupled step instead of two.
 
@@ -58,8 +57,10 @@ reaches the fringe again through the MLS sample (the explicit exchange between a
 incompressible and a compressible solver behaves like the added-mass effect of
 partitioned fluid-structure coupling: it does not go away with a shorter step). Its gain
 falls with the distance d between the SPH interface and the FV fringe (for the wave's mode
-as a potential field decays, roughly exp(-k d)); the layout keeps that overlap at least ``MIN_OVERLAP_WAVELENGTHS`` wavelengths
-(:mod:`hybrid.cases.standing_wave_fv`).
+as a potential field decays, roughly exp(-k d)); the layout keeps that overlap at least
+``MIN_OVERLAP_WAVELENGTHS`` wavelengths (:mod:`hybrid.cases.standing_wave_fv`; see
+docs/decisions.md, "The SPH interface and the FV fringe are at least 0.13 wavelengths
+apart").
 
 The FV time step is limited by its convective CFL only (capped by ``max_dt``), so one FV
 step spans many SPH steps at fine SPH resolution.
@@ -89,7 +90,7 @@ FLOW_THROUGH_ITERATIONS = 10
 """The defaults by the flux the bands declare (``Interface.manage_filling``): a periodic
 flux (the standing wave) takes the extrapolated scheme with a first-order fringe fit and
 one exchange per step, a flux through the interface the step-pressure scheme, iterated
-(at most ``FLOW_THROUGH_ITERATIONS`` passes), with a second-order fit (exact on a parabola). The measurements that decided: docs/decisions.md, section "SPH-FV time
+(at most ``FLOW_THROUGH_ITERATIONS`` passes), with a second-order fit (exact on a parabola). The measurements that decided: docs/decisions.md, "SPH-FV time
 coupling"."""
 
 DEFAULT_COUPLING_TOLERANCE = 1e-3
@@ -160,7 +161,7 @@ class CoupledSPHFV:
         if sph_bands is None:
             raise ValueError("sph_bands: the SPH domain needs an interface band fed by the FV layout")
         # flux through a band (it seeds and removes ghosts) or a periodic one: the scheme
-        # follows (docs/decisions.md, section "SPH-FV time coupling")
+        # follows (docs/decisions.md, "SPH-FV time coupling")
         fed = range(len(sph_bands.interfaces)) if interfaces is None else interfaces
         self.flow_through = any(sph_bands.interfaces[k].manage_filling for k in fed
                                 if 0 <= k < len(sph_bands.interfaces))
@@ -298,7 +299,7 @@ class CoupledSPHFV:
     def _iterated_step(self, dt: float, substeps: int) -> None:
         """The exchange iterated within the step, under-relaxed (Aitken's rule, as
         partitioned fluid-structure codes do for added mass; Kuettler & Wall, Comput. Mech.
-        43 (2008)): see docs/decisions.md, section "SPH-FV time coupling".
+        43 (2008)): see docs/decisions.md, "SPH-FV time coupling".
 
         Pass k: the SPH from t^n to t^{n+1} against the FV field (pass 0: extrapolated from
         t^{n-1}, t^n; later: interpolated between t^n and the relaxed FV iterate at
