@@ -3,8 +3,8 @@
 The FV layout covers the bulk; the SPH domain covers the part with the free surface; they
 overlap. The SPH domain's interface band lies inside the FV region and takes p, u, v from
 the FV field by bilinear interpolation (grid to particle); the FV layout's external fringe
-cells lie inside the SPH fluid and take p, u, v from the SPH particles by first-order MLS
-(particle to cell), after which the FV layout corrects the fringe fluxes so that its
+cells lie inside the SPH fluid and take p, u, v from the SPH particles by MLS of order
+``mls_order`` (particle to cell), after which the FV layout corrects the fringe fluxes so that its
 Poisson problem stays compatible. Pressures are total pressures on both sides (gravity as
 a body force, the hydrostatic part included); each side sees the other's pressure mapped
 to its own equation of state (:mod:`hybrid.coupling.pressure`, ``match_pressure``), so a
@@ -60,7 +60,10 @@ falls with the distance d between the SPH interface and the FV fringe (for the w
 as a potential field decays, roughly exp(-k d)); the layout keeps that overlap at least
 ``MIN_OVERLAP_WAVELENGTHS`` wavelengths (:mod:`hybrid.cases.standing_wave_fv`; see
 docs/decisions.md, "The SPH interface and the FV fringe are at least 0.13 wavelengths
-apart").
+apart"). With a flux through the interface the loop runs through the flow rate of the
+whole FV region, its gain the ratio of the FV region's inertia to the SPH's, which no
+overlap lowers: the iterated step-pressure exchange is for that loop (docs/decisions.md,
+"SPH-FV time coupling").
 
 The FV time step is limited by its convective CFL only (capped by ``max_dt``), so one FV
 step spans many SPH steps at fine SPH resolution.

@@ -76,7 +76,7 @@ DENSITY_VARIATION_BOUND = 5.0 / MACH_FACTOR**2
 """Largest ``|rho / rho0 - 1|`` the instability check lets a run reach
 (:meth:`SPHModel.watch`). The sound speed is chosen for a Mach number of at most
 ``1 / MACH_FACTOR`` (``c0 >= 10 U``, and ``10 sqrt(g H)`` under gravity), for which the density
-varies by about ``Ma^2``, 1 %; five times that leaves room for a flow's peaks and its
+varies by about ``Ma^2 = 1 / MACH_FACTOR^2``; five times that leaves room for a flow's peaks and its
 hydrostatic compression, and a run past it no longer is the weakly compressible flow c0
 was chosen for. See docs/decisions.md, "Weakly compressible watch"."""
 
