@@ -19,8 +19,8 @@ the SPH fluid, ``<M>`` its mean over the last half of a run: single particles cr
 M jump by ``1 / n^2``; ``channel_sph_fv_mass_excursion`` is the largest ``|M / M0 - 1|``), ``channel_sph_fv_flux_mismatch`` (largest relative mismatch
 of the two solvers' mass or momentum flux, time-averaged over the last half of a run),
 ``channel_sph_fv_pressure_variance_<n>`` (variance of the FV pressure jump over the last half)
-with ``channel_sph_fv_pressure_std_ratio_<n>`` (its standard deviation over the last quarter
-over that of the quarter before: above 1 an oscillation grows), wall times
+with ``channel_sph_fv_pressure_std_ratio_<n>`` (its standard deviation about its linear trend
+over the last quarter over that of the quarter before: above 1 an oscillation grows), wall times
 ``channel_sph_fv_wall_s_<n>``; ``channel_sph_fv.md``, ``profiles.png``, ``errors.png``.
 
     python validation/channel_sph_fv.py --out out/channel_sph_fv
@@ -89,6 +89,20 @@ def _pressure_jump(model, n: int) -> float:
     return float(np.mean(s.p[:n]) - np.mean(s.p[n:]))
 
 
+def pressure_std_ratio(t: np.ndarray, jump: np.ndarray) -> float:
+    """The standard deviation of the FV pressure jump about its linear trend over the last
+    quarter of a run over that over the quarter before (the halves of the last half): above
+    1 an oscillation grows (the trend, a slow drift of the flow, is left out)."""
+    half = len(jump) // 2
+    if half < 3:
+        return math.nan
+    spread = []
+    for part in (slice(0, half), slice(half, None)):
+        fit = np.polyfit(t[part], jump[part], 1)
+        spread.append(float(np.std(jump[part] - np.polyval(fit, t[part]))))
+    return spread[1] / max(spread[0], 1e-300)
+
+
 def run_resolution(n: int, t_end: float, sample: float) -> dict[str, Any]:
     from hybrid.cases.channel_sph_fv import make_channel_sph_fv
     from hybrid.simulation import InstabilityCheck, Simulation, SimulationUnstable, TimeInterval
@@ -139,8 +153,7 @@ def run_resolution(n: int, t_end: float, sample: float) -> dict[str, Any]:
         counted[name] = m_particle * float(h[name][last][-1] - h[name][last][0]) / span if span > 0 else math.nan
     fv_mass_flux = float(np.mean(h["mass_fv_0"][last]))
     jump = h["pressure_jump"][last]
-    quarter = max(len(jump) // 2, 1)
-    ratio = float(np.std(jump[quarter:]) / max(np.std(jump[:quarter]), 1e-300))
+    ratio = pressure_std_ratio(h["t"][last], jump)
     summary = model.sph_bands.summary()
     return {
         "n": n, "status": status, "t": model.time, "steps": model.step_count,

@@ -50,6 +50,8 @@ def make_channel_sph_fv(
     sph_x1: float = 2.0,
     overlap_cells: int | None = None,
     fv_cfl: float = 0.5,
+    band_over_radius: float = 1.0,
+    shifting: bool = True,
     **coupling: Any,
 ) -> CoupledSPHFV:
     """The coupled channel (see the module docstring).
@@ -74,10 +76,12 @@ def make_channel_sph_fv(
                          f"< length = {length}")
     exact = PoiseuilleStartup.from_reynolds(float(re), u0, width)
     dx = width / n_sph
-    options: dict[str, Any] = dict(channel_viscous_options(exact.nu), shifting=True)
+    options: dict[str, Any] = dict(channel_viscous_options(exact.nu), shifting=bool(shifting))
     probe = SPHParameters(dx=dx, c0=MACH_FACTOR * u0, velocity_scale=u0)
     radius = probe.radius
-    band = radius
+    if not (math.isfinite(band_over_radius) and 1.0 <= band_over_radius <= 3.0):
+        raise ValueError(f"band_over_radius={band_over_radius!r} must be in [1, 3]")
+    band = band_over_radius * radius
     if overlap_cells is None:
         overlap_cells = int(math.ceil(radius / dy - 1e-9)) + 1
     overlap_cells = _integer_at_least("overlap_cells", overlap_cells, 1)
