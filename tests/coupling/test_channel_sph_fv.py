@@ -89,3 +89,23 @@ def test_the_flow_through_default_holds_the_profile_and_the_pressure():
     assert np.max(np.abs(fv.u - 4 * y * (1 - y))) < 0.01
     assert model.watch()["fv.pressure_as_density"].value < 0.002
     assert 1.0 < model.iterations_total / model.step_count < 5.0
+
+
+def test_the_iterated_exchange_restarts_bit_for_bit():
+    """The iterated exchange's relaxation factor carries over from step to step; a run
+    continued from the state arrays takes the steps the uninterrupted run takes."""
+    straight = make_channel_sph_fv(12)
+    for _ in range(6):
+        straight.step(0.01)
+    first = make_channel_sph_fv(12)
+    for _ in range(3):
+        first.step(0.01)
+    saved = {k: np.array(v, copy=True) for k, v in first.state_arrays().items()}
+    resumed = make_channel_sph_fv(12)
+    resumed.load_state(saved, first.time, first.step_count)
+    for _ in range(3):
+        resumed.step(0.01)
+    assert straight.relaxation != 0.5  # Aitken has moved it from its start
+    assert resumed.relaxation == straight.relaxation
+    for key, value in straight.state_arrays().items():
+        np.testing.assert_array_equal(resumed.state_arrays()[key], value, err_msg=key)
