@@ -94,14 +94,14 @@ def test_the_flow_through_default_holds_the_profile_and_the_pressure():
 def test_the_iterated_exchange_restarts_bit_for_bit():
     """The iterated exchange's relaxation factor carries over from step to step; a run
     continued from the state arrays takes the steps the uninterrupted run takes."""
-    straight = make_channel_sph_fv(12)
+    straight = make_channel_sph_fv(12, coupling_tolerance=1e-5)
     for _ in range(6):
         straight.step(0.01)
-    first = make_channel_sph_fv(12)
+    first = make_channel_sph_fv(12, coupling_tolerance=1e-5)
     for _ in range(3):
         first.step(0.01)
     saved = {k: np.array(v, copy=True) for k, v in first.state_arrays().items()}
-    resumed = make_channel_sph_fv(12)
+    resumed = make_channel_sph_fv(12, coupling_tolerance=1e-5)
     resumed.load_state(saved, first.time, first.step_count)
     for _ in range(3):
         resumed.step(0.01)
