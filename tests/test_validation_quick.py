@@ -20,6 +20,19 @@ def _run(script: str, out: Path, *extra: str) -> dict:
     return json.loads((out / "results.json").read_text())
 
 
+def test_channel_sph_fv_quick(tmp_path):
+    results = _run("channel_sph_fv.py", tmp_path)
+    for key in ("channel_sph_fv_u_error_sph_16", "channel_sph_fv_u_error_fv_16",
+                "channel_sph_fv_u_error_sph", "channel_sph_fv_u_error_fv",
+                "channel_sph_fv_max_band_lack", "channel_sph_fv_mass_drift",
+                "channel_sph_fv_flux_mismatch", "channel_sph_fv_pressure_variance_16",
+                "channel_sph_fv_wall_s_16"):
+        assert math.isfinite(results[key]), key
+    assert results["channel_sph_fv_status_16"] == "reached t_end"
+    for name in ("profiles.png", "errors.png", "channel_sph_fv.md"):
+        assert (tmp_path / name).is_file(), name
+
+
 def test_poiseuille_quick(tmp_path):
     results = _run("poiseuille.py", tmp_path)
     for key in ("interface_fraction", "packing_fraction", "max_count_lack_after_correction"):

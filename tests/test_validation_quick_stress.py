@@ -45,6 +45,11 @@ def test_stability_quick(tmp_path):
             assert row["state_finite"]
             assert row["time_reached"] == pytest.approx(row["t_end"], rel=1e-12)
             assert math.isfinite(row["max_density_variation"])
+    # the SPH-FV channel on the old coupling defaults: no NaN, stopped by the watch
+    assert results["stress_unexpected_outcomes"] == 0
+    channel = by_parameter["old defaults, 20 per width"]
+    assert channel["outcome"] == "stopped" and "watched quantity" in channel["message"]
+    assert Path(channel["last_state"]).is_file()
     assert (tmp_path / "stability.md").is_file() and (tmp_path / "stability.csv").is_file()
 
 
