@@ -33,6 +33,10 @@ FASTMATH = False
 njit = numba.njit(cache=True, fastmath=FASTMATH, nogil=True)
 """Decorator for serial kernels."""
 
+njit_inline = numba.njit(cache=True, fastmath=FASTMATH, nogil=True, inline="always")
+"""Decorator for small helpers of the pair loops: inlined into the calling kernel's IR,
+so a factored loop body compiles to the same code as the written-out one."""
+
 njit_parallel = numba.njit(cache=True, fastmath=FASTMATH, nogil=True, parallel=True)
 """Decorator for kernels whose outer loop is a ``numba.prange`` over independent outputs."""
 

@@ -263,11 +263,12 @@ def _taylor_green_bounds(model: Any) -> dict[str, tuple[float | None, float | No
 
 
 def _fluid_particles(model: Any) -> Any:
-    """The SPH output set restricted to fluid particles (kind 0)."""
+    """The SPH output set restricted to fluid particles."""
     from hybrid.coupling.protocol import ParticleOutput
+    from hybrid.sph.kinds import FLUID
 
     record = next(r for r in model.output_fields().values() if isinstance(r, ParticleOutput))
-    keep = np.asarray(record.fields["kind"]) == 0 if "kind" in record.fields else \
+    keep = np.asarray(record.fields["kind"]) == FLUID if "kind" in record.fields else \
         np.ones(np.size(record.x), dtype=bool)
     return ParticleOutput(np.asarray(record.x)[keep], np.asarray(record.y)[keep],
                           {k: np.asarray(v)[keep] for k, v in record.fields.items()})

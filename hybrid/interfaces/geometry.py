@@ -40,15 +40,9 @@ from typing import NamedTuple
 import numpy as np
 
 from hybrid.interfaces import geometry_kernels as gk
+from hybrid.sph.kinds import DELETED, FLUID, FROZEN, GHOST
 
 logger = logging.getLogger(__name__)
-
-# The SPH particle kinds are FLUID=0, WALL=1, GHOST=2, FROZEN=3 (hybrid.sph.particles does
-# not exist yet, so the codes are repeated here); -1 marks a particle to delete.
-FLUID = gk.KIND_FLUID
-GHOST = gk.KIND_GHOST
-FROZEN = gk.KIND_FROZEN
-DELETED = gk.KIND_DELETED
 
 # Lengths below this fraction of the geometry's size count as zero (coincident ends,
 # zero-length segments, touching segments).

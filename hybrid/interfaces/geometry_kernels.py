@@ -28,13 +28,7 @@ import math
 import numpy as np
 
 from hybrid._jit import njit, njit_parallel, prange
-
-# Particle kind codes, identical to the SPH particle kinds (FLUID=0, WALL=1, GHOST=2,
-# FROZEN=3); -1 marks a point to delete.
-KIND_DELETED = -1
-KIND_FLUID = 0
-KIND_GHOST = 2
-KIND_FROZEN = 3
+from hybrid.sph.kinds import DELETED, FLUID, FROZEN, GHOST
 
 _TIE_FACTOR = 1.0 - 1e-12
 
@@ -192,18 +186,18 @@ def classify_points(
         )
         phi_out[i] = phi
         if phi > 0.0:
-            kind_out[i] = KIND_FLUID
+            kind_out[i] = FLUID
             owner_out[i] = -1
             continue
         k = seg_owner[seg]
         owner_out[i] = k
         distance = -phi
         if distance < band_widths[k]:
-            kind_out[i] = KIND_GHOST
+            kind_out[i] = GHOST
         elif distance < band_widths[k] + kernel_radius:
-            kind_out[i] = KIND_FROZEN
+            kind_out[i] = FROZEN
         else:
-            kind_out[i] = KIND_DELETED
+            kind_out[i] = DELETED
 
 
 @njit

@@ -7,7 +7,9 @@
 * :mod:`.model`: :class:`SPHParameters` and :class:`SPHModel` (RK4, walls, shifting,
   boundary hooks), implementing the ``Model`` protocol.
 
-Compiled loops live in ``neighbours_kernels``, ``rhs_kernels`` and ``update_kernels``.
+Compiled loops live in ``neighbours_kernels``, ``rhs_kernels`` (the equations),
+``shifting_kernels``, ``gradient_kernels`` (diagnostics) and ``update_kernels``, sharing
+``pair_kernels``; the particle-kind codes in ``kinds``.
 """
 from __future__ import annotations
 

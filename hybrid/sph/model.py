@@ -64,7 +64,9 @@ from typing import Any
 import numpy as np
 
 from hybrid.coupling.protocol import GridOutput, ParticleOutput
+from hybrid.sph import gradient_kernels as gk
 from hybrid.sph import rhs_kernels as rk
+from hybrid.sph import shifting_kernels as sk
 from hybrid.sph import update_kernels as uk
 from hybrid.sph.kernels import get_kernel, kernel_value
 from hybrid.sph.neighbours import Box, CellList
@@ -537,7 +539,7 @@ class SPHModel:
             lambda_s = np.empty(count)
             grad_s = np.empty((count, 6)) if p.shift_correction else np.empty((1, 6))
             visc_u, visc_v = self._extrapolate_walls(count)
-            rk.shifting_pass(cells.x_sorted, cells.y_sorted, visc_u, visc_v, work.rho_s,
+            sk.shifting_pass(cells.x_sorted, cells.y_sorted, visc_u, visc_v, work.rho_s,
                              work.vol_s, work.kind_s, *self._segments(), count, p.h, p.kernel_id,
                              p.radius, w_dx, p.shift_tensile_r, p.shift_correction,
                              shift_s, normal_s, lambda_s, grad_s)
@@ -545,7 +547,7 @@ class SPHModel:
                 near_s = np.empty(count, np.int8)
                 surface_normal_s = np.empty((count, 2))
                 with self.timers.stage("free_surface"):
-                    rk.near_surface_pass(cells.x_sorted, cells.y_sorted, lambda_s, normal_s,
+                    sk.near_surface_pass(cells.x_sorted, cells.y_sorted, lambda_s, normal_s,
                                          work.kind_s, *self._segments(), count, p.h, p.kernel_id,
                                          p.radius, p.surface_threshold, near_s, surface_normal_s)
             else:
@@ -586,10 +588,10 @@ class SPHModel:
         cells = self._cells
         visc_u, visc_v = self._extrapolate_walls(count)
         grad_s = np.empty((count, 4))
-        rk.velocity_gradient_pass(cells.x_sorted, cells.y_sorted, visc_u, visc_v, self._work.vol_s,
+        gk.velocity_gradient_pass(cells.x_sorted, cells.y_sorted, visc_u, visc_v, self._work.vol_s,
                                   *self._segments(), count, p.h, p.kernel_id, p.radius, grad_s)
         if order > 1:
-            rk.velocity_gradient_fit_pass(cells.x_sorted, cells.y_sorted, visc_u, visc_v,
+            gk.velocity_gradient_fit_pass(cells.x_sorted, cells.y_sorted, visc_u, visc_v,
                                           self._work.vol_s, *self._segments(), count, p.h,
                                           p.kernel_id, p.radius, order, GRADIENT_MIN_RCOND[2],
                                           GRADIENT_MIN_RCOND[3], grad_s)

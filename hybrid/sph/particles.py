@@ -25,6 +25,8 @@ from typing import Iterable
 
 import numpy as np
 
+from hybrid.sph import kinds
+
 
 class ParticleKind(IntEnum):
     """What a particle does in the equations.
@@ -34,10 +36,10 @@ class ParticleKind(IntEnum):
     outside, moved with its own velocity. FROZEN: in no SPH sum (packing only).
     """
 
-    FLUID = 0
-    WALL = 1
-    GHOST = 2
-    FROZEN = 3
+    FLUID = kinds.FLUID
+    WALL = kinds.WALL
+    GHOST = kinds.GHOST
+    FROZEN = kinds.FROZEN
 
 
 FLOAT_FIELDS: tuple[str, ...] = ("x", "y", "u", "v", "rho", "p", "m")

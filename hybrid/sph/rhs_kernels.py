@@ -18,6 +18,10 @@ Passes per right-hand side:
    ``G_i = L_i sum_j (rho_j - rho_i) grad_i W_ij V_j`` and (with bulk viscosity) the
    bulk-viscous pressure from the renormalised velocity divergence.
 3. :func:`rhs_pass`: continuity with the delta term, momentum with viscosity.
+
+The loops' shared pieces are in :mod:`hybrid.sph.pair_kernels`; particle shifting in
+:mod:`hybrid.sph.shifting_kernels`, the velocity-gradient diagnostics in
+:mod:`hybrid.sph.gradient_kernels`.
 """
 from __future__ import annotations
 
@@ -25,35 +29,19 @@ import math
 
 import numpy as np
 
-from hybrid._jit import njit, njit_parallel, prange
-from hybrid.linalg_kernels import invert_with_rcond
-from hybrid.sph.kernels import gradient_factor_q, kernel_norms, kernel_value_q
-
-FLUID = 0
-WALL = 1
-GHOST = 2
-FROZEN = 3
-
-# below this determinant B_i is treated as singular (fewer than ~3 neighbours around)
-_SINGULAR_DET = 1e-6
-
-
-@njit
-def invert_symmetric(bxx: float, bxy: float, byy: float) -> tuple[float, float, float, bool]:
-    """Inverse of a symmetric 2x2 matrix, or the identity (flag False) if near singular."""
-    det = bxx * byy - bxy * bxy
-    if det > _SINGULAR_DET:
-        inv = 1.0 / det
-        return byy * inv, -bxy * inv, bxx * inv, True
-    return 1.0, 0.0, 1.0, False
-
-
-@njit
-def smallest_eigenvalue(bxx: float, bxy: float, byy: float) -> float:
-    """Smaller eigenvalue of a symmetric 2x2 matrix."""
-    half_trace = 0.5 * (bxx + byy)
-    half_diff = 0.5 * (bxx - byy)
-    return half_trace - math.sqrt(half_diff * half_diff + bxy * bxy)
+from hybrid._jit import njit_parallel, prange
+from hybrid.sph.kernels import kernel_value_q
+from hybrid.sph.kinds import FLUID, GHOST, WALL
+from hybrid.sph.pair_kernels import (
+    add_gradient,
+    add_moment,
+    apply_symmetric,
+    gradient_factor_volume,
+    invert_symmetric,
+    pair_offset,
+    pass_constants,
+    smallest_eigenvalue,
+)
 
 
 @njit_parallel
@@ -90,10 +78,8 @@ def wall_extrapolation(
     fluid velocity. ``u_s, v_s`` of walls keep the prescribed wall velocity (used by the
     continuity equation). Non-wall particles get ``visc_u = u``.
     """
-    r2max = radius * radius
+    r2max, inv_h, value_norm, gradient_norm = pass_constants(h, kernel_kind, radius)
     nseg = seg_start.shape[1]
-    inv_h = 1.0 / h
-    value_norm, gradient_norm = kernel_norms(h, kernel_kind)
     inv_c2 = 1.0 / (c0 * c0)
     for i in prange(count):
         if kind_s[i] != WALL:
@@ -116,9 +102,7 @@ def wall_extrapolation(
                 kj = kind_s[j]
                 if kj != FLUID and kj != GHOST:
                     continue
-                dx = xi - xs[j] - sx
-                dy = yi - ys[j] - sy
-                r2 = dx * dx + dy * dy
+                dx, dy, r2 = pair_offset(xi, yi, xs[j], ys[j], sx, sy)
                 if r2 < r2max:
                     w = kernel_value_q(math.sqrt(r2) * inv_h, value_norm, kernel_kind)
                     sum_w += w
@@ -144,6 +128,7 @@ def wall_extrapolation(
         else:
             visc_u_s[i] = 2.0 * u_s[i] - um
             visc_v_s[i] = 2.0 * v_s[i] - vm
+
 
 
 @njit_parallel
@@ -187,10 +172,8 @@ def renormalisation_pass(
     ``lambda_s`` may have length 0 (not wanted); ``with_density_gradient`` False skips
     G (a scene without the delta term).
     """
-    r2max = radius * radius
+    r2max, inv_h, value_norm, gradient_norm = pass_constants(h, kernel_kind, radius)
     nseg = seg_start.shape[1]
-    inv_h = 1.0 / h
-    value_norm, gradient_norm = kernel_norms(h, kernel_kind)
     want_lambda = lambda_s.shape[0] > 0
     want_moment = moment_s.shape[0] > 0
     want_bulk = bulk_s.shape[0] > 0
@@ -216,25 +199,15 @@ def renormalisation_pass(
             sx = seg_shift_x[c, s]
             sy = seg_shift_y[c, s]
             for j in range(seg_start[c, s], seg_end[c, s]):
-                dx = xi - xs[j] - sx
-                dy = yi - ys[j] - sy
-                r2 = dx * dx + dy * dy
+                dx, dy, r2 = pair_offset(xi, yi, xs[j], ys[j], sx, sy)
                 if r2 < r2max:
-                    fv = gradient_factor_q(math.sqrt(r2) * inv_h, gradient_norm, kernel_kind) * vol_s[j]
-                    bxx -= fv * dx * dx
-                    bxy -= fv * dx * dy
-                    byy -= fv * dy * dy
+                    fv = gradient_factor_volume(r2, inv_h, gradient_norm, kernel_kind, vol_s[j])
+                    bxx, bxy, byy = add_moment(bxx, bxy, byy, fv, dx, dy)
                     if with_density_gradient:
-                        drho = (rho_s[j] - rhoi) * fv
-                        gx += drho * dx
-                        gy += drho * dy
+                        gx, gy = add_gradient(gx, gy, (rho_s[j] - rhoi) * fv, dx, dy)
                     if want_velocity:
-                        du = (u_s[j] - ui) * fv
-                        dv = (v_s[j] - vi) * fv
-                        gux += du * dx
-                        guy += du * dy
-                        gvx += dv * dx
-                        gvy += dv * dy
+                        gux, guy = add_gradient(gux, guy, (u_s[j] - ui) * fv, dx, dy)
+                        gvx, gvy = add_gradient(gvx, gvy, (v_s[j] - vi) * fv, dx, dy)
         lxx, lxy, lyy, regular = invert_symmetric(bxx, bxy, byy)
         if want_bulk:
             divergence = lxx * gux + lxy * guy + lxy * gvx + lyy * gvy if regular else 0.0
@@ -246,8 +219,7 @@ def renormalisation_pass(
         l_s[i, 2] = lyy
         if with_density_gradient:
             if regular:
-                grad_rho_s[i, 0] = lxx * gx + lxy * gy
-                grad_rho_s[i, 1] = lxy * gx + lyy * gy
+                grad_rho_s[i, 0], grad_rho_s[i, 1] = apply_symmetric(lxx, lxy, lyy, gx, gy)
             else:
                 grad_rho_s[i, 0] = 0.0
                 grad_rho_s[i, 1] = 0.0
@@ -256,6 +228,7 @@ def renormalisation_pass(
         if want_moment:
             trace = bxx + byy
             moment_s[i] = 2.0 / trace if trace > 0.5 else 1.0
+
 
 
 @njit_parallel
@@ -322,10 +295,8 @@ def rhs_pass(
     cancels the curvature of the wave's density field, and the term then damps gravity
     waves at first order in h (measured in :mod:`hybrid.cases.standing_wave`).
     """
-    r2max = radius * radius
+    r2max, inv_h, value_norm, gradient_norm = pass_constants(h, kernel_kind, radius)
     nseg = seg_start.shape[1]
-    inv_h = 1.0 / h
-    value_norm, gradient_norm = kernel_norms(h, kernel_kind)
     with_delta = delta_h_c0 != 0.0
     with_viscosity = viscosity_k != 0.0
     normalise = moment_s.shape[0] > 0
@@ -367,11 +338,9 @@ def rhs_pass(
             sx = seg_shift_x[c, s]
             sy = seg_shift_y[c, s]
             for j in range(seg_start[c, s], seg_end[c, s]):
-                dx = xi - xs[j] - sx
-                dy = yi - ys[j] - sy
-                r2 = dx * dx + dy * dy
+                dx, dy, r2 = pair_offset(xi, yi, xs[j], ys[j], sx, sy)
                 if r2 < r2max:
-                    fv = gradient_factor_q(math.sqrt(r2) * inv_h, gradient_norm, kernel_kind) * vol_s[j]
+                    fv = gradient_factor_volume(r2, inv_h, gradient_norm, kernel_kind, vol_s[j])
                     divergence += ((u_s[j] - ui) * dx + (v_s[j] - vi) * dy) * fv
                     pressure = pi + p_s[j]
                     if with_bulk:
@@ -415,361 +384,3 @@ def rhs_pass(
         drho_s[i] = -rhoi * divergence + delta_h_c0 * diffusion
         du_s[i] = -pressure_x * inv_rho + gravity_x + viscosity_k * rho0 * inv_rho * viscous_x
         dv_s[i] = -pressure_y * inv_rho + gravity_y + viscosity_k * rho0 * inv_rho * viscous_y
-
-
-@njit_parallel
-def shifting_pass(
-    xs: np.ndarray,
-    ys: np.ndarray,
-    u_s: np.ndarray,
-    v_s: np.ndarray,
-    rho_s: np.ndarray,
-    vol_s: np.ndarray,
-    kind_s: np.ndarray,
-    cell_s: np.ndarray,
-    seg_start: np.ndarray,
-    seg_end: np.ndarray,
-    seg_shift_x: np.ndarray,
-    seg_shift_y: np.ndarray,
-    count: int,
-    h: float,
-    kernel_kind: int,
-    radius: float,
-    w_dx: float,
-    tensile_r: float,
-    with_gradients: bool,
-    shift_s: np.ndarray,
-    normal_s: np.ndarray,
-    lambda_s: np.ndarray,
-    grad_s: np.ndarray,
-) -> None:
-    """Sums the particle shift needs, for FLUID particles.
-
-    ``shift_s = sum_j [1 + R (W_ij / W(dx))^4] grad_i W_ij V_j`` (the caller scales it);
-    ``normal_s = -L_i sum_j grad_i W_ij V_j`` (outward, unnormalised) and ``lambda_s``
-    (smallest eigenvalue of B_i) for the free-surface treatment; with ``with_gradients``,
-    ``grad_s[i] = (du/dx, du/dy, dv/dx, dv/dy, drho/dx, drho/dy)`` renormalised by L_i, for
-    the first-order correction of the transported fields.
-    """
-    r2max = radius * radius
-    nseg = seg_start.shape[1]
-    inv_h = 1.0 / h
-    value_norm, gradient_norm = kernel_norms(h, kernel_kind)
-    inv_w_dx = 1.0 / w_dx
-    for i in prange(count):
-        if kind_s[i] != FLUID:
-            shift_s[i, 0] = 0.0
-            shift_s[i, 1] = 0.0
-            continue
-        c = cell_s[i]
-        xi = xs[i]
-        yi = ys[i]
-        ui = u_s[i]
-        vi = v_s[i]
-        rhoi = rho_s[i]
-        bxx = 0.0
-        bxy = 0.0
-        byy = 0.0
-        ax = 0.0
-        ay = 0.0
-        cx = 0.0
-        cy = 0.0
-        gux = 0.0
-        guy = 0.0
-        gvx = 0.0
-        gvy = 0.0
-        grx = 0.0
-        gry = 0.0
-        for s in range(nseg):
-            sx = seg_shift_x[c, s]
-            sy = seg_shift_y[c, s]
-            for j in range(seg_start[c, s], seg_end[c, s]):
-                dx = xi - xs[j] - sx
-                dy = yi - ys[j] - sy
-                r2 = dx * dx + dy * dy
-                if r2 < r2max:
-                    q = math.sqrt(r2) * inv_h
-                    fv = gradient_factor_q(q, gradient_norm, kernel_kind) * vol_s[j]
-                    ratio = kernel_value_q(q, value_norm, kernel_kind) * inv_w_dx
-                    ratio2 = ratio * ratio
-                    weight = (1.0 + tensile_r * ratio2 * ratio2) * fv
-                    ax += weight * dx
-                    ay += weight * dy
-                    cx += fv * dx
-                    cy += fv * dy
-                    bxx -= fv * dx * dx
-                    bxy -= fv * dx * dy
-                    byy -= fv * dy * dy
-                    if with_gradients:
-                        du = (u_s[j] - ui) * fv
-                        dv = (v_s[j] - vi) * fv
-                        dr = (rho_s[j] - rhoi) * fv
-                        gux += du * dx
-                        guy += du * dy
-                        gvx += dv * dx
-                        gvy += dv * dy
-                        grx += dr * dx
-                        gry += dr * dy
-        lxx, lxy, lyy, regular = invert_symmetric(bxx, bxy, byy)
-        shift_s[i, 0] = ax
-        shift_s[i, 1] = ay
-        normal_s[i, 0] = -(lxx * cx + lxy * cy)
-        normal_s[i, 1] = -(lxy * cx + lyy * cy)
-        lambda_s[i] = smallest_eigenvalue(bxx, bxy, byy)
-        if with_gradients:
-            if not regular:
-                lxx = 0.0
-                lxy = 0.0
-                lyy = 0.0
-            grad_s[i, 0] = lxx * gux + lxy * guy
-            grad_s[i, 1] = lxy * gux + lyy * guy
-            grad_s[i, 2] = lxx * gvx + lxy * gvy
-            grad_s[i, 3] = lxy * gvx + lyy * gvy
-            grad_s[i, 4] = lxx * grx + lxy * gry
-            grad_s[i, 5] = lxy * grx + lyy * gry
-
-
-@njit_parallel
-def near_surface_pass(
-    xs: np.ndarray,
-    ys: np.ndarray,
-    lambda_s: np.ndarray,
-    normal_s: np.ndarray,
-    kind_s: np.ndarray,
-    cell_s: np.ndarray,
-    seg_start: np.ndarray,
-    seg_end: np.ndarray,
-    seg_shift_x: np.ndarray,
-    seg_shift_y: np.ndarray,
-    count: int,
-    h: float,
-    kernel_kind: int,
-    radius: float,
-    surface_threshold: float,
-    near_s: np.ndarray,
-    surface_normal_s: np.ndarray,
-) -> None:
-    """Free-surface neighbourhood of every FLUID particle.
-
-    ``near_s[i] = 1`` if a FLUID particle within ``radius`` has lambda below the
-    threshold; ``surface_normal_s[i]`` is then the kernel-weighted mean of those surface
-    particles' unit normals, a smoother direction than a particle's own estimate.
-    """
-    r2max = radius * radius
-    nseg = seg_start.shape[1]
-    inv_h = 1.0 / h
-    value_norm, gradient_norm = kernel_norms(h, kernel_kind)
-    for i in prange(count):
-        near_s[i] = 0
-        surface_normal_s[i, 0] = 0.0
-        surface_normal_s[i, 1] = 0.0
-        if kind_s[i] != FLUID:
-            continue
-        c = cell_s[i]
-        xi = xs[i]
-        yi = ys[i]
-        flag = 0
-        nx = 0.0
-        ny = 0.0
-        for s in range(nseg):
-            sx = seg_shift_x[c, s]
-            sy = seg_shift_y[c, s]
-            for j in range(seg_start[c, s], seg_end[c, s]):
-                if kind_s[j] == FLUID and lambda_s[j] < surface_threshold:
-                    dx = xi - xs[j] - sx
-                    dy = yi - ys[j] - sy
-                    r2 = dx * dx + dy * dy
-                    if r2 < r2max:
-                        flag = 1
-                        length = math.sqrt(normal_s[j, 0] ** 2 + normal_s[j, 1] ** 2)
-                        if length > 0.0:
-                            w = kernel_value_q(math.sqrt(r2) * inv_h, value_norm, kernel_kind) / length
-                            nx += w * normal_s[j, 0]
-                            ny += w * normal_s[j, 1]
-        near_s[i] = flag
-        surface_normal_s[i, 0] = nx
-        surface_normal_s[i, 1] = ny
-
-
-@njit_parallel
-def velocity_gradient_pass(
-    xs: np.ndarray,
-    ys: np.ndarray,
-    u_s: np.ndarray,
-    v_s: np.ndarray,
-    vol_s: np.ndarray,
-    cell_s: np.ndarray,
-    seg_start: np.ndarray,
-    seg_end: np.ndarray,
-    seg_shift_x: np.ndarray,
-    seg_shift_y: np.ndarray,
-    count: int,
-    h: float,
-    kernel_kind: int,
-    radius: float,
-    grad_s: np.ndarray,
-) -> None:
-    """Renormalised velocity gradient (du/dx, du/dy, dv/dx, dv/dy) of every sorted particle."""
-    r2max = radius * radius
-    nseg = seg_start.shape[1]
-    inv_h = 1.0 / h
-    value_norm, gradient_norm = kernel_norms(h, kernel_kind)
-    for i in prange(count):
-        c = cell_s[i]
-        xi = xs[i]
-        yi = ys[i]
-        ui = u_s[i]
-        vi = v_s[i]
-        bxx = 0.0
-        bxy = 0.0
-        byy = 0.0
-        gux = 0.0
-        guy = 0.0
-        gvx = 0.0
-        gvy = 0.0
-        for s in range(nseg):
-            sx = seg_shift_x[c, s]
-            sy = seg_shift_y[c, s]
-            for j in range(seg_start[c, s], seg_end[c, s]):
-                dx = xi - xs[j] - sx
-                dy = yi - ys[j] - sy
-                r2 = dx * dx + dy * dy
-                if r2 < r2max:
-                    fv = gradient_factor_q(math.sqrt(r2) * inv_h, gradient_norm, kernel_kind) * vol_s[j]
-                    bxx -= fv * dx * dx
-                    bxy -= fv * dx * dy
-                    byy -= fv * dy * dy
-                    du = (u_s[j] - ui) * fv
-                    dv = (v_s[j] - vi) * fv
-                    gux += du * dx
-                    guy += du * dy
-                    gvx += dv * dx
-                    gvy += dv * dy
-        lxx, lxy, lyy, regular = invert_symmetric(bxx, bxy, byy)
-        if not regular:
-            lxx = 0.0
-            lxy = 0.0
-            lyy = 0.0
-        grad_s[i, 0] = lxx * gux + lxy * guy
-        grad_s[i, 1] = lxy * gux + lyy * guy
-        grad_s[i, 2] = lxx * gvx + lxy * gvy
-        grad_s[i, 3] = lxy * gvx + lyy * gvy
-
-
-@njit_parallel
-def velocity_gradient_fit_pass(
-    xs: np.ndarray,
-    ys: np.ndarray,
-    u_s: np.ndarray,
-    v_s: np.ndarray,
-    vol_s: np.ndarray,
-    cell_s: np.ndarray,
-    seg_start: np.ndarray,
-    seg_end: np.ndarray,
-    seg_shift_x: np.ndarray,
-    seg_shift_y: np.ndarray,
-    count: int,
-    h: float,
-    kernel_kind: int,
-    radius: float,
-    degree: int,
-    min_rcond_quadratic: float,
-    min_rcond_cubic: float,
-    grad_s: np.ndarray,
-) -> None:
-    """Least-squares velocity gradient of polynomial ``degree`` (2 or 3), in place of
-    ``grad_s`` where it is usable.
-
-    Fits ``u_j - u_i`` by the Taylor polynomial of that degree without its constant,
-    ``g . r + r^T H r / 2 (+ the cubic terms / 6)`` (``r = x_j - x_i`` over h), over the
-    neighbours with weights ``W_ij V_j``: a 5 x 5 (degree 2) or 9 x 9 (degree 3) moment
-    system per particle, exact for polynomial fields of that degree on any arrangement.
-    Where the cubic system's reciprocal condition number is below ``min_rcond_cubic`` the
-    quadratic fit (the leading 5 x 5 block of the same sums) is tried against
-    ``min_rcond_quadratic``; where that fails too (too few or too one-sided neighbours)
-    ``grad_s`` keeps what the caller put there (the first-order estimate).
-    """
-    r2max = radius * radius
-    nseg = seg_start.shape[1]
-    inv_h = 1.0 / h
-    value_norm, gradient_norm = kernel_norms(h, kernel_kind)
-    size = 5 if degree == 2 else 9
-    for i in prange(count):
-        a = np.zeros((size, size))
-        inv = np.empty((size, size))
-        work = np.empty((size, size))
-        a5 = np.empty((5, 5))
-        inv5 = np.empty((5, 5))
-        work5 = np.empty((5, 5))
-        basis = np.empty(size)
-        bu = np.zeros(size)
-        bv = np.zeros(size)
-        c = cell_s[i]
-        xi = xs[i]
-        yi = ys[i]
-        ui = u_s[i]
-        vi = v_s[i]
-        for s in range(nseg):
-            sx = seg_shift_x[c, s]
-            sy = seg_shift_y[c, s]
-            for j in range(seg_start[c, s], seg_end[c, s]):
-                # r = x_j - x_i; the segment shift moves x_j to its image nearest x_i
-                dx = xs[j] + sx - xi
-                dy = ys[j] + sy - yi
-                r2 = dx * dx + dy * dy
-                if r2 < r2max and j != i:
-                    w = kernel_value_q(math.sqrt(r2) * inv_h, value_norm, kernel_kind) * vol_s[j]
-                    rx = dx * inv_h
-                    ry = dy * inv_h
-                    basis[0] = rx
-                    basis[1] = ry
-                    basis[2] = 0.5 * rx * rx
-                    basis[3] = rx * ry
-                    basis[4] = 0.5 * ry * ry
-                    if size == 9:
-                        basis[5] = rx * rx * rx / 6.0
-                        basis[6] = 0.5 * rx * rx * ry
-                        basis[7] = 0.5 * rx * ry * ry
-                        basis[8] = ry * ry * ry / 6.0
-                    du = u_s[j] - ui
-                    dv = v_s[j] - vi
-                    for r in range(size):
-                        wb = w * basis[r]
-                        bu[r] += wb * du
-                        bv[r] += wb * dv
-                        for q in range(r, size):
-                            a[r, q] += wb * basis[q]
-        for r in range(size):
-            for q in range(r):
-                a[r, q] = a[q, r]
-        # try the requested degree, then the quadratic on the leading block of the same sums
-        used = 0
-        if size == 9:
-            rcond = invert_with_rcond(a, inv, work)
-            if rcond > 0.0 and rcond >= min_rcond_cubic:
-                used = 9
-        if used == 0:
-            for r in range(5):
-                for q in range(5):
-                    a5[r, q] = a[r, q]
-            rcond = invert_with_rcond(a5, inv5, work5)
-            if rcond > 0.0 and rcond >= min_rcond_quadratic:
-                used = 5
-                for r in range(2):
-                    for q in range(5):
-                        inv[r, q] = inv5[r, q]
-        if used == 0:
-            continue
-        gux = 0.0
-        guy = 0.0
-        gvx = 0.0
-        gvy = 0.0
-        for q in range(used):
-            gux += inv[0, q] * bu[q]
-            guy += inv[1, q] * bu[q]
-            gvx += inv[0, q] * bv[q]
-            gvy += inv[1, q] * bv[q]
-        grad_s[i, 0] = gux * inv_h
-        grad_s[i, 1] = guy * inv_h
-        grad_s[i, 2] = gvx * inv_h
-        grad_s[i, 3] = gvy * inv_h

@@ -2,7 +2,7 @@
 Runge-Kutta stage updates and the application of the particle shift.
 
 Loops over particles in storage order write only their own particle, so they are
-parallel. Kind ids follow :class:`hybrid.sph.particles.ParticleKind`.
+parallel. Kind ids from :mod:`hybrid.sph.kinds`.
 """
 from __future__ import annotations
 
@@ -11,11 +11,7 @@ import math
 import numpy as np
 
 from hybrid._jit import njit, njit_parallel, prange
-
-FLUID = 0
-WALL = 1
-GHOST = 2
-FROZEN = 3
+from hybrid.sph.kinds import FLUID, GHOST, WALL
 
 
 @njit_parallel

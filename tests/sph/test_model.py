@@ -157,7 +157,7 @@ def test_fixed_dt_at_the_limit_is_accepted_and_step_checks_dt():
 def test_bad_particles_raise_before_any_step():
     params = SPHParameters(**BASE)
     with pytest.raises(ValueError, match="FLUID"):
-        SPHModel(Particles.from_arrays(x=[0.5], y=[0.5], rho=1.0, m=1e-4, kind=1), params)
+        SPHModel(Particles.from_arrays(x=[0.5], y=[0.5], rho=1.0, m=1e-4, kind=int(ParticleKind.WALL)), params)
     with pytest.raises(ValueError, match="rho"):
         SPHModel(Particles.from_arrays(x=[0.5], y=[0.5], rho=0.0, m=1e-4), params)
     with pytest.raises(ValueError, match="non-finite"):

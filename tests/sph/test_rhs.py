@@ -30,7 +30,7 @@ def _periodic_cloud(kernel="wendland_c2", h_over_dx=2.0, stencil=1):
     fields = _random_fields(rng, n, 10.0)
     kind = np.full(n, int(ParticleKind.FLUID), np.int8)
     kind[rng.choice(n, 30, replace=False)] = ParticleKind.GHOST
-    kind[rng.choice(np.flatnonzero(kind == 0), 20, replace=False)] = ParticleKind.FROZEN
+    kind[rng.choice(np.flatnonzero(kind == ParticleKind.FLUID), 20, replace=False)] = ParticleKind.FROZEN
     p_ghost = rng.normal(0, 0.3, n)
     particles = Particles.from_arrays(x=x, y=y, m=fields["rho"] * dx * dx, kind=kind,
                                       p=np.where(kind == ParticleKind.GHOST, p_ghost, 0.0),

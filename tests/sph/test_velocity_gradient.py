@@ -22,7 +22,7 @@ def _patch(rng, fields, jitter=0.3, periodic=False, n=16):
     u, v = fields(x, y)
     kind = np.zeros(n * n, np.int8)
     kind[rng.choice(n * n, 12, replace=False)] = ParticleKind.GHOST
-    kind[rng.choice(np.flatnonzero(kind == 0), 8, replace=False)] = ParticleKind.FROZEN
+    kind[rng.choice(np.flatnonzero(kind == ParticleKind.FLUID), 8, replace=False)] = ParticleKind.FROZEN
     rho = 1.0 + 0.01 * rng.uniform(-1, 1, n * n)
     particles = Particles.from_arrays(x=x, y=y, u=u, v=v, rho=rho, m=rho * DX * DX, kind=kind)
     box = Box(0.0, n * DX, 0.0, n * DX, periodic_x=True, periodic_y=True) if periodic else Box()
