@@ -1,8 +1,8 @@
 """Throughput and memory of the delta-SPH right-hand side.
 
 For N = 10k, 40k, 160k particles (a periodic Taylor-Green box, lattice perturbed by
-0.1 dx, Wendland C2, h = 2 dx: about 50 neighbours) on 1 and 2 threads (set with
-``numba.set_num_threads``) it times full right-hand-side evaluations (state equation,
+0.1 dx, Wendland C2, h = 2 dx: about 50 neighbours) on the ``--threads`` counts (default 1
+and 2, set with ``numba.set_num_threads``) it times full right-hand-side evaluations (state equation,
 cell list, renormalisation pass, continuity + momentum pass) and full RK4 steps, and
 writes to ``--out`` (default ``out/bench_sph``):
 
@@ -109,21 +109,34 @@ def memory_probe(n_side: int) -> dict:
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--out", type=Path, default=Path("out/bench_sph"))
-    parser.add_argument("--repeats", type=int, default=3, help="timed blocks per figure (best kept)")
-    parser.add_argument("--seconds", type=float, default=1.0, help="minimum length of a timed block")
+    parser.add_argument("--repeats", type=int, default=None,
+                        help="timed blocks per figure (best kept; default 3, 1 with --quick)")
+    parser.add_argument("--seconds", type=float, default=None,
+                        help="minimum length of a timed block (default 1.0, 0.2 with --quick)")
+    parser.add_argument("--threads", default="1,2",
+                        help="comma-separated thread counts (default 1,2; at most NUMBA_NUM_THREADS)")
     parser.add_argument("--quick", action="store_true", help="10k particles only, small memory probe")
     args = parser.parse_args(argv)
-    if args.repeats < 1 or args.seconds <= 0:
+    repeats = args.repeats if args.repeats is not None else (1 if args.quick else 3)
+    seconds = args.seconds if args.seconds is not None else (0.2 if args.quick else 1.0)
+    if repeats < 1 or seconds <= 0:
         parser.error("--repeats must be >= 1 and --seconds > 0")
+    import numba
+
+    try:
+        thread_counts = [int(t) for t in args.threads.split(",")]
+    except ValueError:
+        parser.error(f"--threads={args.threads!r} must be comma-separated integers")
+    if not thread_counts or any(not 1 <= t <= numba.config.NUMBA_NUM_THREADS for t in thread_counts):
+        parser.error(f"--threads={args.threads!r}: each count must be in 1..{numba.config.NUMBA_NUM_THREADS} "
+                     "(NUMBA_NUM_THREADS)")
     args.out.mkdir(parents=True, exist_ok=True)
     sizes = {10: 100} if args.quick else {10: 100, 40: 200, 160: 400}
-    thread_counts = [1, 2]
     rows = []
     results: dict = {}
     for label, n_side in sizes.items():
         for threads in thread_counts:
-            row = benchmark(n_side, threads, 1 if args.quick else args.repeats,
-                            0.2 if args.quick else args.seconds)
+            row = benchmark(n_side, threads, repeats, seconds)
             row["size"] = f"{label}k"
             rows.append(row)
             results[f"evals_per_s_{label}k_{threads}threads"] = row["evals_per_s"]

@@ -1,0 +1,216 @@
+"""The parameters of an SPH domain (:class:`SPHParameters`) and its time-step limits.
+
+The model that runs on them, and the reasons for the CFL limits, are in
+:mod:`hybrid.sph.model`.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+from hybrid.sph.kernels import get_kernel
+from hybrid.sph.neighbours import Box
+
+
+CFL_MAX_STABLE = 2.5
+"""Largest acoustic CFL (c0 dt / h) accepted; see :mod:`hybrid.sph.model`."""
+
+CFL_DEFAULT = 1.5
+"""Default acoustic CFL."""
+
+VISCOUS_DT_FACTOR = 0.125
+ACCELERATION_DT_FACTOR = 0.25
+MACH_FACTOR = 10.0
+
+VORTICITY_ORDERS = (1, 2, 3)
+
+GRADIENT_MIN_RCOND = {2: 1e-3, 3: 1e-5}
+"""Per fit degree: below this reciprocal condition number (1-norm, offsets over h) of its
+5 x 5 (degree 2) or 9 x 9 (degree 3) moment matrix a particle's fitted velocity gradient
+falls back to the next lower degree's. Measured on a lattice at h/dx = 2.5, jittered by
+0.3 dx or not: degree 2 0.11-0.13 inside, 7e-3 on a free edge, 6e-3 at a corner; degree 3
+4e-3-6e-3 inside, 1e-4 on an edge, 4e-5-8e-5 at a corner. A thin film or a line of
+particles leaves the cubic (or quadratic) undetermined and its rcond far below these."""
+
+
+def _require(condition: bool, message: str) -> None:
+    if not condition:
+        raise ValueError(message)
+
+
+@dataclass(frozen=True)
+class SPHParameters:
+    """Every parameter of an SPH domain, validated on construction.
+
+    ``velocity_scale`` is the declared maximum flow speed U: ``c0 >= 10 U`` is enforced and
+    U scales the particle shift. ``fixed_dt`` (optional) replaces the adaptive step and
+    must respect the stability limits at U. ``stencil`` picks the cell size of the
+    neighbour search (1: cells of one kernel radius, 2: half a radius); ``sort_interval``
+    how often (in steps) the particle storage is reordered by cell (default 10: in ten steps
+    a particle moves a small fraction of a cell, so the storage stays nearly in cell order,
+    and the sort cost 6 % of the SPH-FV standing wave's wall time when done every step).
+
+    ``viscosity_form``: ``"monaghan"`` (Monaghan-Cleary, default) or ``"morris"``
+    (component-wise Laplacian). Morris's form is isotropic on a lattice (the Monaghan-Cleary
+    viscosity is 4 % low for shear along the lattice axes, 4 % high along the diagonal) but
+    misses the free surface's share of the dissipation: a standing wave at lambda/dx = 50,
+    Re = 500, ends with 3x the reference's energy envelope at t = 10. Use it for confined
+    flows; keep the default with a free surface.
+
+    ``bulk_viscosity`` (kinematic, zeta >= 0, default 0) adds ``zeta grad(div u)`` through
+    a bulk-viscous pressure ``-rho zeta div u`` (renormalised divergence). It damps the
+    compressive (acoustic) noise of a weakly compressible flow and leaves a
+    divergence-free one alone. The Monaghan-Cleary term carries ``zeta = 2 nu``
+    implicitly (its continuum limit is ``nu lap u + 2 nu grad div u``); Morris's form
+    carries none, so with it ``bulk_viscosity = 2 nu`` restores the same acoustic damping
+    while the shear stays isotropic. The time-step limit uses ``max(nu, zeta / 2)``, the
+    bound the Monaghan-Cleary term runs stably under.
+
+    ``continuity_form``: ``"plain"`` (default, ``-rho_i sum_j (u_j - u_i).grad_i W V_j``) or
+    ``"renormalised"`` (``-rho_i tr(L_i sum_j (u_j - u_i) (x) grad_i W V_j)``, exact for a
+    linear velocity field on any particle arrangement). The plain sum of a shear flow is
+    not zero where the arrangement is tilted the way the shear tilts it: it reads the tilt
+    as compression (``tests/sph/test_rhs.py``). A lattice whose rows slide past each other
+    only wobbles about zero; the disordered particles a channel's interface bands seed and
+    pass on are tilted for good (two-domain channel, d/dx = 25: the mean density climbs
+    1.1 % by t U0 / 2d = 5 with the plain form, less than 0.01 % renormalised).
+
+    ``vorticity_order`` (1, 2 or 3, default 3): the velocity gradient behind the vorticity
+    and enstrophy of the diagnostics (:meth:`SPHModel.velocity_gradient`); it does not enter
+    the dynamics. The first-order (renormalised) gradient is the kernel-smoothed one: a layer
+    thinner than the kernel loses most of its vorticity in it. The standing wave's surface
+    layer at Re = 500 (thickness ``sqrt(2 nu / w)`` = 1.6 h at lambda/dx = 100, h/dx = 2.5)
+    keeps 76 % of its peak enstrophy through the first-order gradient of the exact field,
+    101 % through the second-order fit and 99.7 % through the third-order one. Near the
+    enstrophy's minima the vorticity lies below the surface in a profile a quadratic cannot
+    follow over the kernel: over the whole history the exact field's enstrophy is off by
+    4.0 % (second order) and 1.3 % (third order) at lambda/dx = 100, 19.5 / 8.0 % at 50
+    (``tests/sph/test_velocity_gradient.py``). The third-order fit costs about one RK4
+    step's work per call (the standing wave at lambda/dx = 100, 5,500 particles: 0.031 s
+    against 0.026 s a step, two threads).
+    """
+
+    dx: float
+    c0: float
+    velocity_scale: float
+    nu: float = 0.0
+    h_over_dx: float = 2.0
+    kernel: str = "wendland_c2"
+    rho0: float = 1.0
+    gravity: tuple[float, float] = (0.0, 0.0)
+    delta: float = 0.1
+    cfl: float = CFL_DEFAULT
+    fixed_dt: float | None = None
+    shifting: bool = False
+    shift_coefficient: float = 3.0
+    shift_tensile_r: float = 0.2
+    shift_max_fraction: float = 0.1
+    shift_correction: bool = True
+    viscosity_normalisation: bool = False
+    viscosity_form: str = "monaghan"
+    bulk_viscosity: float = 0.0
+    continuity_form: str = "plain"
+    vorticity_order: int = 3
+    free_surface: bool = False
+    surface_threshold: float = 0.75
+    splash_threshold: float = 0.4
+    delta_surface_taper: tuple[float, float] | None = (0.5, 0.75)
+    box: Box = field(default_factory=Box)
+    stencil: int = 2
+    sort_interval: int = 10
+
+    def __post_init__(self) -> None:
+        _require(math.isfinite(self.dx) and self.dx > 0, f"dx={self.dx} must be a finite number > 0")
+        kernel = get_kernel(self.kernel)
+        lo, hi = kernel.h_over_dx_range
+        _require(lo <= self.h_over_dx <= hi,
+                 f"h_over_dx={self.h_over_dx} is outside [{lo}, {hi}] for kernel {self.kernel!r}")
+        _require(math.isfinite(self.rho0) and self.rho0 > 0, f"rho0={self.rho0} must be > 0")
+        _require(math.isfinite(self.velocity_scale) and self.velocity_scale > 0,
+                 f"velocity_scale={self.velocity_scale} must be > 0")
+        _require(math.isfinite(self.c0) and self.c0 >= MACH_FACTOR * self.velocity_scale,
+                 f"c0={self.c0} must be >= {MACH_FACTOR:g} x velocity_scale = "
+                 f"{MACH_FACTOR * self.velocity_scale:g}")
+        _require(math.isfinite(self.nu) and self.nu >= 0, f"nu={self.nu} must be >= 0")
+        _require(math.isfinite(self.bulk_viscosity) and self.bulk_viscosity >= 0,
+                 f"bulk_viscosity={self.bulk_viscosity} must be a finite number >= 0")
+        _require(len(self.gravity) == 2 and all(math.isfinite(g) for g in self.gravity),
+                 f"gravity={self.gravity} must be two finite numbers")
+        _require(0 <= self.delta <= 1, f"delta={self.delta} must be in [0, 1]")
+        _require(0 < self.cfl <= CFL_MAX_STABLE,
+                 f"cfl={self.cfl} must be in (0, {CFL_MAX_STABLE}] (largest stable CFL)")
+        _require(self.shift_coefficient >= 0, f"shift_coefficient={self.shift_coefficient} must be >= 0")
+        _require(self.shift_tensile_r >= 0, f"shift_tensile_r={self.shift_tensile_r} must be >= 0")
+        _require(0 < self.shift_max_fraction <= 0.5,
+                 f"shift_max_fraction={self.shift_max_fraction} must be in (0, 0.5]")
+        _require(0 <= self.splash_threshold <= self.surface_threshold <= 1,
+                 f"need 0 <= splash_threshold ({self.splash_threshold}) <= surface_threshold "
+                 f"({self.surface_threshold}) <= 1")
+        if self.delta_surface_taper is not None:
+            taper = self.delta_surface_taper
+            _require(len(taper) == 2 and 0 <= taper[0] < taper[1] <= 1,
+                     f"delta_surface_taper={taper!r} must be None or (low, high) with "
+                     "0 <= low < high <= 1")
+        _require(self.viscosity_form in ("monaghan", "morris"),
+                 f"viscosity_form={self.viscosity_form!r} must be 'monaghan' or 'morris'")
+        _require(self.continuity_form in ("plain", "renormalised"),
+                 f"continuity_form={self.continuity_form!r} must be 'plain' or 'renormalised'")
+        _require(self.vorticity_order in VORTICITY_ORDERS,
+                 f"vorticity_order={self.vorticity_order!r} must be one of {VORTICITY_ORDERS}")
+        _require(self.stencil in (1, 2), f"stencil={self.stencil} must be 1 or 2")
+        _require(isinstance(self.sort_interval, int) and self.sort_interval >= 1,
+                 f"sort_interval={self.sort_interval} must be an integer >= 1")
+        _require(isinstance(self.box, Box), f"box={self.box!r} must be a hybrid.sph.neighbours.Box")
+        radius = self.radius
+        minimum = (2 + 1 / self.stencil) * radius
+        if self.box.periodic_x:
+            _require(self.box.length_x >= minimum,
+                     f"box: periodic length_x={self.box.length_x} must be >= {minimum:g} "
+                     f"((2 + 1/stencil) kernel radii)")
+        if self.box.periodic_y:
+            _require(self.box.length_y >= minimum,
+                     f"box: periodic length_y={self.box.length_y} must be >= {minimum:g} "
+                     f"((2 + 1/stencil) kernel radii)")
+        if self.fixed_dt is not None:
+            limit = self.dt_limit(self.velocity_scale, 0.0, CFL_MAX_STABLE)
+            _require(math.isfinite(self.fixed_dt) and 0 < self.fixed_dt <= limit,
+                     f"fixed_dt={self.fixed_dt} must be in (0, {limit:.6g}] (stability limit at "
+                     f"cfl={CFL_MAX_STABLE}, velocity_scale={self.velocity_scale})")
+
+    @property
+    def h(self) -> float:
+        return self.h_over_dx * self.dx
+
+    @property
+    def radius(self) -> float:
+        return get_kernel(self.kernel).radius(self.h)
+
+    @property
+    def kernel_id(self) -> int:
+        return get_kernel(self.kernel).kind
+
+    @property
+    def viscosity_k(self) -> float:
+        """K = 2 (d + 2) nu = 8 nu in 2-D."""
+        return 8.0 * self.nu
+
+    def dt_limit(self, max_speed: float, max_acceleration: float, cfl: float | None = None) -> float:
+        """``min(cfl h / (c0 + U), 0.125 h^2 / nu, 0.25 sqrt(h / a))``."""
+        cfl = self.cfl if cfl is None else cfl
+        h = self.h
+        dt = cfl * h / (self.c0 + max_speed)
+        diffusivity = max(self.nu, 0.5 * self.bulk_viscosity)
+        if diffusivity > 0:
+            dt = min(dt, VISCOUS_DT_FACTOR * h * h / diffusivity)
+        if max_acceleration > 0:
+            dt = min(dt, ACCELERATION_DT_FACTOR * math.sqrt(h / max_acceleration))
+        return dt
+
+    def as_dict(self) -> dict[str, Any]:
+        out = dataclasses.asdict(self)
+        out["gravity"] = list(self.gravity)
+        if self.delta_surface_taper is not None:
+            out["delta_surface_taper"] = list(self.delta_surface_taper)
+        return out
