@@ -176,9 +176,9 @@ def _build(row: dict[str, Any]) -> tuple[Any, float, dict[str, Any]]:
 
 
 def _cfl_max_stable() -> float:
-    from hybrid.sph import model as sph_model
+    from hybrid.sph import parameters as sph_parameters
 
-    return sph_model.CFL_MAX_STABLE
+    return sph_parameters.CFL_MAX_STABLE
 
 
 def _bounds(model: Any) -> dict[str, tuple[float, float]]:
@@ -283,7 +283,7 @@ def run_row(row: dict[str, Any]) -> dict[str, Any]:
     from hybrid.simulation import Simulation, SimulationUnstable
     from hybrid.simulation.callbacks import InstabilityCheck
     from hybrid.simulation.schedules import IterationInterval
-    from hybrid.sph import model as sph_model
+    from hybrid.sph import parameters as sph_parameters
 
     start = time.perf_counter()
     result: dict[str, Any] = {"case": row["case"], "parameter": row["parameter"],
@@ -292,9 +292,9 @@ def run_row(row: dict[str, Any]) -> dict[str, Any]:
                               "energy_drift": math.nan, "energy_ratio_to_expected": math.nan,
                               "wall_s": math.nan,
                               "last_state": "", "state_finite": True, "message": ""}
-    accepted = sph_model.CFL_MAX_STABLE
+    accepted = sph_parameters.CFL_MAX_STABLE
     if row["options"].get("lift_cfl_check"):
-        sph_model.CFL_MAX_STABLE = max(accepted, row["options"]["cfl"])
+        sph_parameters.CFL_MAX_STABLE = max(accepted, row["options"]["cfl"])
     try:
         try:
             model, t_end, info = _build(row)
@@ -367,7 +367,7 @@ def run_row(row: dict[str, Any]) -> dict[str, Any]:
         result["history"] = {"t": probe.times, "kinetic_energy": probe.energy}
         return result
     finally:
-        sph_model.CFL_MAX_STABLE = accepted
+        sph_parameters.CFL_MAX_STABLE = accepted
         result["wall_s"] = time.perf_counter() - start
 
 

@@ -126,14 +126,14 @@ def run_job(job: dict) -> dict:
     options = dict(job.get("options", {}))
     cfl = options.get("cfl")
     if job.get("lift_cfl_limit") and cfl is not None:
-        import hybrid.sph.model as sph_model
+        import hybrid.sph.parameters as sph_parameters
 
-        accepted = sph_model.CFL_MAX_STABLE
-        sph_model.CFL_MAX_STABLE = max(accepted, cfl)
+        accepted = sph_parameters.CFL_MAX_STABLE
+        sph_parameters.CFL_MAX_STABLE = max(accepted, cfl)
         try:
             return run_case(job["nx"], job["re"], job["t_end"], **options)
         finally:
-            sph_model.CFL_MAX_STABLE = accepted
+            sph_parameters.CFL_MAX_STABLE = accepted
     return run_case(job["nx"], job["re"], job["t_end"], **options)
 
 

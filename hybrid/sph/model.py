@@ -68,7 +68,8 @@ from hybrid.sph import shifting_kernels as sk
 from hybrid.sph import update_kernels as uk
 from hybrid.sph.kernels import get_kernel, kernel_value
 from hybrid.sph.neighbours import CellList
-from hybrid.sph.parameters import (  # noqa: F401 (CFL_DEFAULT, MACH_FACTOR: re-exported)
+from hybrid.sph import parameters as sph_parameters
+from hybrid.sph.parameters import (  # noqa: F401 (some names re-exported)
     CFL_DEFAULT,
     CFL_MAX_STABLE,
     GRADIENT_MIN_RCOND,
@@ -291,10 +292,11 @@ class SPHModel:
         p = self.params
         if not (math.isfinite(dt) and dt > 0):
             raise ValueError(f"dt={dt} must be a finite number > 0")
-        hard_limit = p.dt_limit(self._fluid_max_speed(), 0.0, CFL_MAX_STABLE)
+        cfl_max = sph_parameters.CFL_MAX_STABLE  # read at call time: a study may lift it
+        hard_limit = p.dt_limit(self._fluid_max_speed(), 0.0, cfl_max)
         if dt > hard_limit * (1 + 1e-9):
             raise ValueError(f"dt={dt} exceeds the stability limit {hard_limit:.6g} "
-                             f"(cfl={CFL_MAX_STABLE}, viscous limit)")
+                             f"(cfl={cfl_max}, viscous limit)")
         pa = self.particles
         if self.step_count % p.sort_interval == 0:
             self._sort_storage()
