@@ -31,11 +31,7 @@ def velocity_gradient_pass(
     u_s: np.ndarray,
     v_s: np.ndarray,
     vol_s: np.ndarray,
-    cell_s: np.ndarray,
-    seg_start: np.ndarray,
-    seg_end: np.ndarray,
-    seg_shift_x: np.ndarray,
-    seg_shift_y: np.ndarray,
+    neighbourhood: tuple,
     count: int,
     h: float,
     kernel_kind: int,
@@ -43,6 +39,7 @@ def velocity_gradient_pass(
     grad_s: np.ndarray,
 ) -> None:
     """Renormalised velocity gradient (du/dx, du/dy, dv/dx, dv/dy) of every sorted particle."""
+    cell_s, seg_start, seg_end, seg_shift_x, seg_shift_y = neighbourhood
     r2max, inv_h, value_norm, gradient_norm = pass_constants(h, kernel_kind, radius)
     nseg = seg_start.shape[1]
     for i in prange(count):
@@ -85,11 +82,7 @@ def velocity_gradient_fit_pass(
     u_s: np.ndarray,
     v_s: np.ndarray,
     vol_s: np.ndarray,
-    cell_s: np.ndarray,
-    seg_start: np.ndarray,
-    seg_end: np.ndarray,
-    seg_shift_x: np.ndarray,
-    seg_shift_y: np.ndarray,
+    neighbourhood: tuple,
     count: int,
     h: float,
     kernel_kind: int,
@@ -111,6 +104,7 @@ def velocity_gradient_fit_pass(
     ``min_rcond_quadratic``; where that fails too (too few or too one-sided neighbours)
     ``grad_s`` keeps what the caller put there (the first-order estimate).
     """
+    cell_s, seg_start, seg_end, seg_shift_x, seg_shift_y = neighbourhood
     r2max, inv_h, value_norm, gradient_norm = pass_constants(h, kernel_kind, radius)
     nseg = seg_start.shape[1]
     size = 5 if degree == 2 else 9

@@ -182,6 +182,8 @@ class SPHModel:
         return cells.n_sorted
 
     def _segments(self) -> tuple:
+        """The neighbourhood the pair kernels take: cell of each sorted particle, the
+        cell's neighbour ranges and their image shifts."""
         cells = self._cells
         return (cells.cell_sorted, cells.seg_start, cells.seg_end, cells.seg_shift_x, cells.seg_shift_y)
 
@@ -194,7 +196,7 @@ class SPHModel:
         cells = self._cells
         with self.timers.stage("walls"):
             rk.wall_extrapolation(cells.x_sorted, cells.y_sorted, work.u_s, work.v_s, work.rho_s,
-                                  work.p_s, work.kind_s, work.free_slip_s, *self._segments(), count,
+                                  work.p_s, work.kind_s, work.free_slip_s, self._segments(), count,
                                   p.h, p.kernel_id, p.radius, p.gravity[0], p.gravity[1], p.rho0,
                                   p.c0, work.visc_u_s, work.visc_v_s)
             uk.wall_volumes(work.kind_s, work.m_s, p.rho0, count, work.vol_s)
@@ -228,7 +230,7 @@ class SPHModel:
         if p.delta > 0 or normalise or p.bulk_viscosity > 0 or divergence.shape[0] > 0:
             with self.timers.stage("renormalisation"):
                 rk.renormalisation_pass(cells.x_sorted, cells.y_sorted, work.u_s, work.v_s,
-                                        work.rho_s, work.vol_s, *self._segments(), count, p.h,
+                                        work.rho_s, work.vol_s, self._segments(), count, p.h,
                                         p.kernel_id, p.radius, p.delta > 0, work.l_s,
                                         work.grad_rho_s, lambda_s, moment, p.bulk_viscosity, bulk,
                                         divergence)
@@ -236,7 +238,7 @@ class SPHModel:
             rk.rhs_pass(cells.x_sorted, cells.y_sorted, work.u_s, work.v_s, visc_u, visc_v,
                         work.rho_s, work.p_s, work.vol_s, work.grad_rho_s, moment, bulk,
                         work.kind_s,
-                        *self._segments(), count, p.h, p.kernel_id, p.radius, p.rho0,
+                        self._segments(), count, p.h, p.kernel_id, p.radius, p.rho0,
                         p.delta * p.h * p.c0, lambda_s, *(taper or (0.0, 1.0)), p.viscosity_k,
                         p.viscosity_form == "morris", p.gravity[0], p.gravity[1],
                         work.drho_s, work.du_s, work.dv_s, divergence)
@@ -349,7 +351,7 @@ class SPHModel:
             grad_s = np.empty((count, 6)) if p.shift_correction else np.empty((1, 6))
             visc_u, visc_v = self._extrapolate_walls(count)
             sk.shifting_pass(cells.x_sorted, cells.y_sorted, visc_u, visc_v, work.rho_s,
-                             work.vol_s, work.kind_s, *self._segments(), count, p.h, p.kernel_id,
+                             work.vol_s, work.kind_s, self._segments(), count, p.h, p.kernel_id,
                              p.radius, w_dx, p.shift_tensile_r, p.shift_correction,
                              shift_s, normal_s, lambda_s, grad_s)
             if p.free_surface:
@@ -357,7 +359,7 @@ class SPHModel:
                 surface_normal_s = np.empty((count, 2))
                 with self.timers.stage("free_surface"):
                     sk.near_surface_pass(cells.x_sorted, cells.y_sorted, lambda_s, normal_s,
-                                         work.kind_s, *self._segments(), count, p.h, p.kernel_id,
+                                         work.kind_s, self._segments(), count, p.h, p.kernel_id,
                                          p.radius, p.surface_threshold, near_s, surface_normal_s)
             else:
                 near_s = np.zeros(1, np.int8)
@@ -398,10 +400,10 @@ class SPHModel:
         visc_u, visc_v = self._extrapolate_walls(count)
         grad_s = np.empty((count, 4))
         gk.velocity_gradient_pass(cells.x_sorted, cells.y_sorted, visc_u, visc_v, self._work.vol_s,
-                                  *self._segments(), count, p.h, p.kernel_id, p.radius, grad_s)
+                                  self._segments(), count, p.h, p.kernel_id, p.radius, grad_s)
         if order > 1:
             gk.velocity_gradient_fit_pass(cells.x_sorted, cells.y_sorted, visc_u, visc_v,
-                                          self._work.vol_s, *self._segments(), count, p.h,
+                                          self._work.vol_s, self._segments(), count, p.h,
                                           p.kernel_id, p.radius, order, GRADIENT_MIN_RCOND[2],
                                           GRADIENT_MIN_RCOND[3], grad_s)
         grad = np.zeros((pa.n, 4))

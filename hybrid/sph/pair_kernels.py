@@ -1,7 +1,9 @@
 """The pieces every SPH pair loop shares, inlined into the calling kernel.
 
-A pass visits the neighbours of particle ``i`` (cell order, see
-:mod:`hybrid.sph.neighbours_kernels`) as
+A pass takes the cell list as ``neighbourhood = (cell_s, seg_start, seg_end, seg_shift_x,
+seg_shift_y)`` (the cell of each sorted particle, its cell's neighbour ranges and their
+image shifts, see :mod:`hybrid.sph.neighbours_kernels`) and visits the neighbours of
+particle ``i`` as
 
 .. code-block:: python
 

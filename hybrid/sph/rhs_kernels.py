@@ -54,11 +54,7 @@ def wall_extrapolation(
     p_s: np.ndarray,
     kind_s: np.ndarray,
     free_slip_s: np.ndarray,
-    cell_s: np.ndarray,
-    seg_start: np.ndarray,
-    seg_end: np.ndarray,
-    seg_shift_x: np.ndarray,
-    seg_shift_y: np.ndarray,
+    neighbourhood: tuple,
     count: int,
     h: float,
     kernel_kind: int,
@@ -78,6 +74,7 @@ def wall_extrapolation(
     fluid velocity. ``u_s, v_s`` of walls keep the prescribed wall velocity (used by the
     continuity equation). Non-wall particles get ``visc_u = u``.
     """
+    cell_s, seg_start, seg_end, seg_shift_x, seg_shift_y = neighbourhood
     r2max, inv_h, value_norm, gradient_norm = pass_constants(h, kernel_kind, radius)
     nseg = seg_start.shape[1]
     inv_c2 = 1.0 / (c0 * c0)
@@ -139,11 +136,7 @@ def renormalisation_pass(
     v_s: np.ndarray,
     rho_s: np.ndarray,
     vol_s: np.ndarray,
-    cell_s: np.ndarray,
-    seg_start: np.ndarray,
-    seg_end: np.ndarray,
-    seg_shift_x: np.ndarray,
-    seg_shift_y: np.ndarray,
+    neighbourhood: tuple,
     count: int,
     h: float,
     kernel_kind: int,
@@ -172,6 +165,7 @@ def renormalisation_pass(
     ``lambda_s`` may have length 0 (not wanted); ``with_density_gradient`` False skips
     G (a scene without the delta term).
     """
+    cell_s, seg_start, seg_end, seg_shift_x, seg_shift_y = neighbourhood
     r2max, inv_h, value_norm, gradient_norm = pass_constants(h, kernel_kind, radius)
     nseg = seg_start.shape[1]
     want_lambda = lambda_s.shape[0] > 0
@@ -246,11 +240,7 @@ def rhs_pass(
     moment_s: np.ndarray,
     bulk_s: np.ndarray,
     kind_s: np.ndarray,
-    cell_s: np.ndarray,
-    seg_start: np.ndarray,
-    seg_end: np.ndarray,
-    seg_shift_x: np.ndarray,
-    seg_shift_y: np.ndarray,
+    neighbourhood: tuple,
     count: int,
     h: float,
     kernel_kind: int,
@@ -295,6 +285,7 @@ def rhs_pass(
     cancels the curvature of the wave's density field, and the term then damps gravity
     waves at first order in h (measured in :mod:`hybrid.cases.standing_wave`).
     """
+    cell_s, seg_start, seg_end, seg_shift_x, seg_shift_y = neighbourhood
     r2max, inv_h, value_norm, gradient_norm = pass_constants(h, kernel_kind, radius)
     nseg = seg_start.shape[1]
     with_delta = delta_h_c0 != 0.0

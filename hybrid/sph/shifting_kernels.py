@@ -35,11 +35,7 @@ def shifting_pass(
     rho_s: np.ndarray,
     vol_s: np.ndarray,
     kind_s: np.ndarray,
-    cell_s: np.ndarray,
-    seg_start: np.ndarray,
-    seg_end: np.ndarray,
-    seg_shift_x: np.ndarray,
-    seg_shift_y: np.ndarray,
+    neighbourhood: tuple,
     count: int,
     h: float,
     kernel_kind: int,
@@ -60,6 +56,7 @@ def shifting_pass(
     ``grad_s[i] = (du/dx, du/dy, dv/dx, dv/dy, drho/dx, drho/dy)`` renormalised by L_i, for
     the first-order correction of the transported fields.
     """
+    cell_s, seg_start, seg_end, seg_shift_x, seg_shift_y = neighbourhood
     r2max, inv_h, value_norm, gradient_norm = pass_constants(h, kernel_kind, radius)
     nseg = seg_start.shape[1]
     inv_w_dx = 1.0 / w_dx
@@ -130,11 +127,7 @@ def near_surface_pass(
     lambda_s: np.ndarray,
     normal_s: np.ndarray,
     kind_s: np.ndarray,
-    cell_s: np.ndarray,
-    seg_start: np.ndarray,
-    seg_end: np.ndarray,
-    seg_shift_x: np.ndarray,
-    seg_shift_y: np.ndarray,
+    neighbourhood: tuple,
     count: int,
     h: float,
     kernel_kind: int,
@@ -149,6 +142,7 @@ def near_surface_pass(
     threshold; ``surface_normal_s[i]`` is then the kernel-weighted mean of those surface
     particles' unit normals, a smoother direction than a particle's own estimate.
     """
+    cell_s, seg_start, seg_end, seg_shift_x, seg_shift_y = neighbourhood
     r2max, inv_h, value_norm, gradient_norm = pass_constants(h, kernel_kind, radius)
     nseg = seg_start.shape[1]
     for i in prange(count):
