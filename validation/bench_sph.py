@@ -2,9 +2,9 @@
 
 For N = 10k, 40k, 160k particles (a periodic Taylor-Green box, lattice perturbed by
 0.1 dx, Wendland C2, h = 2 dx: about 50 neighbours) on the ``--threads`` counts (default 1
-and 2, set with ``numba.set_num_threads``) it times full right-hand-side evaluations (state equation,
-cell list, renormalisation pass, continuity + momentum pass) and full RK4 steps, and
-writes to ``--out`` (default ``out/bench_sph``):
+and 2, set with ``numba.set_num_threads``) it times full right-hand-side evaluations
+(state equation, cell list, renormalisation pass, continuity + momentum pass) and full RK4
+steps, and writes to ``--out`` (default ``out/bench_sph``):
 
 * ``results.json`` with ``evals_per_s_<N>k_<T>threads`` (particles x RHS evaluations per
   second), ``pairs_per_s_<N>k_<T>threads`` (neighbour pairs i-j, j != i, within the kernel

@@ -57,7 +57,9 @@ def pass_constants(h: float, kernel_kind: int, radius: float) -> tuple[float, fl
 
 
 @njit_inline
-def pair_offset(xi: float, yi: float, xj: float, yj: float, sx: float, sy: float) -> tuple[float, float, float]:
+def pair_offset(
+    xi: float, yi: float, xj: float, yj: float, sx: float, sy: float
+) -> tuple[float, float, float]:
     """``(dx, dy, r2)`` of the pair i-j, ``x_j`` moved by its segment's image shift."""
     dx = xi - xj - sx
     dy = yi - yj - sy
@@ -65,13 +67,17 @@ def pair_offset(xi: float, yi: float, xj: float, yj: float, sx: float, sy: float
 
 
 @njit_inline
-def gradient_factor_volume(r2: float, inv_h: float, gradient_norm: float, kernel_kind: int, vol_j: float) -> float:
+def gradient_factor_volume(
+    r2: float, inv_h: float, gradient_norm: float, kernel_kind: int, vol_j: float
+) -> float:
     """``F(r) V_j``: ``grad_i W_ij V_j = fv (x_i - x_j)``."""
     return gradient_factor_q(math.sqrt(r2) * inv_h, gradient_norm, kernel_kind) * vol_j
 
 
 @njit_inline
-def add_moment(bxx: float, bxy: float, byy: float, fv: float, dx: float, dy: float) -> tuple[float, float, float]:
+def add_moment(
+    bxx: float, bxy: float, byy: float, fv: float, dx: float, dy: float
+) -> tuple[float, float, float]:
     """``B_i += r_ji (x) grad_i W_ij V_j`` (symmetric: xx, xy, yy)."""
     return bxx - fv * dx * dx, bxy - fv * dx * dy, byy - fv * dy * dy
 
