@@ -17,7 +17,7 @@ from hybrid.sph.pair_kernels import (
     add_gradient,
     add_moment,
     apply_symmetric,
-    gradient_factor_volume,
+    gradient_factor_r2,
     invert_symmetric,
     pair_offset,
     pass_constants,
@@ -61,7 +61,7 @@ def velocity_gradient_pass(
             for j in range(seg_start[c, s], seg_end[c, s]):
                 dx, dy, r2 = pair_offset(xi, yi, xs[j], ys[j], sx, sy)
                 if r2 < r2max:
-                    fv = gradient_factor_volume(r2, inv_h, gradient_norm, kernel_kind, vol_s[j])
+                    fv = gradient_factor_r2(r2, inv_h, gradient_norm, kernel_kind) * vol_s[j]
                     bxx, bxy, byy = add_moment(bxx, bxy, byy, fv, dx, dy)
                     gux, guy = add_gradient(gux, guy, (u_s[j] - ui) * fv, dx, dy)
                     gvx, gvy = add_gradient(gvx, gvy, (v_s[j] - vi) * fv, dx, dy)

@@ -13,7 +13,7 @@ particle ``i`` as
         for j in range(seg_start[c, s], seg_end[c, s]):
             dx, dy, r2 = pair_offset(xi, yi, xs[j], ys[j], sx, sy)
             if r2 < r2max:
-                fv = gradient_factor_volume(r2, inv_h, gradient_norm, kernel_kind, vol_s[j])
+                fv = gradient_factor_r2(r2, inv_h, gradient_norm, kernel_kind) * vol_s[j]
                 ...
 
 ``dx, dy = x_i - x_j`` (nearest image), ``F`` with ``grad_i W_ij = F (x_i - x_j)``,
@@ -67,11 +67,10 @@ def pair_offset(
 
 
 @njit_inline
-def gradient_factor_volume(
-    r2: float, inv_h: float, gradient_norm: float, kernel_kind: int, vol_j: float
-) -> float:
-    """``F(r) V_j``: ``grad_i W_ij V_j = fv (x_i - x_j)``."""
-    return gradient_factor_q(math.sqrt(r2) * inv_h, gradient_norm, kernel_kind) * vol_j
+def gradient_factor_r2(r2: float, inv_h: float, gradient_norm: float, kernel_kind: int) -> float:
+    """``F(r)`` from ``r^2``: ``grad_i W_ij = F (x_i - x_j)``. The caller multiplies by
+    ``V_j`` after the call, so that ``V_j`` is loaded only once ``F`` is known."""
+    return gradient_factor_q(math.sqrt(r2) * inv_h, gradient_norm, kernel_kind)
 
 
 @njit_inline

@@ -36,7 +36,7 @@ from hybrid.sph.pair_kernels import (
     add_gradient,
     add_moment,
     apply_symmetric,
-    gradient_factor_volume,
+    gradient_factor_r2,
     invert_symmetric,
     pair_offset,
     pass_constants,
@@ -195,7 +195,7 @@ def renormalisation_pass(
             for j in range(seg_start[c, s], seg_end[c, s]):
                 dx, dy, r2 = pair_offset(xi, yi, xs[j], ys[j], sx, sy)
                 if r2 < r2max:
-                    fv = gradient_factor_volume(r2, inv_h, gradient_norm, kernel_kind, vol_s[j])
+                    fv = gradient_factor_r2(r2, inv_h, gradient_norm, kernel_kind) * vol_s[j]
                     bxx, bxy, byy = add_moment(bxx, bxy, byy, fv, dx, dy)
                     if with_density_gradient:
                         gx, gy = add_gradient(gx, gy, (rho_s[j] - rhoi) * fv, dx, dy)
@@ -331,7 +331,7 @@ def rhs_pass(
             for j in range(seg_start[c, s], seg_end[c, s]):
                 dx, dy, r2 = pair_offset(xi, yi, xs[j], ys[j], sx, sy)
                 if r2 < r2max:
-                    fv = gradient_factor_volume(r2, inv_h, gradient_norm, kernel_kind, vol_s[j])
+                    fv = gradient_factor_r2(r2, inv_h, gradient_norm, kernel_kind) * vol_s[j]
                     divergence += ((u_s[j] - ui) * dx + (v_s[j] - vi) * dy) * fv
                     pressure = pi + p_s[j]
                     if with_bulk:
