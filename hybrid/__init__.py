@@ -35,9 +35,9 @@ _PUBLIC = {
     "FVBlock": "hybrid.fv.block",
     "FVLayout": "hybrid.fv.layout",
     # coupling
-    "ExternalSolution": "hybrid.coupling.protocol",
-    "FieldSample": "hybrid.coupling.protocol",
-    "Model": "hybrid.coupling.protocol",
+    "ExternalSolution": "hybrid.protocol",
+    "FieldSample": "hybrid.protocol",
+    "Model": "hybrid.protocol",
     "AnalyticSolution": "hybrid.coupling.analytic",
     "LinearField": "hybrid.coupling.analytic",
     "SPHDomainSolution": "hybrid.coupling.sph_domain",

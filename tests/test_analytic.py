@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from hybrid.coupling.analytic import AnalyticSolution, LinearField, as_sample_points
-from hybrid.coupling.protocol import ExternalSolution, FieldSample
+from hybrid.protocol import ExternalSolution, FieldSample
 
 
 def taylor_green(x, y, t, nu=0.01):

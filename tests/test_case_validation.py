@@ -12,7 +12,7 @@ from hybrid.cli import main
 from hybrid.output.hdf5 import write_snapshot
 from hybrid.simulation import (IterationInterval, Simulation, TimeInterval,
                                WallTimeInterval)
-from hybrid.simulation.toy_model import ToyModel
+from hybrid.cases.toy import ToyModel
 
 # (command-line arguments after "run", expected text of the error)
 BAD_RUNS = [

@@ -18,7 +18,7 @@ from hybrid.output.history import read_history
 from hybrid.simulation import (Checkpointer, HistoryWriter, InstabilityCheck,
                                IterationInterval, Simulation, SimulationUnstable,
                                SnapshotWriter, TimeInterval)
-from hybrid.simulation.toy_model import ToyModel
+from hybrid.cases.toy import ToyModel
 
 TOY = dict(cells=12, particles_per_side=6, swirl=0.3)
 STOP_TIME = 0.9
@@ -141,7 +141,7 @@ def test_process_killed_mid_checkpoint_leaves_the_previous_one_readable(tmp_path
     script = textwrap.dedent(f"""
         import os, h5py
         from hybrid.simulation import Simulation
-        from hybrid.simulation.toy_model import ToyModel
+        from hybrid.cases.toy import ToyModel
         sim = Simulation(ToyModel(cells=12), stop_iteration=3)
         sim.run()
         sim.checkpoint({str(tmp_path / 'checkpoint.h5')!r})

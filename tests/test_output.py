@@ -8,14 +8,14 @@ import meshio
 import numpy as np
 import pytest
 
-from hybrid.coupling.protocol import GridOutput, ParticleOutput
+from hybrid.protocol import GridOutput, ParticleOutput
 from hybrid.output.hdf5 import read_checkpoint, read_snapshot, write_snapshot
 from hybrid.output.history import read_history, write_history
 from hybrid.output.plotting import plot_run
 from hybrid.output.provenance import package_version
 from hybrid.output.vtu import export_vtu
 from hybrid.simulation import Simulation, SnapshotWriter, TimeInterval
-from hybrid.simulation.toy_model import ToyModel
+from hybrid.cases.toy import ToyModel
 
 
 def sample_outputs(rng: np.random.Generator, count: int = 37):

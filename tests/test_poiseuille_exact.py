@@ -9,7 +9,7 @@ from hybrid.cases.poiseuille_exact import (
     poiseuille_fourier_series,
     poiseuille_image_series,
 )
-from hybrid.coupling.protocol import ExternalSolution
+from hybrid.protocol import ExternalSolution
 
 U0, WIDTH, RE = 1.3, 0.8, 20.0
 

@@ -10,7 +10,7 @@ import numpy as np
 
 from hybrid.simulation import (AnyOf, IterationInterval, ProgressMessenger, Simulation,
                                TimeInterval, WallTimeInterval)
-from hybrid.simulation.toy_model import ToyModel
+from hybrid.cases.toy import ToyModel
 
 
 def recorder(log: list):

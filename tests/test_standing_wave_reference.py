@@ -17,7 +17,7 @@ from hybrid.cases.standing_wave_reference import (
     standing_wave_history,
     standing_wave_initial_velocity,
 )
-from hybrid.coupling.protocol import ExternalSolution
+from hybrid.protocol import ExternalSolution
 
 K = 2.0 * math.pi  # wavelength 1
 SQRT_GK = math.sqrt(K)  # gravity 1

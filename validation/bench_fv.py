@@ -37,7 +37,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from hybrid.fv import FVBlock, FVLayout, TaylorGreenField
-from hybrid.fv.cavity import cavity_layout
+from hybrid.cases.cavity import cavity_layout
 from hybrid.fv.solvers import PoissonSolver
 from hybrid.output.tables import write_results, write_table
 

@@ -53,10 +53,14 @@ from typing import Any, Callable
 
 import numpy as np
 
-from hybrid.machine_kernels import LANES, multiply_add_lanes, multiply_add_scalar, parallel_triad
 from hybrid.output.tables import write_results, write_table
 
 ROOT = Path(__file__).resolve().parents[1]
+
+# machine_kernels.py lives next to this script (it serves only this benchmark); the tests load
+# this file by path, so its folder is not necessarily on sys.path yet.
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from machine_kernels import LANES, multiply_add_lanes, multiply_add_scalar, parallel_triad  # noqa: E402
 
 # ---- the pair count of rhs_pass -----------------------------------------------------------------
 # Per candidate pair (every j of the cell stencil): dx = xi - xs[j] - sx, dy likewise (4),

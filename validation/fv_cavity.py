@@ -40,7 +40,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from hybrid.fv.cavity import (GHIA_EXTREMA, GHIA_U, GHIA_V, GHIA_X, GHIA_Y, cavity_layout,
+from hybrid.cases.cavity import (GHIA_EXTREMA, GHIA_U, GHIA_V, GHIA_X, GHIA_Y, cavity_layout,
                               centreline_extrema, centreline_profiles, run_to_steady)
 from hybrid.output.tables import write_results, write_table
 from hybrid.sweeps import add_sweep_arguments, run_sweep, sweep_description, sweep_options

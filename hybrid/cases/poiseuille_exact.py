@@ -31,7 +31,7 @@ import numpy as np
 from scipy.special import erfcx
 
 from hybrid.coupling.analytic import as_sample_points
-from hybrid.coupling.protocol import FieldSample
+from hybrid.protocol import FieldSample
 
 __all__ = [
     "PoiseuilleStartup",

@@ -187,7 +187,7 @@ def _pyplot():
 
 def _build_toy(cells: int, particles_per_side: int, diffusivity: float, wind: float,
                swirl: float, nan_at_step: int) -> Any:
-    from hybrid.simulation.toy_model import ToyModel
+    from hybrid.cases.toy import ToyModel
 
     return ToyModel(cells=cells, particles_per_side=particles_per_side,
                     diffusivity=diffusivity, wind=wind, swirl=swirl, nan_at_step=nan_at_step)
@@ -264,7 +264,7 @@ def _taylor_green_bounds(model: Any) -> dict[str, tuple[float | None, float | No
 
 def _fluid_particles(model: Any) -> Any:
     """The SPH output set restricted to fluid particles (kind 0)."""
-    from hybrid.coupling.protocol import ParticleOutput
+    from hybrid.protocol import ParticleOutput
 
     record = next(r for r in model.output_fields().values() if isinstance(r, ParticleOutput))
     keep = np.asarray(record.fields["kind"]) == 0 if "kind" in record.fields else \

@@ -53,7 +53,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from hybrid.coupling.protocol import ExternalSolution, FieldSample
+from hybrid.protocol import ExternalSolution, FieldSample
 from hybrid.cases.standing_wave_reference import inviscid_frequency, standing_wave_initial_velocity
 from hybrid.interfaces.bands import Interface, InterfaceBands
 from hybrid.interfaces.geometry import Boundary

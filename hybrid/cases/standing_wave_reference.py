@@ -88,7 +88,7 @@ import numpy as np
 import scipy.linalg
 
 from hybrid.coupling.analytic import as_sample_points
-from hybrid.coupling.protocol import FieldSample
+from hybrid.protocol import FieldSample
 
 __all__ = [
     "SCHEMES",

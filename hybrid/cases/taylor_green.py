@@ -34,7 +34,7 @@ import math
 
 import numpy as np
 
-from hybrid.coupling.protocol import FieldSample
+from hybrid.protocol import FieldSample
 from hybrid.interfaces.packing import PackingParameters, pack_particles
 from hybrid.sph.model import SPHModel, SPHParameters
 from hybrid.sph.neighbours import Box

@@ -1,4 +1,4 @@
-"""Analytic fields in the :class:`~hybrid.coupling.protocol.ExternalSolution` protocol.
+"""Analytic fields in the :class:`~hybrid.protocol.ExternalSolution` protocol.
 
 * :class:`AnalyticSolution` wraps any callable ``f(x, y, t) -> (p, u, v)`` and checks what
   goes in and what comes out, so a bad formula fails where it is sampled rather than deep
@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from hybrid.coupling.protocol import FieldSample
+from hybrid.protocol import FieldSample
 
 __all__ = ["AnalyticSolution", "LinearField", "as_sample_points"]
 

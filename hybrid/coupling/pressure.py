@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from hybrid.coupling.protocol import ExternalSolution, FieldSample
+from hybrid.protocol import ExternalSolution, FieldSample
 
 
 def weakly_compressible_pressure(p_incompressible: np.ndarray, rho0: float, c0: float) -> np.ndarray:

@@ -33,7 +33,7 @@ import numpy as np
 
 from hybrid.coupling.mls import (DEFAULT_MIN_RCOND, MLSResult, mls_interpolate_sorted, shifted_values,
                                  sorted_donors)
-from hybrid.coupling.protocol import FieldSample
+from hybrid.protocol import FieldSample
 from hybrid.sph.neighbours import CellList
 from hybrid.sph.particles import ParticleKind
 

@@ -58,7 +58,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from hybrid.coupling.pressure import AsIncompressible, AsWeaklyCompressible
-from hybrid.coupling.protocol import GridOutput, ParticleOutput
+from hybrid.protocol import GridOutput, ParticleOutput
 from hybrid.coupling.sph_domain import SPHDomainSolution
 from hybrid.sph.particles import ParticleKind
 from hybrid.timing import StageTimers

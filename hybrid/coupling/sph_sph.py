@@ -44,7 +44,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from hybrid.coupling.protocol import GridOutput, ParticleOutput
+from hybrid.protocol import GridOutput, ParticleOutput
 from hybrid.coupling.sph_domain import SPHDomainSolution
 from hybrid.timing import StageTimers
 

@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 
-from hybrid.coupling.protocol import FieldSample
+from hybrid.protocol import FieldSample
 
 
 class TaylorGreenField:
@@ -15,7 +15,7 @@ class TaylorGreenField:
     ``p = p0 + rho0 U^2 (cos 2kx + cos 2ky) F^2 / 4``, ``F = exp(-2 nu k^2 t)``.
 
     With gravity ``(gx, gy)`` the hydrostatic part ``rho0 (gx x + gy y)`` is added to p.
-    Implements :class:`~hybrid.coupling.protocol.ExternalSolution`.
+    Implements :class:`~hybrid.protocol.ExternalSolution`.
     """
 
     def __init__(self, nu: float, rho0: float = 1.0, amplitude: float = 1.0, wavenumber: float = 1.0,

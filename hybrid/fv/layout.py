@@ -21,7 +21,7 @@ the mean of one block); a block with an external fringe follows the external sou
 Chimera: the fringe values of each block at t^{n+1} are interpolated from donor blocks;
 the blocks are solved in turn (coarsest first, Gauss-Seidel) until no fringe value
 changes by more than ``schwarz_tol`` (relative to the largest speed). External fringes
-take their values from any :class:`~hybrid.coupling.protocol.ExternalSolution` at
+take their values from any :class:`~hybrid.protocol.ExternalSolution` at
 t^{n+1}.
 """
 from __future__ import annotations
@@ -33,7 +33,7 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from hybrid.coupling.protocol import ExternalSolution, FieldSample, GridOutput, ParticleOutput
+from hybrid.protocol import ExternalSolution, FieldSample, GridOutput, ParticleOutput
 from hybrid.fv import stencil_kernels as sk
 from hybrid.fv.block import FVBlock
 from hybrid.fv.boundary import PrescribedVelocity
@@ -119,8 +119,8 @@ def _check_positive(name: str, value: float, allow_zero: bool = False) -> float:
 class FVLayout:
     """Overlapping Cartesian blocks advanced together (a single block is a layout of one).
 
-    Implements :class:`~hybrid.coupling.protocol.Model` and
-    :class:`~hybrid.coupling.protocol.ExternalSolution`.
+    Implements :class:`~hybrid.protocol.Model` and
+    :class:`~hybrid.protocol.ExternalSolution`.
 
     Parameters
     ----------

@@ -1,7 +1,7 @@
 """Interfaces: bands of ghost particles that carry an external solution (paper sections II-III).
 
 An :class:`Interface` is an oriented boundary polyline (fluid on its right), the band width
-S_k behind it and the :class:`~hybrid.coupling.protocol.ExternalSolution` that fills it.
+S_k behind it and the :class:`~hybrid.protocol.ExternalSolution` that fills it.
 :class:`InterfaceBands` attaches a set of interfaces to an :class:`~hybrid.sph.model.SPHModel`
 as one boundary hook:
 
@@ -30,7 +30,7 @@ from typing import Sequence
 
 import numpy as np
 
-from hybrid.coupling.protocol import ExternalSolution
+from hybrid.protocol import ExternalSolution
 from hybrid.interfaces.geometry import (
     DELETED,
     FLUID,

@@ -28,7 +28,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from hybrid.coupling.protocol import GridOutput, ParticleOutput
+from hybrid.protocol import GridOutput, ParticleOutput
 from hybrid.output.provenance import git_commit, package_version, to_json
 
 SNAPSHOT_KIND = "snapshot"

@@ -19,7 +19,7 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
-from hybrid.coupling.protocol import GridOutput, ParticleOutput
+from hybrid.protocol import GridOutput, ParticleOutput
 
 SNAPSHOT_GLOB = "snap_[0-9][0-9][0-9][0-9][0-9].h5"
 

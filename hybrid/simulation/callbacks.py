@@ -16,7 +16,7 @@ from typing import Any, Mapping, TextIO
 
 import numpy as np
 
-from hybrid.coupling.protocol import GridOutput, ParticleOutput
+from hybrid.protocol import GridOutput, ParticleOutput
 from hybrid.simulation.runner import Simulation, SimulationUnstable
 
 logger = logging.getLogger(__name__)

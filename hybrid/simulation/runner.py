@@ -26,7 +26,7 @@ from typing import Any, Callable, Iterable, Mapping
 
 import numpy as np
 
-from hybrid.coupling.protocol import GridOutput, Model, ParticleOutput
+from hybrid.protocol import GridOutput, Model, ParticleOutput
 from hybrid.simulation.schedules import IterationInterval, Schedule
 from hybrid.timing import StageTimers
 
@@ -128,7 +128,7 @@ class Simulation:
     Parameters
     ----------
     models:
-        A model or a sequence of models implementing :class:`hybrid.coupling.protocol.Model`,
+        A model or a sequence of models implementing :class:`hybrid.protocol.Model`,
         all at the same time. They are stepped with the same ``dt`` (min of ``stable_dt``).
     stop_time:
         Simulated time at which the run ends (model time units); landed on exactly.

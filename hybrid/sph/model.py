@@ -63,7 +63,7 @@ from typing import Any
 
 import numpy as np
 
-from hybrid.coupling.protocol import GridOutput, ParticleOutput
+from hybrid.protocol import GridOutput, ParticleOutput
 from hybrid.sph import rhs_kernels as rk
 from hybrid.sph import update_kernels as uk
 from hybrid.sph.kernels import get_kernel, kernel_value

@@ -5,7 +5,7 @@ import pytest
 from hybrid.cases.standing_wave import hydrostatic_pressure
 from hybrid.coupling.pressure import (AsIncompressible, AsWeaklyCompressible, incompressible_pressure,
                                       weakly_compressible_pressure)
-from hybrid.coupling.protocol import FieldSample
+from hybrid.protocol import FieldSample
 
 
 def test_the_two_maps_are_inverse_and_first_order_identity():

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from hybrid.cases.standing_wave import make_standing_wave_pair
-from hybrid.coupling.protocol import FieldSample, Model, ParticleOutput
+from hybrid.protocol import FieldSample, Model, ParticleOutput
 from hybrid.coupling.sph_sph import CoupledSPH
 from hybrid.interfaces.bands import Interface, InterfaceBands
 from hybrid.interfaces.geometry import Boundary

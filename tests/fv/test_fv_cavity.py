@@ -1,7 +1,7 @@
 """Lid-driven cavity at Re = 100 on a coarse grid against Ghia, Ghia & Shin (1982)."""
 import pytest
 
-from hybrid.fv.cavity import GHIA_EXTREMA, cavity_layout, centreline_extrema, run_to_steady
+from hybrid.cases.cavity import GHIA_EXTREMA, cavity_layout, centreline_extrema, run_to_steady
 
 # Ghia's Re = 100 centreline extrema (u min -0.21090; v +0.17527, -0.24533 at their grid
 # points) differ from grid-converged values by up to 1.5 %; on 32^2 the second-order

@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from hybrid.coupling.protocol import ExternalSolution, FieldSample
+from hybrid.protocol import ExternalSolution, FieldSample
 from hybrid.fv import FVBlock, FVLayout, TaylorGreenField
 from hybrid.fv.analysis import fitted_order, pressure_errors, velocity_errors
 from hybrid.fv.layout import EXTRAPOLATION_STEPS

@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 
-from hybrid.coupling.protocol import ExternalSolution, GridOutput, Model
+from hybrid.protocol import ExternalSolution, GridOutput, Model
 from hybrid.fv import FVBlock, FVLayout, TaylorGreenField
 
 PERIODIC = {side: "periodic" for side in ("left", "right", "bottom", "top")}

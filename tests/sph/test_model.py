@@ -4,7 +4,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from hybrid.coupling.protocol import Model, ParticleOutput
+from hybrid.protocol import Model, ParticleOutput
 from hybrid.sph.model import CFL_MAX_STABLE, SPHModel, SPHParameters
 from hybrid.sph.neighbours import Box
 from hybrid.sph.particles import ParticleKind, Particles

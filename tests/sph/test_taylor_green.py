@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from hybrid.cases.taylor_green import TaylorGreenSolution, make_taylor_green
-from hybrid.coupling.protocol import ExternalSolution
+from hybrid.protocol import ExternalSolution
 
 
 @pytest.mark.parametrize("solution", [

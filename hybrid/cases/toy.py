@@ -1,4 +1,4 @@
-"""A small, fast model that implements the :class:`~hybrid.coupling.protocol.Model`
+"""A small, fast model that implements the :class:`~hybrid.protocol.Model`
 protocol: the ``toy`` case and the runner's tests use it, and it is the example to copy
 when wrapping a new solver.
 
@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from hybrid.coupling.protocol import GridOutput, ParticleOutput
+from hybrid.protocol import GridOutput, ParticleOutput
 from hybrid.timing import StageTimers
 
 
