@@ -14,7 +14,7 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-__version__ = "0.1.0"
+from hybrid._version import __version__
 
 _PUBLIC = {
     # SPH
@@ -26,7 +26,6 @@ _PUBLIC = {
     "CellList": "hybrid.sph.neighbours",
     # interfaces
     "Boundary": "hybrid.interfaces.geometry",
-    "PeriodicBox": "hybrid.interfaces.geometry",
     "Interface": "hybrid.interfaces.bands",
     "InterfaceBands": "hybrid.interfaces.bands",
     "pack_particles": "hybrid.interfaces.packing",
@@ -38,22 +37,22 @@ _PUBLIC = {
     "ExternalSolution": "hybrid.protocol",
     "FieldSample": "hybrid.protocol",
     "Model": "hybrid.protocol",
-    "AnalyticSolution": "hybrid.coupling.analytic",
-    "LinearField": "hybrid.coupling.analytic",
+    "AnalyticSolution": "hybrid.solutions.analytic",
+    "LinearField": "hybrid.solutions.analytic",
     "SPHDomainSolution": "hybrid.coupling.sph_domain",
     "CoupledSPH": "hybrid.coupling.sph_sph",
     "CoupledSPHFV": "hybrid.coupling.sph_fv",
     "mls_interpolate": "hybrid.coupling.mls",
     # cases
     "make_taylor_green": "hybrid.cases.taylor_green",
-    "TaylorGreenSolution": "hybrid.cases.taylor_green",
+    "TaylorGreenSolution": "hybrid.solutions.taylor_green",
     "make_poiseuille": "hybrid.cases.poiseuille",
-    "PoiseuilleStartup": "hybrid.cases.poiseuille_exact",
+    "PoiseuilleStartup": "hybrid.solutions.poiseuille",
     "make_standing_wave": "hybrid.cases.standing_wave",
     "make_standing_wave_pair": "hybrid.cases.standing_wave",
     "make_standing_wave_fv": "hybrid.cases.standing_wave_fv",
     "make_poiseuille_pair": "hybrid.cases.poiseuille_pair",
-    "StandingWaveReference": "hybrid.cases.standing_wave_reference",
+    "StandingWaveReference": "hybrid.solutions.standing_wave",
     # running
     "Simulation": "hybrid.simulation",
     "StageTimers": "hybrid.timing",

@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hybrid.coupling.analytic import AnalyticSolution, LinearField, as_sample_points
+from hybrid.solutions.analytic import AnalyticSolution, LinearField, as_sample_points
 from hybrid.protocol import ExternalSolution, FieldSample
 
 

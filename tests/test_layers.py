@@ -23,6 +23,7 @@ PACKAGE = ROOT / "hybrid"
 LAYERS: dict[str, int] = {
     "hybrid/protocol.py": 1,
     "hybrid/_jit.py": 1,
+    "hybrid/_version.py": 1,
     "hybrid/timing.py": 1,
     "hybrid/linalg_kernels.py": 1,
     "hybrid/solutions/": 2,

@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hybrid.cases.poiseuille_exact import (
+from hybrid.solutions.poiseuille import (
     PoiseuilleStartup,
     poiseuille_fourier_series,
     poiseuille_image_series,

@@ -8,16 +8,15 @@ import numpy as np
 import pytest
 from scipy.optimize import least_squares
 
-from hybrid.cases.standing_wave_reference import (
-    StandingWaveReference,
-    chebyshev_differentiation,
+from hybrid.protocol import ExternalSolution
+from hybrid.solutions.chebyshev import chebyshev_differentiation
+from hybrid.solutions.standing_wave import StandingWaveReference, standing_wave_history
+from hybrid.solutions.standing_wave_theory import (
     deep_water_decay,
     finite_depth_decay,
     inviscid_frequency,
-    standing_wave_history,
     standing_wave_initial_velocity,
 )
-from hybrid.protocol import ExternalSolution
 
 K = 2.0 * math.pi  # wavelength 1
 SQRT_GK = math.sqrt(K)  # gravity 1
@@ -213,7 +212,7 @@ def test_dissipation_is_continuous_at_the_start():
 
 
 def test_direct_exponential_matches_the_modal_evaluation(monkeypatch):
-    import hybrid.cases.standing_wave_reference as module
+    import hybrid.solutions.standing_wave as module
 
     t = np.array([0.0, 0.3, 2.0, 7.5])
     modal = StandingWaveReference(1500.0, n_cheb=48).normalised_kinetic_energy(t)
@@ -355,7 +354,7 @@ def test_oscillation_errors_recover_a_known_period_and_envelope():
     are read back: the period to 0.01 points, the envelope to 0.03 (a three-sample parabola
     misses a peak's value by ~(2 w dt)^4 / 24 ~ 2e-4 of it; the nearest sample alone by up to
     (w dt)^2 ~ 1.6 %)."""
-    from hybrid.cases.standing_wave_reference import oscillation_errors
+    from hybrid.solutions.standing_wave_errors import oscillation_errors
 
     times = np.arange(0.0, 10.0 + 1e-9, 0.05)
     w, a = 2.5, 0.1
@@ -380,7 +379,7 @@ def test_period_error_sensitivity_of_a_nearly_inviscid_wave_is_the_cos_squared_f
     cos^2(w t) (about (2/3) w t_end): worked out here on its own, without the reference.
     At Re = 1500 the decay weighs the early, small-drift times more, so it is lower, and
     it does not depend on the size of the (small) stretch."""
-    from hybrid.cases.standing_wave_reference import period_error_sensitivity
+    from hybrid.solutions.standing_wave_errors import period_error_sensitivity
 
     w = inviscid_frequency()
     t = np.linspace(0.0, 10.0, 4001)

@@ -36,7 +36,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from hybrid.fv import FVBlock, FVLayout, TaylorGreenField
+from hybrid.fv import FVBlock, FVLayout
+from hybrid.solutions.taylor_green import TaylorGreenSolution
 from hybrid.cases.cavity import cavity_layout
 from hybrid.fv.solvers import PoissonSolver
 from hybrid.output.tables import write_results, write_table
@@ -48,7 +49,7 @@ PERIODIC = {side: "periodic" for side in ("left", "right", "bottom", "top")}
 def build(case: str, n: int, tol: float) -> tuple[FVLayout, float, float]:
     start = time.perf_counter()
     if case == "periodic":
-        exact = TaylorGreenField(0.01)
+        exact = TaylorGreenSolution.from_length_scale(1.0, nu=0.01)
         layout = FVLayout([FVBlock("box", (0.0, 0.0), (L, L), (n, n), PERIODIC)], nu=0.01, poisson_tol=tol)
         layout.set_initial(velocity=lambda x, y: exact.velocity(x, y, 0.0),
                            pressure=lambda x, y: exact.pressure(x, y, 0.0))

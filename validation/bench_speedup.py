@@ -84,7 +84,7 @@ def _kinetic_energy_error(record: dict[str, Any]) -> float:
     the run: a tree is only faster if it is not less accurate."""
     import numpy as np
 
-    from hybrid.cases.standing_wave_reference import standing_wave_history
+    from hybrid.solutions.standing_wave import standing_wave_history
 
     times = np.asarray(record["times"])
     values = np.asarray(record["energies"]) / record["energies"][0]

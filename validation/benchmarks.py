@@ -223,11 +223,12 @@ def _candidate_pairs(model: Any) -> float:
 
 
 def fv_throughput(n: int, repeats: int, steps: int) -> dict[str, float]:
-    from hybrid.fv import FVBlock, FVLayout, TaylorGreenField
+    from hybrid.fv import FVBlock, FVLayout
+    from hybrid.solutions.taylor_green import TaylorGreenSolution
 
     length = 2.0 * math.pi
     periodic = {side: "periodic" for side in ("left", "right", "bottom", "top")}
-    exact = TaylorGreenField(0.05)
+    exact = TaylorGreenSolution.from_length_scale(1.0, nu=0.05)
     layout = FVLayout([FVBlock("box", (0.0, 0.0), (length, length), (n, n), periodic)], nu=0.05)
     dt = 0.5 * length / n
     layout.set_initial(velocity=lambda x, y: exact.velocity(x, y, 0.0),

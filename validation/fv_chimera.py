@@ -44,7 +44,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from hybrid.fv import FVBlock, FVLayout, TaylorGreenField
+from hybrid.fv import FVBlock, FVLayout
+from hybrid.solutions.taylor_green import TaylorGreenSolution
 from hybrid.fv.analysis import fitted_order, pressure_errors, velocity_errors
 from hybrid.output.tables import write_results, write_table
 from hybrid.sweeps import add_sweep_arguments, run_sweep, sweep_description, sweep_options
@@ -70,7 +71,7 @@ def make_layout(kind: str, n: int, nu: float, interpolation: str, schwarz_tol: f
     return FVLayout(blocks, nu=nu, poisson_tol=1e-11, schwarz_tol=schwarz_tol, interpolation=interpolation)
 
 
-def run(layout: FVLayout, exact: TaylorGreenField, t_end: float, steps: int) -> dict:
+def run(layout: FVLayout, exact: TaylorGreenSolution, t_end: float, steps: int) -> dict:
     dt = t_end / steps
     layout.set_initial(velocity=lambda x, y: exact.velocity(x, y, 0.0),
                        pressure=lambda x, y: exact.pressure(x, y, -0.5 * dt))
@@ -108,7 +109,7 @@ def run_grid(case: dict) -> dict:
     """Chimera (two donor stencils), single coarse and single fine layouts at one n (a
     sweep case); the row, the imbalances and, if asked, the u-error maps of the chimera."""
     n, t_end = case["n"], case["t_end"]
-    exact = TaylorGreenField(case["nu"])
+    exact = TaylorGreenSolution.from_length_scale(1.0, nu=case["nu"])
     h = L / n
     steps = int(math.ceil(t_end / (case["cfl"] * 0.5 * h)))
     row = {"n": n, "h": h, "dt": t_end / steps, "steps": steps}
@@ -174,7 +175,7 @@ def main(argv: list[str] | None = None) -> int:
     grids = args.grids or ([16, 32, 64] if args.quick else [32, 64, 128])
     if any(n % 16 for n in grids):
         parser.error("--grids must be multiples of 16 (the inner block then sits on faces of the fine grid)")
-    exact = TaylorGreenField(args.nu)
+    exact = TaylorGreenSolution.from_length_scale(1.0, nu=args.nu)
     t_end = args.t_end
 
     cases = [{"n": n, "nu": args.nu, "t_end": t_end, "cfl": args.cfl,

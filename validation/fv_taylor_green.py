@@ -40,7 +40,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from hybrid.fv import FVBlock, FVLayout, TaylorGreenField
+from hybrid.fv import FVBlock, FVLayout
+from hybrid.solutions.taylor_green import TaylorGreenSolution
 from hybrid.fv.analysis import fitted_order, pressure_errors, solved_velocities, velocity_errors
 from hybrid.output.tables import write_results, write_table
 from hybrid.sweeps import add_sweep_arguments, run_sweep, sweep_description, sweep_options
@@ -51,7 +52,7 @@ PERIODIC = {side: "periodic" for side in ("left", "right", "bottom", "top")}
 
 def run(n: int, nu: float, t_end: float, steps: int,
         poisson_tol: float) -> tuple[FVLayout, float, float, float]:
-    exact = TaylorGreenField(nu)
+    exact = TaylorGreenSolution.from_length_scale(1.0, nu=nu)
     layout = FVLayout([FVBlock("box", (0.0, 0.0), (L, L), (n, n), PERIODIC)], nu=nu,
                       poisson_tol=poisson_tol, helmholtz_tol=min(poisson_tol, 1e-12))
     dt = t_end / steps
@@ -68,7 +69,7 @@ def run(n: int, nu: float, t_end: float, steps: int,
 def run_case(case: dict) -> dict:
     """One run of the space or time study (independent of the others: a sweep case)."""
     n, nu, t_end = case["n"], case["nu"], case["t_end"]
-    exact = TaylorGreenField(nu)
+    exact = TaylorGreenSolution.from_length_scale(1.0, nu=nu)
     if case["study"] == "space":
         steps = int(math.ceil(t_end / (case["cfl"] * L / n)))
         layout, dt, run_div, seconds = run(n, nu, t_end, steps, case["poisson_tol"])

@@ -246,7 +246,7 @@ class _Probe:
             computed = energy[-1] / energy[0]
             return float(computed - expected), float(computed / expected)
         if kind == "wave":
-            from hybrid.cases.standing_wave_reference import standing_wave_history
+            from hybrid.solutions.standing_wave import standing_wave_history
 
             setup = self.info["setup"]
             # the kinetic energy peaks twice a period: the last half period holds one peak

@@ -23,7 +23,7 @@ their observed orders, the wall times, and the time-to-accuracy comparison:
   the FV steps and in the exchange (FV field on the ghosts, SPH capture and MLS on the
   fringe);
 * ``..._period_error_percent_<n>``, ``..._envelope_error_percent_<n>``: the phase and damping
-  parts of each E_k error (:func:`~hybrid.cases.standing_wave_reference.oscillation_errors`);
+  parts of each E_k error (:func:`~hybrid.solutions.standing_wave_errors.oscillation_errors`);
   ``histories.csv`` holds every history;
 * ``long_run_periods``: wave periods the coarsest coupled run completes without blowing
   up when run for ``--long-periods`` periods (skipped with ``--long-periods 0``).
@@ -55,7 +55,8 @@ import numpy as np
 
 from hybrid.cases.standing_wave import SPH_FV_CFL, make_standing_wave
 from hybrid.cases.standing_wave_fv import make_standing_wave_fv
-from hybrid.cases.standing_wave_reference import StandingWaveReference, oscillation_errors
+from hybrid.solutions.standing_wave import StandingWaveReference
+from hybrid.solutions.standing_wave_errors import oscillation_errors
 from hybrid.output.tables import write_results, write_table
 from hybrid.sph.kernels import KERNELS
 

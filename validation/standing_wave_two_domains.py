@@ -58,10 +58,10 @@ from hybrid.cases.standing_wave import (  # noqa: E402
     make_standing_wave,
     make_standing_wave_pair,
 )
-from hybrid.cases.standing_wave_reference import (  # noqa: E402
+from hybrid.solutions.standing_wave import standing_wave_history  # noqa: E402
+from hybrid.solutions.standing_wave_errors import (  # noqa: E402
     oscillation_errors,
     period_error_sensitivity,
-    standing_wave_history,
 )
 from hybrid.output.tables import write_results, write_table  # noqa: E402
 from hybrid.sph.kernels import KERNELS, get_kernel  # noqa: E402

@@ -61,7 +61,7 @@ def run_case(nx: int, re: float, t_end: float, record_every: int = 1, **options)
             times.append(model.time)
             max_speed.append(float(np.max(speed)))
             energy.append(float(0.5 * np.sum(pa.m * speed ** 2)))
-            if not np.isfinite(max_speed[-1]) or max_speed[-1] > 10 * exact.velocity:
+            if not np.isfinite(max_speed[-1]) or max_speed[-1] > 10 * exact.velocity_scale:
                 finite = False
                 break
     wall_time = time.perf_counter() - start

@@ -5,7 +5,7 @@ Channel of width d between walls at y = 0 and y = d, length 2d, driven by the bo
 f = 8 nu U0 / d^2 from rest; Re = U0 d / nu. The walls are ``wall_layers`` rows of fixed
 no-slip dummy particles (enough to cover the kernel radius). With ``interfaces=True`` the
 channel is not periodic: an inflow interface at x = 0 and an outflow interface at x = 2d
-carry the exact start-up solution (:class:`~hybrid.cases.poiseuille_exact.PoiseuilleStartup`)
+carry the exact start-up solution (:class:`~hybrid.solutions.poiseuille.PoiseuilleStartup`)
 in their bands; the walls run under the bands.
 
 Initial particles: the fluid starts on a Cartesian lattice, which is a fixed point of the
@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from hybrid.cases.poiseuille_exact import PoiseuilleStartup
+from hybrid.solutions.poiseuille import PoiseuilleStartup
 from hybrid.interfaces.bands import Interface, InterfaceBands
 from hybrid.interfaces.geometry import Boundary
 from hybrid.interfaces.packing import PackingParameters, pack_particles

@@ -18,7 +18,7 @@ import math
 import numpy as np
 
 from hybrid.cases.poiseuille import channel_viscous_options, make_poiseuille
-from hybrid.cases.poiseuille_exact import PoiseuilleStartup
+from hybrid.solutions.poiseuille import PoiseuilleStartup
 from hybrid.coupling.sph_sph import DEFAULT_REFIT_SHIFT, CoupledSPH
 from hybrid.interfaces.bands import Interface, InterfaceBands
 from hybrid.interfaces.geometry import Boundary

@@ -321,7 +321,7 @@ def _build_standing_wave(resolution: int, re: float, h_over_dx: float, kernel: s
 def _report_standing_wave(run_dir: Path, history: Mapping[str, np.ndarray],
                           model: Any) -> dict[str, Any]:
     """Kinetic energy and enstrophy histories against the linearised viscous reference."""
-    from hybrid.cases.standing_wave_reference import StandingWaveReference
+    from hybrid.solutions.standing_wave import StandingWaveReference
 
     setup = model.setup if hasattr(model, "setup") else model.standing_wave
     times = np.asarray(history["time"], dtype=float)

@@ -4,7 +4,7 @@ part of the depth, and the two-domain pair of Tables III and IV.
 Wavelength ``lambda``, periodic in x over one wavelength, depth ``H``, free-slip flat
 bottom of wall particles at ``y = -H``, gravity ``g``, flat free surface at ``y = 0`` with
 the linear potential-flow velocity of amplitude ``A`` at ``t = 0``
-(:func:`~hybrid.cases.standing_wave_reference.standing_wave_initial_velocity`) and a
+(:func:`~hybrid.solutions.standing_wave_theory.standing_wave_initial_velocity`) and a
 hydrostatic density. ``Re = lambda sqrt(g lambda) / nu``; ``c0 = 10 max(U, sqrt(g H))`` by
 default, ``U`` the largest initial speed ``A w coth(kH)``.
 
@@ -54,7 +54,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from hybrid.protocol import ExternalSolution, FieldSample
-from hybrid.cases.standing_wave_reference import inviscid_frequency, standing_wave_initial_velocity
+from hybrid.solutions.standing_wave_theory import inviscid_frequency, standing_wave_initial_velocity
 from hybrid.interfaces.bands import Interface, InterfaceBands
 from hybrid.interfaces.geometry import Boundary
 from hybrid.simulation.runner import SimulationUnstable

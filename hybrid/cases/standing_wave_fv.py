@@ -79,7 +79,7 @@ from typing import Any
 import numpy as np
 
 from hybrid.cases.standing_wave import SPH_FV_CFL, StandingWaveSetup, make_standing_wave
-from hybrid.cases.standing_wave_reference import standing_wave_initial_velocity
+from hybrid.solutions.standing_wave_theory import standing_wave_initial_velocity
 from hybrid.coupling.sph_fv import CoupledSPHFV
 from hybrid.fv.block import FVBlock
 from hybrid.fv.layout import FVLayout

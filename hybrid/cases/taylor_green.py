@@ -34,69 +34,14 @@ import math
 
 import numpy as np
 
-from hybrid.protocol import FieldSample
 from hybrid.interfaces.packing import PackingParameters, pack_particles
+from hybrid.solutions.taylor_green import TaylorGreenSolution
 from hybrid.sph.model import SPHModel, SPHParameters
 from hybrid.sph.neighbours import Box
 from hybrid.sph.particles import ParticleKind, Particles
 
 PACKED_START_DISPLACEMENT = 0.3
 """Random lattice displacement (in dx) a packed start relaxes from."""
-
-
-class TaylorGreenSolution:
-    """Exact decaying Taylor-Green vortex (implements ``ExternalSolution``)."""
-
-    def __init__(self, velocity: float = 1.0, period: float = 1.0, nu: float = 0.01,
-                 rho0: float = 1.0, x0: float = 0.0, y0: float = 0.0,
-                 background_pressure: float = 0.0) -> None:
-        if not period > 0:
-            raise ValueError(f"period={period} must be > 0")
-        if not nu >= 0:
-            raise ValueError(f"nu={nu} must be >= 0")
-        if not rho0 > 0:
-            raise ValueError(f"rho0={rho0} must be > 0")
-        self.velocity = float(velocity)
-        self.period = float(period)
-        self.nu = float(nu)
-        self.rho0 = float(rho0)
-        self.x0 = float(x0)
-        self.y0 = float(y0)
-        self.background_pressure = float(background_pressure)
-
-    @classmethod
-    def from_length_scale(cls, length: float, velocity: float = 1.0, nu: float = 0.01,
-                          rho0: float = 1.0) -> "TaylorGreenSolution":
-        """The paper's form on [0, 2 pi L]^2: u = U sin(x/L) cos(y/L) F."""
-        return cls(velocity=velocity, period=2.0 * math.pi * length, nu=nu, rho0=rho0)
-
-    @property
-    def wavenumber(self) -> float:
-        return 2.0 * math.pi / self.period
-
-    @property
-    def decay_rate(self) -> float:
-        """Velocity decay rate 2 nu k^2 (F = exp(-decay_rate t))."""
-        return 2.0 * self.nu * self.wavenumber ** 2
-
-    def amplitude(self, t: float) -> float:
-        """U F(t): the maximum speed at time t."""
-        return self.velocity * math.exp(-self.decay_rate * t)
-
-    def sample(self, x: np.ndarray, y: np.ndarray, t: float) -> FieldSample:
-        k = self.wavenumber
-        kx = k * (np.asarray(x, dtype=np.float64) - self.x0)
-        ky = k * (np.asarray(y, dtype=np.float64) - self.y0)
-        amplitude = self.amplitude(t)
-        u = amplitude * np.sin(kx) * np.cos(ky)
-        v = -amplitude * np.cos(kx) * np.sin(ky)
-        p = (self.background_pressure
-             + 0.25 * self.rho0 * amplitude ** 2 * (np.cos(2.0 * kx) + np.cos(2.0 * ky)))
-        return FieldSample(p=p, u=u, v=v)
-
-    def speed(self, x: np.ndarray, y: np.ndarray, t: float) -> np.ndarray:
-        s = self.sample(x, y, t)
-        return np.hypot(s.u, s.v)
 
 
 def make_taylor_green(

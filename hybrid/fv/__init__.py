@@ -12,7 +12,6 @@ from __future__ import annotations
 
 from hybrid.fv.block import FVBlock
 from hybrid.fv.boundary import FreeSlip, Fringe, NoSlip, Periodic, PrescribedVelocity
-from hybrid.fv.exact import TaylorGreenField
 from hybrid.fv.layout import CFL_LIMIT, FVLayout
 
 __all__ = [
@@ -24,5 +23,4 @@ __all__ = [
     "NoSlip",
     "Periodic",
     "PrescribedVelocity",
-    "TaylorGreenField",
 ]

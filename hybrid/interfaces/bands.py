@@ -37,11 +37,10 @@ from hybrid.interfaces.geometry import (
     GHOST,
     Boundary,
     BoundarySet,
-    PeriodicBox,
     select_emptiest,
 )
 from hybrid.interfaces.packing import PackingParameters, pack_particles
-from hybrid.sph.neighbours import Box, CellList
+from hybrid.sph.neighbours import CellList
 from hybrid.sph.particles import ParticleKind
 
 logger = logging.getLogger(__name__)
@@ -50,20 +49,6 @@ BAND_PACKING = PackingParameters(energy_tolerance=1e-2, max_iterations=100)
 """Packing of a band after seeding starts from a nearly regular set (only the seeds are
 out of place) and runs every few steps, so it stops earlier than a domain packing: on the
 disordered-band test this tolerance still lowers the kernel-sum spread about 30x."""
-
-
-def periodic_box_of(box: Box) -> PeriodicBox | None:
-    """The interfaces' view of an SPH domain's periodicity (None if it has none).
-
-    Why derived and not passed: a band whose distances wrapped differently from the
-    particles' neighbour search would classify and seed across a seam the fluid does not
-    have, so the one source of the periods is the model's ``Box``.
-    """
-    x_range = (box.x_min, box.x_max) if box.periodic_x else None
-    y_range = (box.y_min, box.y_max) if box.periodic_y else None
-    if x_range is None and y_range is None:
-        return None
-    return PeriodicBox(x_range=x_range, y_range=y_range)
 
 
 @dataclass
@@ -136,8 +121,11 @@ class InterfaceBands:
             raise ValueError("interfaces: give at least one Interface")
         self.interfaces = list(interfaces)
         params = model.params
-        self.boundary_set = BoundarySet([i.boundary for i in self.interfaces],
-                                        periodic_box_of(params.box), fluid_inside)
+        # The model's box, not one of the bands' own: a band whose distances wrapped
+        # differently from the particles' neighbour search would classify and seed across a
+        # seam the fluid does not have.
+        self.boundary_set = BoundarySet([i.boundary for i in self.interfaces], params.box,
+                                        fluid_inside)
         self.radius = params.radius
         self.band_widths = self.boundary_set.band_widths_array(
             [i.band_width for i in self.interfaces], self.radius)

@@ -27,19 +27,20 @@ belongs to the interface of its closest boundary (ties to the lowest index): GHO
 |phi| < S_k, FROZEN if S_k <= |phi| < S_k + R, deleted (-1) farther out.
 
 Boundaries whose ends meet must chain head-to-tail; see :func:`check_orientation`.
-An optional :class:`PeriodicBox` makes distances minimum-image along x and/or y.
+An optional :class:`~hybrid.sph.neighbours.Box` makes distances minimum-image along its
+periodic axes.
 """
 from __future__ import annotations
 
 import logging
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
 
 from hybrid.interfaces import geometry_kernels as gk
+from hybrid.sph.neighbours import Box
 
 logger = logging.getLogger(__name__)
 
@@ -53,43 +54,6 @@ DELETED = gk.KIND_DELETED
 # Lengths below this fraction of the geometry's size count as zero (coincident ends,
 # zero-length segments, touching segments).
 RELATIVE_TOLERANCE = 1e-9
-
-
-@dataclass(frozen=True)
-class PeriodicBox:
-    """Periodic axes of the domain: ``x_range`` / ``y_range`` = (lower, upper) or None."""
-
-    x_range: tuple[float, float] | None = None
-    y_range: tuple[float, float] | None = None
-
-    def __post_init__(self) -> None:
-        for name in ("x_range", "y_range"):
-            value = getattr(self, name)
-            if value is None:
-                continue
-            pair = tuple(float(v) for v in value)
-            if len(pair) != 2 or not all(math.isfinite(v) for v in pair) or pair[1] <= pair[0]:
-                raise ValueError(f"{name}={value!r} must be (lower, upper) with finite lower < upper")
-            object.__setattr__(self, name, pair)
-
-    @property
-    def periods(self) -> tuple[float, float]:
-        """(Lx, Ly), 0 along an axis that is not periodic."""
-        lx = 0.0 if self.x_range is None else self.x_range[1] - self.x_range[0]
-        ly = 0.0 if self.y_range is None else self.y_range[1] - self.y_range[0]
-        return lx, ly
-
-    def wrap(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Positions moved into [lower, upper) along the periodic axes."""
-        x = np.array(x, dtype=np.float64)
-        y = np.array(y, dtype=np.float64)
-        if self.x_range is not None:
-            lo, hi = self.x_range
-            x = lo + np.mod(x - lo, hi - lo)
-        if self.y_range is not None:
-            lo, hi = self.y_range
-            y = lo + np.mod(y - lo, hi - lo)
-        return x, y
 
 
 def _tolerance(points: np.ndarray) -> float:
@@ -228,9 +192,12 @@ def _check_boundary_list(boundaries: Sequence[Boundary]) -> list[Boundary]:
     return boundaries
 
 
-def _check_box(box: PeriodicBox | None) -> PeriodicBox | None:
-    if box is not None and not isinstance(box, PeriodicBox):
-        raise ValueError(f"box={box!r} must be a PeriodicBox or None")
+def _check_box(box: Box | None) -> Box | None:
+    """The box, or None when it has no periodic axis (distances then do not wrap)."""
+    if box is not None and not isinstance(box, Box):
+        raise ValueError(f"box={box!r} must be a hybrid.sph.neighbours.Box or None")
+    if box is None or not (box.periodic_x or box.periodic_y):
+        return None
     return box
 
 
@@ -238,7 +205,7 @@ def _wrap_vector(d: np.ndarray, periods: tuple[float, float]) -> np.ndarray:
     return np.array([gk.wrap_offset(float(d[0]), periods[0]), gk.wrap_offset(float(d[1]), periods[1])])
 
 
-def _find_joins(boundaries: list[Boundary], box: PeriodicBox | None, tol: float):
+def _find_joins(boundaries: list[Boundary], box: Box | None, tol: float):
     """successor[k] (boundary starting where k ends, -1 if none) and shift[k], the whole
     periods between the end of k and that start (start - end, minus its minimum image)."""
     periods = box.periods if box is not None else (0.0, 0.0)
@@ -275,7 +242,7 @@ def _find_joins(boundaries: list[Boundary], box: PeriodicBox | None, tol: float)
 
 def check_orientation(
     boundaries: Sequence[Boundary],
-    box: PeriodicBox | None = None,
+    box: Box | None = None,
     fluid_inside: bool | None = None,
 ) -> np.ndarray:
     """Check that boundaries whose ends meet chain head-to-tail, and loop orientations.
@@ -402,7 +369,7 @@ class BoundarySet:
     def __init__(
         self,
         boundaries: Sequence[Boundary],
-        box: PeriodicBox | None = None,
+        box: Box | None = None,
         fluid_inside: bool | None = None,
     ) -> None:
         boundaries = _check_boundary_list(boundaries)
@@ -570,7 +537,7 @@ class BoundarySet:
         limits: tuple[float, float] | None,
     ) -> np.ndarray:
         name = "xy"[axis]
-        periodic_range = None if self.box is None else (self.box.x_range, self.box.y_range)[axis]
+        periodic_range = None if self.box is None else self.box.periodic_range(axis)
         if periodic_range is not None:
             lo, hi = periodic_range
             cells = (hi - lo) / dx
@@ -633,10 +600,10 @@ class BoundarySet:
 
 
 def _as_boundary_set(
-    boundaries: BoundarySet | Sequence[Boundary], box: PeriodicBox | None, fluid_inside: bool | None
+    boundaries: BoundarySet | Sequence[Boundary], box: Box | None, fluid_inside: bool | None
 ) -> BoundarySet:
     if isinstance(boundaries, BoundarySet):
-        if box is not None and box != boundaries.box:
+        if box is not None and _check_box(box) != boundaries.box:
             raise ValueError(f"box={box!r} differs from the BoundarySet's box={boundaries.box!r}")
         if fluid_inside is not None:
             check_orientation(boundaries.boundaries, boundaries.box, fluid_inside)
@@ -645,7 +612,7 @@ def _as_boundary_set(
 
 
 def signed_distance(
-    x: np.ndarray, y: np.ndarray, boundary: Boundary, box: PeriodicBox | None = None
+    x: np.ndarray, y: np.ndarray, boundary: Boundary, box: Box | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
     """Signed distance of points to one polyline (> 0 on its right) and the index of the
     closest segment. The sign follows the module's convention for this polyline alone (its
@@ -663,7 +630,7 @@ def classify(
     band_widths: float | Sequence[float],
     kernel_radius: float,
     *,
-    box: PeriodicBox | None = None,
+    box: Box | None = None,
     fluid_inside: bool | None = None,
 ) -> Classification:
     """Classify points against all interfaces: (kind, owner, phi); see the module docstring.
@@ -679,7 +646,7 @@ def seed_lattice(
     band_width: float,
     dx: float,
     origin: tuple[float, float] = (0.0, 0.0),
-    box: PeriodicBox | None = None,
+    box: Box | None = None,
     *,
     region: tuple[float, float, float, float] | None = None,
     fluid_inside: bool | None = None,

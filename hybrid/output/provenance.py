@@ -12,7 +12,7 @@ import numpy as np
 
 
 def package_version() -> str:
-    from hybrid import __version__
+    from hybrid._version import __version__
 
     return __version__
 

@@ -58,6 +58,17 @@ class Box:
     def length_y(self) -> float:
         return float(self.y_max - self.y_min) if self.periodic_y else 0.0
 
+    @property
+    def periods(self) -> tuple[float, float]:
+        """(Lx, Ly), 0 along an axis that is not periodic."""
+        return self.length_x, self.length_y
+
+    def periodic_range(self, axis: int) -> tuple[float, float] | None:
+        """(lower, upper) of axis 0 (x) or 1 (y) if it is periodic, else None."""
+        if axis == 0:
+            return (float(self.x_min), float(self.x_max)) if self.periodic_x else None
+        return (float(self.y_min), float(self.y_max)) if self.periodic_y else None
+
     def wrap(self, x: np.ndarray, y: np.ndarray) -> None:
         """Wrap coordinates into the box along periodic axes, in place."""
         if self.periodic_x:

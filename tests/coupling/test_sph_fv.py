@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from hybrid.cases.standing_wave_fv import make_standing_wave_fv
-from hybrid.cases.standing_wave_reference import StandingWaveReference
+from hybrid.solutions.standing_wave import StandingWaveReference
 
 
 def _reference_energy_below(reference: StandingWaveReference, level: float, t: float) -> float:

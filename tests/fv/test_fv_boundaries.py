@@ -5,7 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from hybrid.fv import FVBlock, FVLayout, PrescribedVelocity, TaylorGreenField
+from hybrid.fv import FVBlock, FVLayout, PrescribedVelocity
+from hybrid.solutions.taylor_green import TaylorGreenSolution
 from hybrid.fv.analysis import fitted_order, velocity_errors
 
 
@@ -18,7 +19,7 @@ def _advance(layout, t_end, dt):
 def test_free_slip_channel_taylor_green_is_second_order():
     # the vortex with v = 0 and du/dy = 0 on y = 0, pi is exact under free-slip walls
     nu, t_end = 0.1, 0.5
-    exact = TaylorGreenField(nu)
+    exact = TaylorGreenSolution.from_length_scale(1.0, nu=nu)
     spacings, errors = [], []
     for n in (16, 32, 64):
         block = FVBlock("channel", (0.0, 0.0), (2 * math.pi, math.pi), (n, n // 2),

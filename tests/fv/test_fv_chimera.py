@@ -5,7 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from hybrid.fv import FVBlock, FVLayout, TaylorGreenField
+from hybrid.fv import FVBlock, FVLayout
+from hybrid.solutions.taylor_green import TaylorGreenSolution
 from hybrid.fv.analysis import fitted_order, pressure_errors, velocity_errors
 from hybrid.fv.topology import CELL_FRINGE, CELL_HOLE
 
@@ -34,7 +35,7 @@ def _run(layout, exact, t_end, cfl=0.4):
 
 def test_two_block_layout_converges_at_second_order():
     nu, t_end = 0.05, 0.5
-    exact = TaylorGreenField(nu)
+    exact = TaylorGreenSolution.from_length_scale(1.0, nu=nu)
     spacings, errors, p_errors = [], [], []
     for n in (16, 32, 64):
         layout = _chimera(n, nu)
@@ -50,7 +51,7 @@ def test_two_block_layout_converges_at_second_order():
 
 
 def test_fringe_fluxes_are_compatible_and_iteration_converges():
-    exact = TaylorGreenField(0.05)
+    exact = TaylorGreenSolution.from_length_scale(1.0, nu=0.05)
     layout = _chimera(32, schwarz_tol=1e-9)
     stats = _run(layout, exact, 0.2)
     assert max(s["flux_before_correction"] for s in stats) > 1e-8  # interpolation is not conservative
@@ -72,7 +73,7 @@ def test_hole_and_fringe_cells_are_found():
 
 
 def test_sampling_prefers_the_finest_block():
-    exact = TaylorGreenField(0.05)
+    exact = TaylorGreenSolution.from_length_scale(1.0, nu=0.05)
     layout = _chimera(16)
     _run(layout, exact, 0.1)
     x = np.array([2.5, 3.0, 3.3])
@@ -86,7 +87,7 @@ def test_sampling_prefers_the_finest_block():
 
 
 def test_energy_counts_overlapping_cells_once():
-    exact = TaylorGreenField(0.05)
+    exact = TaylorGreenSolution.from_length_scale(1.0, nu=0.05)
     layout = _chimera(32)
     layout.set_initial(velocity=lambda x, y: exact.velocity(x, y, 0.0), project=False)
     # pi^2 F^2 for the vortex on [0, 2 pi]^2; the composite quadrature is second order
@@ -115,7 +116,7 @@ def _reference_sample(layout, comp, x, y, theta):
 
 
 def test_compiled_sampling_matches_the_numpy_reference_in_space_and_time():
-    exact = TaylorGreenField(0.05)
+    exact = TaylorGreenSolution.from_length_scale(1.0, nu=0.05)
     layout = _chimera(16)
     _run(layout, exact, 0.2)
     rng = np.random.default_rng(3)
@@ -140,7 +141,7 @@ def _strip_layout(n, nu=0.05, external_top=False):
     strip = FVBlock("strip", (0.0, L * 10 / 32), (L, L * 12 / 32), (2 * n, n * 3 // 4),
                     {"left": "periodic", "right": "periodic", "bottom": "fringe", "top": "fringe"})
     layout = FVLayout([FVBlock("background", (0.0, 0.0), (L, L), (n, n), PERIODIC), strip], nu=nu)
-    exact = TaylorGreenField(nu)
+    exact = TaylorGreenSolution.from_length_scale(1.0, nu=nu)
     if external_top:
         rows = np.zeros((strip.ny + 2, strip.nx + 2), dtype=bool)
         rows[-3:, 1:-1] = True  # its top two rows and the ghost row above them

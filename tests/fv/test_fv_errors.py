@@ -2,7 +2,8 @@
 import numpy as np
 import pytest
 
-from hybrid.fv import FVBlock, FVLayout, TaylorGreenField
+from hybrid.fv import FVBlock, FVLayout
+from hybrid.solutions.taylor_green import TaylorGreenSolution
 
 WALLS = {"left": "no_slip", "right": "no_slip", "bottom": "no_slip", "top": "no_slip"}
 
@@ -77,7 +78,7 @@ def test_inner_block_sticking_out_of_its_donor_has_no_donor():
 
 def test_external_fringe_region_is_checked():
     layout = FVLayout([_box(boundaries={**WALLS, "top": "fringe"})], nu=0.01)
-    source = TaylorGreenField(0.01)
+    source = TaylorGreenSolution.from_length_scale(1.0, nu=0.01)
     with pytest.raises(ValueError, match=r"region mask shape \(3, 3\)"):
         layout.set_external_fringe(0, np.ones((3, 3), bool), source)
     with pytest.raises(ValueError, match="has no sample"):

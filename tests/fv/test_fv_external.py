@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from hybrid.protocol import ExternalSolution, FieldSample
-from hybrid.fv import FVBlock, FVLayout, TaylorGreenField
+from hybrid.fv import FVBlock, FVLayout
+from hybrid.solutions.taylor_green import TaylorGreenSolution
 from hybrid.fv.analysis import fitted_order, pressure_errors, velocity_errors
 from hybrid.fv.layout import EXTRAPOLATION_STEPS
 
@@ -29,7 +30,7 @@ class _Linear:
 
 
 def _ring_run(n, nu=0.05, t_end=0.5):
-    exact = TaylorGreenField(nu, p0=0.37)
+    exact = TaylorGreenSolution.from_length_scale(1.0, nu=nu, background_pressure=0.37)
     block = FVBlock("ring", (1.0, 0.5), (2.5, 3.0), (n, (6 * n) // 5))
     layout = FVLayout([block], nu=nu, poisson_tol=1e-12)
     layout.set_external_fringe(0, "sides", exact)
@@ -62,7 +63,7 @@ def test_outer_ring_fed_by_the_exact_solution_converges_at_second_order():
 
 def test_interior_cells_can_be_an_external_fringe():
     nu, t_end = 0.05, 0.4
-    exact = TaylorGreenField(nu)
+    exact = TaylorGreenSolution.from_length_scale(1.0, nu=nu)
     spacings, errors = [], []
     # at n = 16 the external patch is only 5 x 4 cells, before the asymptotic range
     for n in (32, 64, 128):
@@ -118,7 +119,7 @@ def test_sampling_reproduces_linear_fields():
 
 
 def _periodic_taylor_green_layout():
-    exact = TaylorGreenField(0.1)
+    exact = TaylorGreenSolution.from_length_scale(1.0, nu=0.1)
     periodic = {s: "periodic" for s in ("left", "right", "bottom", "top")}
     layout = FVLayout([FVBlock("box", (0, 0), (2 * math.pi, 2 * math.pi), (16, 16), periodic)], nu=0.1)
     layout.set_initial(velocity=lambda x, y: exact.velocity(x, y, 0.0),

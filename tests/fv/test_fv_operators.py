@@ -2,7 +2,8 @@
 import numpy as np
 import pytest
 
-from hybrid.fv import FVBlock, FVLayout, PrescribedVelocity, TaylorGreenField
+from hybrid.fv import FVBlock, FVLayout, PrescribedVelocity
+from hybrid.solutions.taylor_green import TaylorGreenSolution
 from hybrid.fv import stencil_kernels as sk
 
 
@@ -10,7 +11,7 @@ def _layout(boundaries, external=False, shape=(9, 7)):
     block = FVBlock("b", origin=(0.3, -0.2), size=(1.8, 1.1), shape=shape, boundaries=boundaries)
     layout = FVLayout([block], nu=0.1)
     if external:
-        layout.set_external_fringe(0, "sides", TaylorGreenField(nu=0.1))
+        layout.set_external_fringe(0, "sides", TaylorGreenSolution.from_length_scale(1.0, nu=0.1))
     rng = np.random.default_rng(11)
     layout.set_initial(velocity=lambda x, y: (rng.standard_normal(x.shape), rng.standard_normal(x.shape)),
                        project=False)

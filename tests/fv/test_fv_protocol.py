@@ -5,13 +5,14 @@ import math
 import numpy as np
 
 from hybrid.protocol import ExternalSolution, GridOutput, Model
-from hybrid.fv import FVBlock, FVLayout, TaylorGreenField
+from hybrid.fv import FVBlock, FVLayout
+from hybrid.solutions.taylor_green import TaylorGreenSolution
 
 PERIODIC = {side: "periodic" for side in ("left", "right", "bottom", "top")}
 
 
 def _layout():
-    exact = TaylorGreenField(0.1)
+    exact = TaylorGreenSolution.from_length_scale(1.0, nu=0.1)
     inner = FVBlock("inner", (2.0, 2.0), (1.5, 1.5), (12, 12))
     layout = FVLayout([FVBlock("bg", (0, 0), (2 * math.pi, 2 * math.pi), (16, 16), PERIODIC), inner], nu=0.1)
     layout.set_initial(velocity=lambda x, y: exact.velocity(x, y, 0.0), pressure=lambda x, y: exact.pressure(x, y, 0.0))

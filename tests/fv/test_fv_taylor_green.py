@@ -5,7 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from hybrid.fv import FVBlock, FVLayout, TaylorGreenField
+from hybrid.fv import FVBlock, FVLayout
+from hybrid.solutions.taylor_green import TaylorGreenSolution
 from hybrid.fv.analysis import fitted_order, pressure_errors, solved_velocities, velocity_errors
 from hybrid.fv.solvers import PoissonSolver
 
@@ -16,7 +17,7 @@ ORDER_TOLERANCE = 0.1
 
 
 def _run(n, nu, t_end, steps=None, cfl=0.5, **options):
-    exact = TaylorGreenField(nu)
+    exact = TaylorGreenSolution.from_length_scale(1.0, nu=nu)
     layout = FVLayout([FVBlock("box", (0.0, 0.0), (L, L), (n, n), PERIODIC)], nu=nu, **options)
     if steps is None:
         steps = int(math.ceil(t_end / (cfl * L / n)))

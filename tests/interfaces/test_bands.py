@@ -4,9 +4,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hybrid.coupling.analytic import LinearField
-from hybrid.interfaces.bands import Interface, InterfaceBands, periodic_box_of
-from hybrid.interfaces.geometry import Boundary, PeriodicBox
+from hybrid.solutions.analytic import LinearField
+from hybrid.interfaces.bands import Interface, InterfaceBands
+from hybrid.interfaces.geometry import Boundary, BoundarySet
 from hybrid.sph.model import SPHModel, SPHParameters
 from hybrid.sph.neighbours import Box
 from hybrid.sph.particles import ParticleKind, Particles
@@ -43,12 +43,15 @@ def _uniform_flow():
 
 
 def test_the_bands_wrap_where_the_model_does():
-    assert periodic_box_of(Box()) is None
-    assert periodic_box_of(Box(0.0, 2.0, -1.0, 0.0, periodic_x=True)) == PeriodicBox(x_range=(0.0, 2.0))
+    line = [Boundary([(0.0, 0.5), (1.0, 0.5)])]
+    assert BoundarySet(line, Box()).box is None
+    assert BoundarySet(line, Box(0.0, 2.0, -1.0, 0.0, periodic_x=True)).periods == (2.0, 0.0)
     both = Box(0.0, 1.0, 0.0, 3.0, periodic_x=True, periodic_y=True)
-    assert periodic_box_of(both) == PeriodicBox((0.0, 1.0), (0.0, 3.0))
-    bands = _inflow_outflow(_strip_model(), _uniform_flow(), manage=False)
-    assert bands.boundary_set.box == PeriodicBox(y_range=(0.0, 1.0))
+    assert BoundarySet(line, both).periods == (1.0, 3.0)
+    model = _strip_model()
+    bands = _inflow_outflow(model, _uniform_flow(), manage=False)
+    assert bands.boundary_set.box is model.params.box
+    assert bands.boundary_set.periods == (0.0, 1.0)
 
 
 def test_set_up_classifies_the_lattice_and_counts_the_bands():

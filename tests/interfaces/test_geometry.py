@@ -13,20 +13,20 @@ from hybrid.interfaces.geometry import (
     GHOST,
     Boundary,
     BoundarySet,
-    PeriodicBox,
     check_orientation,
     classify,
     seed_lattice,
     select_emptiest,
     signed_distance,
 )
+from hybrid.sph.neighbours import Box
 
 # validation.md, Taylor-Green case B: clockwise, fluid inside, each edge one interface
 PENTAGON = np.array([(0.9, 0.7), (0.6, 4.1), (3.2, 5.7), (5.8, 4.6), (5.4, 1.2)])
 # clockwise unit square and an L-shape whose vertex (1, 1) is a concave (reflex) corner
 SQUARE = np.array([(0.0, 0.0), (0.0, 1.0), (1.0, 1.0), (1.0, 0.0)])
 L_SHAPE = np.array([(0.0, 0.0), (0.0, 2.0), (1.0, 2.0), (1.0, 1.0), (2.0, 1.0), (2.0, 0.0)])
-TWO_PI_BOX = PeriodicBox((0.0, 2.0 * math.pi), (0.0, 2.0 * math.pi))
+TWO_PI_BOX = Box(0.0, 2.0 * math.pi, 0.0, 2.0 * math.pi, periodic_x=True, periodic_y=True)
 
 
 def edges_as_boundaries(vertices: np.ndarray) -> list[Boundary]:
@@ -296,7 +296,7 @@ CONFIGURATIONS = {
     ),
     "channel_lines_x_periodic": (
         [Boundary([(0.0, 0.3), (0.4, 0.5), (1.0, 0.3)]), Boundary([(1.0, -0.3), (0.0, -0.3)])],
-        PeriodicBox(x_range=(0.0, 1.0)),
+        Box(0.0, 1.0, periodic_x=True),
         (-0.8, 1.8),
     ),
 }
@@ -340,7 +340,7 @@ def test_periodic_line_equals_tiled_line():
     n = 12
     s = np.linspace(0.0, 1.0, n + 1)
     one_period = np.column_stack([s, 0.15 * np.sin(2 * math.pi * s) + 0.05 * np.cos(6 * math.pi * s)])
-    periodic = BoundarySet([Boundary(one_period)], box=PeriodicBox(x_range=(0.0, 1.0)))
+    periodic = BoundarySet([Boundary(one_period)], box=Box(0.0, 1.0, periodic_x=True))
     assert periodic.successor.tolist() == [0]
     tiled_vertices = np.vstack(
         [one_period[:-1] + (shift, 0.0) for shift in (-1.0, 0.0, 1.0)] + [one_period[-1:] + (1.0, 0.0)]
@@ -360,9 +360,9 @@ def test_periodic_line_equals_tiled_line():
 
 def test_minimum_image_distance():
     short = Boundary([(0.1, 0.0), (0.3, 0.0)])
-    phi, _ = signed_distance(np.array([0.95]), np.array([0.0]), short, PeriodicBox(x_range=(0.0, 1.0)))
+    phi, _ = signed_distance(np.array([0.95]), np.array([0.0]), short, Box(0.0, 1.0, periodic_x=True))
     assert phi[0] == pytest.approx(-0.15, abs=1e-14)  # via the image at x = 1.1 (on the extension)
-    phi, _ = signed_distance(np.array([0.95]), np.array([-0.2]), short, PeriodicBox(x_range=(0.0, 1.0)))
+    phi, _ = signed_distance(np.array([0.95]), np.array([-0.2]), short, Box(0.0, 1.0, periodic_x=True))
     assert phi[0] == pytest.approx(math.hypot(0.15, 0.2), abs=1e-14)
     phi, _ = signed_distance(np.array([0.95]), np.array([-0.2]), short)
     assert phi[0] == pytest.approx(math.hypot(0.65, 0.2), abs=1e-14)
@@ -500,7 +500,7 @@ def test_seed_lattices_tile_the_ghost_bands():
 
 def test_seed_lattice_across_a_periodic_seam_and_in_a_region():
     line = Boundary([(0.0, 0.5), (0.5, 0.6), (1.0, 0.5)])  # walking +x: fluid below
-    box = PeriodicBox(x_range=(0.0, 1.0))
+    box = Box(0.0, 1.0, periodic_x=True)
     dx = 0.05
     sx, sy = seed_lattice(0, [line], 0.2, dx, (0.025, 0.025), box)
     assert sx.min() >= 0.0 and sx.max() < 1.0
@@ -564,7 +564,7 @@ def test_open_polyline_where_closed_is_needed():
         BoundarySet(edges_as_boundaries(PENTAGON)[:4], fluid_inside=True)
     # a line joined to itself across a periodic box encloses nothing
     line = Boundary([(1.0, 0.5), (0.0, 0.5)])
-    box = PeriodicBox(x_range=(0.0, 1.0))
+    box = Box(0.0, 1.0, periodic_x=True)
     assert check_orientation([line], box).tolist() == [0]
     with pytest.raises(ValueError, match="wraps around the periodic box"):
         check_orientation([line], box, fluid_inside=False)
@@ -622,7 +622,7 @@ def test_boundaries_that_cross():
     with pytest.raises(ValueError, match="boundaries 0 and 1 cross or touch"):
         BoundarySet(
             [Boundary([(0.1, 0.0), (0.1, 1.0)]), Boundary([(0.8, 0.5), (1.3, 0.5)])],
-            box=PeriodicBox(x_range=(0.0, 1.0)),
+            box=Box(0.0, 1.0, periodic_x=True),
         )
 
 
@@ -648,9 +648,9 @@ def test_bad_points_and_lattice_parameters():
     with pytest.raises(ValueError, match="dx="):
         bset.seed_lattice(0, 0.5, 0.0)
     with pytest.raises(ValueError, match="spans .* more than the period"):
-        BoundarySet([Boundary([(0.0, 0.0), (1.5, 0.0)])], box=PeriodicBox(x_range=(0.0, 1.0)))
-    with pytest.raises(ValueError, match="x_range"):
-        PeriodicBox(x_range=(1.0, 1.0))
+        BoundarySet([Boundary([(0.0, 0.0), (1.5, 0.0)])], box=Box(0.0, 1.0, periodic_x=True))
+    with pytest.raises(ValueError, match="x_max"):
+        Box(1.0, 1.0, periodic_x=True)
 
 
 def test_kind_codes_match_the_particle_kinds():

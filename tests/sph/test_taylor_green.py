@@ -4,7 +4,8 @@ import math
 import numpy as np
 import pytest
 
-from hybrid.cases.taylor_green import TaylorGreenSolution, make_taylor_green
+from hybrid.cases.taylor_green import make_taylor_green
+from hybrid.solutions.taylor_green import TaylorGreenSolution
 from hybrid.protocol import ExternalSolution
 
 
@@ -40,14 +41,14 @@ def test_exact_solution_satisfies_incompressible_navier_stokes(solution):
         return ((field(x + e, y, t)[index] + field(x - e, y, t)[index]
                  + field(x, y + e, t)[index] + field(x, y - e, t)[index] - 4 * centre) / e ** 2)
 
-    scale = solution.velocity ** 2 / solution.period
-    np.testing.assert_allclose(ux + vy, 0, atol=1e-8 * solution.velocity / solution.period)
+    scale = solution.velocity_scale ** 2 / solution.period
+    np.testing.assert_allclose(ux + vy, 0, atol=1e-8 * solution.velocity_scale / solution.period)
     residual_u = ut + u * ux + v * uy + px / solution.rho0 - solution.nu * laplacian(0)
     residual_v = vt + u * vx + v * vy + py / solution.rho0 - solution.nu * laplacian(1)
     np.testing.assert_allclose(residual_u, 0, atol=1e-4 * scale)
     np.testing.assert_allclose(residual_v, 0, atol=1e-4 * scale)
     assert solution.amplitude(t) == pytest.approx(
-        solution.velocity * math.exp(-2 * solution.nu * (2 * math.pi / solution.period) ** 2 * t))
+        solution.velocity_scale * math.exp(-2 * solution.nu * (2 * math.pi / solution.period) ** 2 * t))
 
 
 def _decay_rate_error(nx: int, t_end: float, **options) -> float:

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from hybrid.cases.standing_wave import make_standing_wave
-from hybrid.cases.standing_wave_reference import StandingWaveReference
+from hybrid.solutions.standing_wave import StandingWaveReference
 from hybrid.sph.model import SPHModel, SPHParameters
 from hybrid.sph.neighbours import Box
 from hybrid.sph.particles import ParticleKind, Particles

@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 from scipy.special import erfcx
 
-from hybrid.coupling.analytic import as_sample_points
+from hybrid.solutions.analytic import as_sample_points
 from hybrid.protocol import FieldSample
 
 __all__ = [

@@ -77,31 +77,26 @@ the surface layer is thinner than the grid). Deeper tanks need more points (dept
 """
 from __future__ import annotations
 
-import cmath
 import functools
 import logging
 import math
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 import scipy.linalg
 
-from hybrid.coupling.analytic import as_sample_points
 from hybrid.protocol import FieldSample
+from hybrid.solutions.analytic import as_sample_points
+from hybrid.solutions.chebyshev import _interpolation_matrix, chebyshev_differentiation
+from hybrid.solutions.standing_wave_theory import (_positive, _sinh_ratio, _viscosity,
+                                                   inviscid_frequency)
 
 __all__ = [
     "SCHEMES",
     "StandingWaveHistory",
     "StandingWaveReference",
-    "chebyshev_differentiation",
-    "deep_water_decay",
-    "finite_depth_decay",
-    "inviscid_frequency",
-    "oscillation_errors",
-    "period_error_sensitivity",
     "standing_wave_history",
-    "standing_wave_initial_velocity",
 ]
 
 logger = logging.getLogger(__name__)
@@ -111,189 +106,6 @@ _DEFAULT_BDF_DT = 1e-3
 # Eigenvector bases worse than this are not trusted; exp(L t) is then formed directly.
 _MAX_EIGENVECTOR_CONDITION = 1e10
 _TIME_CHUNK = 2048
-
-
-def _positive(name: str, value: Any) -> float:
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a real number > 0, got {value!r}") from None
-    if not (math.isfinite(number) and number > 0.0):
-        raise ValueError(f"{name} must be finite and > 0, got {number}")
-    return number
-
-
-def _viscosity(re: float, wavelength: float, gravity: float) -> float:
-    return wavelength * math.sqrt(gravity * wavelength) / re
-
-
-def inviscid_frequency(depth: float = 0.5, wavelength: float = 1.0, gravity: float = 1.0) -> float:
-    """``w0 = sqrt(g k tanh(k H))``, the inviscid standing-wave frequency."""
-    depth = _positive("depth", depth)
-    k = 2.0 * math.pi / _positive("wavelength", wavelength)
-    return math.sqrt(_positive("gravity", gravity) * k * math.tanh(k * depth))
-
-
-def _newton(function: Callable[[complex], tuple[complex, complex]], start: complex,
-            what: str, max_iterations: int = 60) -> complex:
-    n = start
-    for _ in range(max_iterations):
-        value, slope = function(n)
-        step = value / slope
-        n -= step
-        if abs(step) <= 1e-15 * abs(n):
-            return n
-    raise RuntimeError(f"{what}: Newton did not converge from {start} (last iterate {n})")
-
-
-def deep_water_decay(re: float, wavelength: float = 1.0, gravity: float = 1.0) -> complex:
-    """Complex rate ``n`` (time factor ``exp(n t)``, ``Im n > 0``) of Lamb's deep-water mode.
-
-    Solves ``(n + 2 nu k^2)^2 + g k = 4 nu^2 k^3 m``, ``m = sqrt(k^2 + n / nu)`` on the
-    principal branch (``Re m > 0``), by Newton from the inviscid ``n = i sqrt(g k)``.
-    Below Re ~ 10 the wave is overdamped and the root reached is real.
-    """
-    re = _positive("re", re)
-    wavelength = _positive("wavelength", wavelength)
-    gravity = _positive("gravity", gravity)
-    k = 2.0 * math.pi / wavelength
-    nu = _viscosity(re, wavelength, gravity)
-
-    def residual(n: complex) -> tuple[complex, complex]:
-        m = cmath.sqrt(k * k + n / nu)
-        value = (n + 2 * nu * k * k) ** 2 + gravity * k - 4 * nu * nu * k**3 * m
-        slope = 2 * (n + 2 * nu * k * k) - 2 * nu * k**3 / m
-        return value, slope
-
-    return _newton(residual, 1j * math.sqrt(gravity * k), f"deep_water_decay(re={re})")
-
-
-def _coth_and_csch2(z: complex) -> tuple[complex, complex]:
-    """coth z and 1 / sinh^2 z for Re z >= 0 without overflow."""
-    decay = cmath.exp(-2.0 * z)
-    return (1.0 + decay) / (1.0 - decay), 4.0 * decay / (1.0 - decay) ** 2
-
-
-def finite_depth_decay(re: float, depth: float = 0.5, wavelength: float = 1.0,
-                       gravity: float = 1.0) -> complex:
-    """Complex rate ``n`` (``Im n > 0``) of the standing-wave mode at depth H, free-slip bottom.
-
-    Solves ``(n + 2 nu k^2)^2 + g k tanh(kH) = 4 nu^2 k^3 m coth(mH) tanh(kH)`` (derived in
-    the module docstring) by Newton from the inviscid ``n = i w0``.
-    """
-    re = _positive("re", re)
-    depth = _positive("depth", depth)
-    wavelength = _positive("wavelength", wavelength)
-    gravity = _positive("gravity", gravity)
-    k = 2.0 * math.pi / wavelength
-    nu = _viscosity(re, wavelength, gravity)
-    tanh_kh = math.tanh(k * depth)
-
-    def residual(n: complex) -> tuple[complex, complex]:
-        m = cmath.sqrt(k * k + n / nu)
-        coth, csch2 = _coth_and_csch2(m * depth)
-        value = ((n + 2 * nu * k * k) ** 2 + gravity * k * tanh_kh
-                 - 4 * nu * nu * k**3 * tanh_kh * m * coth)
-        d_m_coth_dm = coth - m * depth * csch2
-        slope = 2 * (n + 2 * nu * k * k) - 2 * nu * k**3 * tanh_kh * d_m_coth_dm / m
-        return value, slope
-
-    start = 1j * inviscid_frequency(depth, wavelength, gravity)
-    return _newton(residual, start, f"finite_depth_decay(re={re}, depth={depth})")
-
-
-def _sinh_ratio(k: float, y: np.ndarray, depth: float) -> np.ndarray:
-    """sinh(k (y + H)) / sinh(k H) for -H <= y <= 0, without overflow at large k H."""
-    bottom = 1.0 - math.exp(-2.0 * k * depth)
-    return np.exp(k * y) * (1.0 - np.exp(-2.0 * k * (y + depth))) / bottom
-
-
-def _cosh_ratio(k: float, y: np.ndarray, depth: float) -> np.ndarray:
-    """cosh(k (y + H)) / sinh(k H), as :func:`_sinh_ratio`."""
-    bottom = 1.0 - math.exp(-2.0 * k * depth)
-    return np.exp(k * y) * (1.0 + np.exp(-2.0 * k * (y + depth))) / bottom
-
-
-def standing_wave_initial_velocity(
-    x: Any,
-    y: Any,
-    depth: float = 0.5,
-    wavelength: float = 1.0,
-    gravity: float = 1.0,
-    amplitude: float = 0.01,
-) -> tuple[np.ndarray, np.ndarray]:
-    """The potential-flow start ``(u, v)`` of validation.md at points (x, y), y <= 0.
-
-    ``u = -A w0 cosh(k (y + H)) sin(kx) / sinh(kH)``,
-    ``v = A w0 sinh(k (y + H)) cos(kx) / sinh(kH)``; the pressure that goes with it is
-    hydrostatic, ``-rho0 g y``. Shapes of x and y broadcast.
-    """
-    depth = _positive("depth", depth)
-    wavelength = _positive("wavelength", wavelength)
-    gravity = _positive("gravity", gravity)
-    amplitude = _positive("amplitude", amplitude)
-    x_arr, y_arr = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
-    k = 2.0 * math.pi / wavelength
-    w0 = inviscid_frequency(depth, wavelength, gravity)
-    u = -amplitude * w0 * _cosh_ratio(k, y_arr, depth) * np.sin(k * x_arr)
-    v = amplitude * w0 * _sinh_ratio(k, y_arr, depth) * np.cos(k * x_arr)
-    return u, v
-
-
-def chebyshev_differentiation(n_points: int, max_order: int) -> tuple[np.ndarray, list[np.ndarray]]:
-    """Chebyshev-Lobatto nodes ``x_j = cos(j pi / (n_points - 1))`` on [-1, 1] (descending)
-    and the differentiation matrices of orders 1..max_order.
-
-    Welfert's recursion as in Weideman & Reddy (ACM TOMS 26, 2000), with the trigonometric
-    node differences and the negative-sum diagonal that keep higher orders accurate.
-    """
-    if n_points < 3:
-        raise ValueError(f"n_points must be >= 3, got {n_points}")
-    n = n_points
-    j = np.arange(n)
-    theta = j * math.pi / (n - 1)
-    nodes = np.sin(math.pi * (n - 1 - 2 * j) / (2 * (n - 1)))
-    half = np.tile(theta / 2.0, (n, 1)).T
-    differences = 2.0 * np.sin(half.T + half) * np.sin(half.T - half)
-    top = n // 2
-    bottom = (n + 1) // 2
-    differences = np.vstack([differences[:top], -np.flipud(np.fliplr(differences[:bottom]))])
-    np.fill_diagonal(differences, 1.0)
-    signs = scipy.linalg.toeplitz((-1.0) ** j)
-    signs[0, :] *= 2.0
-    signs[-1, :] *= 2.0
-    signs[:, 0] /= 2.0
-    signs[:, -1] /= 2.0
-    inverse = 1.0 / differences
-    np.fill_diagonal(inverse, 0.0)
-    matrix = np.eye(n)
-    matrices = []
-    for order in range(1, max_order + 1):
-        matrix = order * inverse * (signs * np.diag(matrix)[:, None] - matrix)
-        np.fill_diagonal(matrix, 0.0)
-        np.fill_diagonal(matrix, -matrix.sum(axis=1))
-        matrices.append(matrix.copy())
-    return nodes, matrices
-
-
-def _lobatto_barycentric_weights(n_points: int) -> np.ndarray:
-    weights = (-1.0) ** np.arange(n_points)
-    weights[0] *= 0.5
-    weights[-1] *= 0.5
-    return weights
-
-
-def _interpolation_matrix(nodes: np.ndarray, targets: np.ndarray) -> np.ndarray:
-    """Barycentric interpolation from the Chebyshev-Lobatto nodes to ``targets`` (rows)."""
-    weights = _lobatto_barycentric_weights(nodes.size)
-    differences = targets[:, None] - nodes[None, :]
-    exact = differences == 0.0
-    differences[exact] = 1.0
-    matrix = weights / differences
-    matrix /= matrix.sum(axis=1, keepdims=True)
-    hit_rows = np.nonzero(exact.any(axis=1))[0]
-    matrix[hit_rows] = exact[hit_rows].astype(float)
-    return matrix
 
 
 def _as_times(t: Any) -> tuple[np.ndarray, bool]:
@@ -732,86 +544,3 @@ def standing_wave_history(
     reference = _cached_reference(float(re), float(depth), float(wavelength), float(gravity),
                                   float(amplitude), float(rho0), int(n_cheb))
     return reference.history(times)
-
-
-def period_error_sensitivity(
-    re: float,
-    t_end: float = 10.0,
-    depth: float = 0.5,
-    wavelength: float = 1.0,
-    gravity: float = 1.0,
-    amplitude: float = 0.01,
-    samples: int = 4001,
-    relative_change: float = 1e-4,
-) -> float:
-    """The E_k error one percent of period error costs: the relative L2 difference (in %)
-    over 0 <= t <= t_end between the reference history E_k(t)/E_k(0) and the same history
-    with its period lengthened by ``relative_change``, divided by that change in percent.
-
-    A history whose only fault is a period error d (in %) has an error of about this figure
-    times d while the drift stays small, so an error target e asks for a period within
-    e / sensitivity. The time stretch ``t / (1 + d)`` also slows the viscous decay by d; its
-    share is the decay rate over the phase rate 2 omega, about 2 % at Re = 1500."""
-    if not (math.isfinite(t_end) and t_end > 0):
-        raise ValueError(f"t_end={t_end!r} must be a finite number > 0")
-    if not (0 < relative_change <= 1e-2):
-        raise ValueError(f"relative_change={relative_change!r} must be in (0, 1e-2]")
-    if isinstance(samples, bool) or not isinstance(samples, int) or samples < 101:
-        raise ValueError(f"samples={samples!r} must be an integer >= 101")
-    times = np.linspace(0.0, float(t_end), samples)
-    keywords = dict(depth=depth, wavelength=wavelength, gravity=gravity, amplitude=amplitude)
-    reference = standing_wave_history(re, times, **keywords).kinetic_energy_normalised
-    stretched = standing_wave_history(re, times / (1.0 + relative_change), **keywords).kinetic_energy_normalised
-    error = 100.0 * np.sqrt(np.sum((stretched - reference) ** 2) / np.sum(reference ** 2))
-    return float(error / (100.0 * relative_change))
-
-
-def _refined_extrema(times: np.ndarray, values: np.ndarray, minima: bool) -> tuple[np.ndarray, np.ndarray]:
-    """Times and values of the interior local extrema, each refined by the parabola through
-    the sample and its two neighbours (any spacing)."""
-    sign = -1.0 if minima else 1.0
-    v = sign * values
-    k = np.flatnonzero((v[1:-1] > v[:-2]) & (v[1:-1] >= v[2:])) + 1
-    t0, t1, t2 = times[k - 1], times[k], times[k + 1]
-    v0, v1, v2 = values[k - 1], values[k], values[k + 1]
-    a, b = t1 - t0, t1 - t2
-    numerator = a * a * (v1 - v2) - b * b * (v1 - v0)
-    denominator = a * (v1 - v2) - b * (v1 - v0)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        shift = np.where(denominator != 0.0, 0.5 * numerator / denominator, 0.0)
-    vertex_t = t1 - shift
-    # the parabola's value at its vertex, from the Lagrange form on the three samples
-    with np.errstate(divide="ignore", invalid="ignore"):
-        vertex_v = (v0 * (vertex_t - t1) * (vertex_t - t2) / ((t0 - t1) * (t0 - t2))
-                    + v1 * (vertex_t - t0) * (vertex_t - t2) / ((t1 - t0) * (t1 - t2))
-                    + v2 * (vertex_t - t0) * (vertex_t - t1) / ((t2 - t0) * (t2 - t1)))
-    return vertex_t, vertex_v
-
-
-def oscillation_errors(times: Any, values: Any, reference: Any) -> dict[str, float]:
-    """Phase and damping parts of an E_k/E_k(0) history's error against the reference on the
-    same times: ``period_error_percent`` from straight-line fits of the times of the minima
-    (E_k oscillates at twice the wave frequency; three or more needed),
-    ``envelope_error_percent`` from the last maximum both have. Extrema are refined by a
-    parabola through three samples, so the period is resolved well below the sampling
-    interval."""
-    times = np.asarray(times, dtype=float)
-    values = np.asarray(values, dtype=float)
-    reference = np.asarray(reference, dtype=float)
-    if not (times.shape == values.shape == reference.shape and times.ndim == 1):
-        raise ValueError(f"times, values and reference must be 1-D of one length, got shapes "
-                         f"{times.shape}, {values.shape}, {reference.shape}")
-    out: dict[str, float] = {}
-    sim_min, _ = _refined_extrema(times, values, True)
-    ref_min, _ = _refined_extrema(times, reference, True)
-    count = min(sim_min.size, ref_min.size)
-    if count >= 3:
-        sim_period = np.polyfit(np.arange(count), sim_min[:count], 1)[0]
-        ref_period = np.polyfit(np.arange(count), ref_min[:count], 1)[0]
-        out["period_error_percent"] = float(100.0 * (sim_period / ref_period - 1.0))
-    _, sim_max = _refined_extrema(times, values, False)
-    _, ref_max = _refined_extrema(times, reference, False)
-    count = min(sim_max.size, ref_max.size)
-    if count >= 1:
-        out["envelope_error_percent"] = float(100.0 * (sim_max[count - 1] / ref_max[count - 1] - 1.0))
-    return out
