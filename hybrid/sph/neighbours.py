@@ -47,6 +47,8 @@ class Box:
         ):
             if periodic and (lo is None or hi is None):
                 raise ValueError(f"box: periodic in {axis} needs {axis}_min and {axis}_max")
+            if periodic and not (math.isfinite(lo) and math.isfinite(hi)):
+                raise ValueError(f"box: periodic in {axis} needs finite {axis}_min={lo} and {axis}_max={hi}")
             if lo is not None and hi is not None and not hi > lo:
                 raise ValueError(f"box: {axis}_max={hi} must exceed {axis}_min={lo}")
 

@@ -651,6 +651,8 @@ def test_bad_points_and_lattice_parameters():
         BoundarySet([Boundary([(0.0, 0.0), (1.5, 0.0)])], box=Box(0.0, 1.0, periodic_x=True))
     with pytest.raises(ValueError, match="x_max"):
         Box(1.0, 1.0, periodic_x=True)
+    with pytest.raises(ValueError, match="finite"):
+        Box(0.0, math.inf, periodic_x=True)
 
 
 def test_kind_codes_match_the_particle_kinds():
