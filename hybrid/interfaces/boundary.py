@@ -1,4 +1,4 @@
-"""Interface boundaries: :class:`Boundary` polylines, the :class:`PeriodicBox` and the
+"""Interface boundaries: :class:`Boundary` polylines and the
 orientation check of a boundary set (:func:`check_orientation`).
 
 The sign convention and the classification that use them are described in
@@ -6,54 +6,16 @@ The sign convention and the classification that use them are described in
 """
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 
 from hybrid.interfaces import geometry_kernels as gk
+from hybrid.sph.neighbours import Box
 
 # Lengths below this fraction of the geometry's size count as zero (coincident ends,
 # zero-length segments, touching segments).
 RELATIVE_TOLERANCE = 1e-9
-
-
-@dataclass(frozen=True)
-class PeriodicBox:
-    """Periodic axes of the domain: ``x_range`` / ``y_range`` = (lower, upper) or None."""
-
-    x_range: tuple[float, float] | None = None
-    y_range: tuple[float, float] | None = None
-
-    def __post_init__(self) -> None:
-        for name in ("x_range", "y_range"):
-            value = getattr(self, name)
-            if value is None:
-                continue
-            pair = tuple(float(v) for v in value)
-            if len(pair) != 2 or not all(math.isfinite(v) for v in pair) or pair[1] <= pair[0]:
-                raise ValueError(f"{name}={value!r} must be (lower, upper) with finite lower < upper")
-            object.__setattr__(self, name, pair)
-
-    @property
-    def periods(self) -> tuple[float, float]:
-        """(Lx, Ly), 0 along an axis that is not periodic."""
-        lx = 0.0 if self.x_range is None else self.x_range[1] - self.x_range[0]
-        ly = 0.0 if self.y_range is None else self.y_range[1] - self.y_range[0]
-        return lx, ly
-
-    def wrap(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Positions moved into [lower, upper) along the periodic axes."""
-        x = np.array(x, dtype=np.float64)
-        y = np.array(y, dtype=np.float64)
-        if self.x_range is not None:
-            lo, hi = self.x_range
-            x = lo + np.mod(x - lo, hi - lo)
-        if self.y_range is not None:
-            lo, hi = self.y_range
-            y = lo + np.mod(y - lo, hi - lo)
-        return x, y
 
 
 def _tolerance(points: np.ndarray) -> float:
@@ -192,9 +154,12 @@ def _check_boundary_list(boundaries: Sequence[Boundary]) -> list[Boundary]:
     return boundaries
 
 
-def _check_box(box: PeriodicBox | None) -> PeriodicBox | None:
-    if box is not None and not isinstance(box, PeriodicBox):
-        raise ValueError(f"box={box!r} must be a PeriodicBox or None")
+def _check_box(box: Box | None) -> Box | None:
+    """The box, or None when it has no periodic axis (distances then do not wrap)."""
+    if box is not None and not isinstance(box, Box):
+        raise ValueError(f"box={box!r} must be a hybrid.sph.neighbours.Box or None")
+    if box is None or not (box.periodic_x or box.periodic_y):
+        return None
     return box
 
 
@@ -202,7 +167,7 @@ def _wrap_vector(d: np.ndarray, periods: tuple[float, float]) -> np.ndarray:
     return np.array([gk.wrap_offset(float(d[0]), periods[0]), gk.wrap_offset(float(d[1]), periods[1])])
 
 
-def _find_joins(boundaries: list[Boundary], box: PeriodicBox | None, tol: float):
+def _find_joins(boundaries: list[Boundary], box: Box | None, tol: float):
     """successor[k] (boundary starting where k ends, -1 if none) and shift[k], the whole
     periods between the end of k and that start (start - end, minus its minimum image)."""
     periods = box.periods if box is not None else (0.0, 0.0)
@@ -239,7 +204,7 @@ def _find_joins(boundaries: list[Boundary], box: PeriodicBox | None, tol: float)
 
 def check_orientation(
     boundaries: Sequence[Boundary],
-    box: PeriodicBox | None = None,
+    box: Box | None = None,
     fluid_inside: bool | None = None,
 ) -> np.ndarray:
     """Check that boundaries whose ends meet chain head-to-tail, and loop orientations.

@@ -50,7 +50,7 @@ from typing import Any
 
 import numpy as np
 
-from hybrid.coupling.protocol import GridOutput, ParticleOutput
+from hybrid.protocol import GridOutput, ParticleOutput
 from hybrid.sph import gradient_kernels as gk
 from hybrid.sph import rhs_kernels as rk
 from hybrid.sph import shifting_kernels as sk
