@@ -4,9 +4,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hybrid.coupling.protocol import Watched
+from hybrid.protocol import Watched
 from hybrid.simulation import InstabilityCheck, Simulation, SimulationUnstable
-from hybrid.simulation.toy_model import ToyModel
+from hybrid.cases.toy import ToyModel
 
 
 class _OverStepped(ToyModel):

@@ -53,10 +53,14 @@ from typing import Any, Callable
 
 import numpy as np
 
-from hybrid.machine_kernels import LANES, multiply_add_lanes, multiply_add_scalar, parallel_triad
 from hybrid.output.tables import write_results, write_table
 
 ROOT = Path(__file__).resolve().parents[1]
+
+# machine_kernels.py lives next to this script (it serves only this benchmark); the tests load
+# this file by path, so its folder is not necessarily on sys.path yet.
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from machine_kernels import LANES, multiply_add_lanes, multiply_add_scalar, parallel_triad  # noqa: E402
 
 # ---- the pair count of rhs_pass -----------------------------------------------------------------
 # Per candidate pair (every j of the cell stencil): dx = xi - xs[j] - sx, dy likewise (4),
@@ -219,11 +223,12 @@ def _candidate_pairs(model: Any) -> float:
 
 
 def fv_throughput(n: int, repeats: int, steps: int) -> dict[str, float]:
-    from hybrid.fv import FVBlock, FVLayout, TaylorGreenField
+    from hybrid.fv import FVBlock, FVLayout
+    from hybrid.solutions.taylor_green import TaylorGreenSolution
 
     length = 2.0 * math.pi
     periodic = {side: "periodic" for side in ("left", "right", "bottom", "top")}
-    exact = TaylorGreenField(0.05)
+    exact = TaylorGreenSolution.from_length_scale(1.0, nu=0.05)
     layout = FVLayout([FVBlock("box", (0.0, 0.0), (length, length), (n, n), periodic)], nu=0.05)
     dt = 0.5 * length / n
     layout.set_initial(velocity=lambda x, y: exact.velocity(x, y, 0.0),

@@ -190,9 +190,9 @@ def _build(row: dict[str, Any]) -> tuple[Any, float, dict[str, Any]]:
 
 
 def _cfl_max_stable() -> float:
-    from hybrid.sph import model as sph_model
+    from hybrid.sph import parameters as sph_parameters
 
-    return sph_model.CFL_MAX_STABLE
+    return sph_parameters.CFL_MAX_STABLE
 
 
 def _bounds(model: Any) -> dict[str, tuple[float, float]]:
@@ -262,7 +262,7 @@ class _Probe:
             computed = energy[-1] / energy[0]
             return float(computed - expected), float(computed / expected)
         if kind == "wave":
-            from hybrid.cases.standing_wave_reference import standing_wave_history
+            from hybrid.solutions.standing_wave import standing_wave_history
 
             setup = self.info["setup"]
             # the kinetic energy peaks twice a period: the last half period holds one peak
@@ -299,7 +299,7 @@ def run_row(row: dict[str, Any]) -> dict[str, Any]:
     from hybrid.simulation import Simulation, SimulationUnstable
     from hybrid.simulation.callbacks import InstabilityCheck
     from hybrid.simulation.schedules import IterationInterval
-    from hybrid.sph import model as sph_model
+    from hybrid.sph import parameters as sph_parameters
 
     start = time.perf_counter()
     result: dict[str, Any] = {"case": row["case"], "parameter": row["parameter"],
@@ -309,9 +309,9 @@ def run_row(row: dict[str, Any]) -> dict[str, Any]:
                               "wall_s": math.nan,
                               "last_state": "", "state_finite": True, "message": "",
                               "expected": row.get("expected")}
-    accepted = sph_model.CFL_MAX_STABLE
+    accepted = sph_parameters.CFL_MAX_STABLE
     if row["options"].get("lift_cfl_check"):
-        sph_model.CFL_MAX_STABLE = max(accepted, row["options"]["cfl"])
+        sph_parameters.CFL_MAX_STABLE = max(accepted, row["options"]["cfl"])
     try:
         try:
             model, t_end, info = _build(row)
@@ -384,7 +384,7 @@ def run_row(row: dict[str, Any]) -> dict[str, Any]:
         result["history"] = {"t": probe.times, "kinetic_energy": probe.energy}
         return result
     finally:
-        sph_model.CFL_MAX_STABLE = accepted
+        sph_parameters.CFL_MAX_STABLE = accepted
         result["wall_s"] = time.perf_counter() - start
 
 

@@ -13,7 +13,7 @@ radius plus a cell inside the SPH fluid). Both sides start at zero pressure.
 
 The scheme of the exchange is the coupling's (:class:`~hybrid.coupling.sph_fv.CoupledSPHFV`);
 this builder only places the parts. The exact solution is the steady profile, which is
-also the start-up solution's limit (:class:`~hybrid.cases.poiseuille_exact.PoiseuilleStartup`).
+also the start-up solution's limit (:class:`~hybrid.solutions.poiseuille.PoiseuilleStartup`).
 """
 from __future__ import annotations
 
@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from hybrid.cases.poiseuille import channel_lattice, channel_viscous_options
-from hybrid.cases.poiseuille_exact import PoiseuilleStartup
+from hybrid.solutions.poiseuille import PoiseuilleStartup
 from hybrid.coupling.sph_fv import CoupledSPHFV
 from hybrid.fv.block import FVBlock
 from hybrid.fv.layout import FVLayout

@@ -187,7 +187,7 @@ def _pyplot():
 
 def _build_toy(cells: int, particles_per_side: int, diffusivity: float, wind: float,
                swirl: float, nan_at_step: int) -> Any:
-    from hybrid.simulation.toy_model import ToyModel
+    from hybrid.cases.toy import ToyModel
 
     return ToyModel(cells=cells, particles_per_side=particles_per_side,
                     diffusivity=diffusivity, wind=wind, swirl=swirl, nan_at_step=nan_at_step)
@@ -263,11 +263,12 @@ def _taylor_green_bounds(model: Any) -> dict[str, tuple[float | None, float | No
 
 
 def _fluid_particles(model: Any) -> Any:
-    """The SPH output set restricted to fluid particles (kind 0)."""
-    from hybrid.coupling.protocol import ParticleOutput
+    """The SPH output set restricted to fluid particles."""
+    from hybrid.protocol import ParticleOutput
+    from hybrid.sph.kinds import FLUID
 
     record = next(r for r in model.output_fields().values() if isinstance(r, ParticleOutput))
-    keep = np.asarray(record.fields["kind"]) == 0 if "kind" in record.fields else \
+    keep = np.asarray(record.fields["kind"]) == FLUID if "kind" in record.fields else \
         np.ones(np.size(record.x), dtype=bool)
     return ParticleOutput(np.asarray(record.x)[keep], np.asarray(record.y)[keep],
                           {k: np.asarray(v)[keep] for k, v in record.fields.items()})
@@ -321,7 +322,7 @@ def _build_standing_wave(resolution: int, re: float, h_over_dx: float, kernel: s
 def _report_standing_wave(run_dir: Path, history: Mapping[str, np.ndarray],
                           model: Any) -> dict[str, Any]:
     """Kinetic energy and enstrophy histories against the linearised viscous reference."""
-    from hybrid.cases.standing_wave_reference import StandingWaveReference
+    from hybrid.solutions.standing_wave import StandingWaveReference
 
     setup = model.setup if hasattr(model, "setup") else model.standing_wave
     times = np.asarray(history["time"], dtype=float)

@@ -76,7 +76,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from hybrid.coupling.pressure import AsIncompressible, AsWeaklyCompressible, weakly_compressible_pressure
-from hybrid.coupling.protocol import GridOutput, ParticleOutput, Watched
+from hybrid.protocol import GridOutput, ParticleOutput, Watched
 from hybrid.coupling.sph_domain import SPHDomainSolution
 from hybrid.sph.particles import ParticleKind
 from hybrid.timing import StageTimers

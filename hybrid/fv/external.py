@@ -1,5 +1,5 @@
 """External fringes: cells of a block whose values come from another solver, any
-:class:`~hybrid.coupling.protocol.ExternalSolution`, sampled at t^n and t^{n+1}; and the flux
+:class:`~hybrid.protocol.ExternalSolution`, sampled at t^n and t^{n+1}; and the flux
 correction that makes each block's Poisson problem compatible with its fringe values."""
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from hybrid.coupling.protocol import ExternalSolution
+from hybrid.protocol import ExternalSolution
 from hybrid.fv.block import FVBlock
 from hybrid.fv.block_runtime import BlockRuntime
 

@@ -16,7 +16,7 @@ from typing import Any, Mapping, TextIO
 
 import numpy as np
 
-from hybrid.coupling.protocol import GridOutput, ParticleOutput
+from hybrid.protocol import GridOutput, ParticleOutput
 from hybrid.simulation.runner import Simulation, SimulationUnstable
 
 logger = logging.getLogger(__name__)
@@ -150,7 +150,7 @@ def locate(model: Any, array_name: str, array: np.ndarray,
 
 class InstabilityCheck:
     """Stops the run when a state array holds a non-finite value, a quantity a model
-    watches leaves its range (``model.watch()``, :class:`~hybrid.coupling.protocol.Watched`:
+    watches leaves its range (``model.watch()``, :class:`~hybrid.protocol.Watched`:
     an SPH domain's density beyond the weakly compressible range, say; ``watch=False``
     skips them) or a bounded quantity leaves its bounds; writes the last state that passed
     (kept in memory) to ``last_good_path`` first.
