@@ -58,6 +58,8 @@ def make_channel_sph_fv(
 
     ``particles_per_width`` defaults to ``cells_per_width``. ``overlap_cells``: FV cells
     between an SPH interface and the FV fringe (default: the kernel radius plus one cell).
+    ``band_over_radius``: the bands' width in kernel radii; ``shifting``: the SPH's particle
+    shifting (on, as in the Poiseuille channels).
     Other keywords go to :class:`~hybrid.coupling.sph_fv.CoupledSPHFV` (``time_coupling``,
     ``mls_order``, ...).
     """
