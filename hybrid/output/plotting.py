@@ -11,7 +11,8 @@ import numpy as np
 _SKIP_COLUMNS = {"time", "step", "wall_seconds"}
 
 
-def _pyplot():
+def pyplot():
+    """matplotlib's pyplot on the file-only backend (run figures never open a window)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -29,7 +30,7 @@ def plot_history(run_dir: str | os.PathLike, out_path: str | os.PathLike | None 
     columns = [c for c in history if c not in _SKIP_COLUMNS]
     if not columns or history["time"].size == 0:
         raise ValueError(f"history file {str(run_dir / 'history.csv')!r} has no diagnostic rows")
-    plt = _pyplot()
+    plt = pyplot()
     count = len(columns)
     cols = min(3, count)
     rows = math.ceil(count / cols)
@@ -72,7 +73,7 @@ def plot_snapshot(snapshot_path: str | os.PathLike, out_path: str | os.PathLike)
     from hybrid.output.hdf5 import read_snapshot
 
     snapshot = read_snapshot(snapshot_path)
-    plt = _pyplot()
+    plt = pyplot()
     items = list(snapshot.grids.items()) + list(snapshot.particles.items())
     if not items:
         raise ValueError(f"snapshot {str(snapshot_path)!r} holds no particle sets or grids")

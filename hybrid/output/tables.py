@@ -57,3 +57,13 @@ def write_table(out_dir: str | os.PathLike, name: str, rows: Sequence[Mapping[st
         for row in rows:
             writer.writerow({c: row.get(c, "") for c in columns})
     return md, path_csv
+
+
+def write_quantities(run_dir: str | os.PathLike, title: str,
+                     quantities: Mapping[str, float]) -> Path:
+    """``run_dir/report.md``: a title and a table of a case report's quantities."""
+    lines = ["| quantity | value |", "|---|---|"]
+    lines += [f"| {key} | {value:.6g} |" for key, value in quantities.items()]
+    path = Path(run_dir) / "report.md"
+    path.write_text(f"# {title}\n\n" + "\n".join(lines) + "\n")
+    return path
