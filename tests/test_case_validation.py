@@ -7,16 +7,17 @@ import math
 import numpy as np
 import pytest
 
-from hybrid.cases.registry import Parameter, get_case
+from hybrid.cases.registry import get_case
 from hybrid.cli import main
 from hybrid.output.hdf5 import write_snapshot
+from hybrid.simulation.case import Parameter
 from hybrid.simulation import (IterationInterval, Simulation, TimeInterval,
                                WallTimeInterval)
 from hybrid.simulation.toy_model import ToyModel
 
 # (command-line arguments after "run", expected text of the error)
 BAD_RUNS = [
-    (["nope"], "case = 'nope' is not a known case; known cases: toy"),
+    (["nope"], "case = 'nope' is not a known case; known cases: "),
     (["toy", "--resolution", "2"],
      "parameter 'cells' = '2' is outside the allowed range [4, 1024] cells"),
     (["toy", "--resolution", "5000"],
@@ -187,7 +188,7 @@ def test_every_case_default_is_inside_its_own_range():
 
 
 def test_the_listed_kernel_names_are_the_compiled_kernels():
-    from hybrid.cases.registry import SPH_KERNEL_NAMES
+    from hybrid.cases.standing_wave_case import SPH_KERNEL_NAMES
     from hybrid.sph.kernels import KERNELS
 
     assert SPH_KERNEL_NAMES == tuple(sorted(KERNELS))

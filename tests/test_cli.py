@@ -13,7 +13,7 @@ from hybrid.cli import build_parser, main
 from hybrid.output.hdf5 import read_snapshot
 
 HYBRID = [sys.executable, "-m", "hybrid.cli"]
-COMMANDS = ["list", "run", "export", "plot"]
+COMMANDS = ["list", "run", "show", "export", "plot"]
 
 
 def test_top_level_help_lists_every_command():
