@@ -55,6 +55,11 @@ _PUBLIC = {
     "make_poiseuille_pair": "hybrid.cases.poiseuille_pair",
     "StandingWaveReference": "hybrid.cases.standing_wave_reference",
     # running
+    "Case": "hybrid.simulation.case",
+    "Parameter": "hybrid.simulation.case",
+    "declare_case": "hybrid.simulation.case",
+    "run_case": "hybrid.simulation.run",
+    "get_case": "hybrid.cases.registry",
     "Simulation": "hybrid.simulation",
     "StageTimers": "hybrid.timing",
 }

@@ -16,8 +16,8 @@ import sys
 from pathlib import Path
 from typing import Any, Sequence
 
-from hybrid.cases.registry import (available, cli_flags, find_case, is_scene_file, list_cases,
-                                   scene_file_spec)
+from hybrid.cases.registry import (available, cli_flags, find_case, is_case_file, is_scene_file,
+                                   list_cases, scene_file_spec)
 from hybrid.simulation.case import CaseSpec
 from hybrid.simulation.run import (CHECKPOINT_NAME, DEFAULT_CHECK_STEPS,
                                    DEFAULT_CHECKPOINT_WALL, DEFAULT_HISTORY_ROWS,
@@ -287,7 +287,7 @@ def make_plan(args: argparse.Namespace) -> RunPlan:
         max_steps=args.max_steps, check_interval=args.check_interval,
         progress_interval=args.progress_interval, threads=args.threads, quiet=args.quiet,
         export_vtu=not args.no_vtu, checkpoint=checkpoint, restart_path=args.restart,
-        case_source=source if source != spec.name else None)
+        case_source=spec.source if is_case_file(source) or is_scene_file(source) else None)
 
 
 def command_run(args: argparse.Namespace) -> int:

@@ -7,17 +7,23 @@ Five lines run a model to a stop time with progress, snapshots and checkpoints::
     sim.add_callback(callbacks.ProgressMessenger(), WallTimeInterval(2.0))
     sim.add_callback(callbacks.SnapshotWriter("out"), TimeInterval(0.1))
     sim.run()
+
+A case (:class:`Case`, :mod:`hybrid.simulation.case`) runs with every standard output by
+:func:`run_case` (:mod:`hybrid.simulation.run`), as ``hybrid run`` runs it.
 """
 from __future__ import annotations
 
 from hybrid.simulation import callbacks
 from hybrid.simulation.callbacks import (Checkpointer, HistoryWriter, InstabilityCheck,
                                          ProgressMessenger, SnapshotWriter)
+from hybrid.simulation.case import Case, CaseSpec, Parameter, declare_case
+from hybrid.simulation.run import RunPlan, RunResult, run_case
 from hybrid.simulation.runner import Simulation, SimulationUnstable
 from hybrid.simulation.schedules import AnyOf, IterationInterval, TimeInterval, WallTimeInterval
 
 __all__ = [
-    "AnyOf", "Checkpointer", "HistoryWriter", "InstabilityCheck", "IterationInterval",
-    "ProgressMessenger", "Simulation", "SimulationUnstable", "SnapshotWriter", "TimeInterval",
-    "WallTimeInterval", "callbacks",
+    "AnyOf", "Case", "CaseSpec", "Checkpointer", "HistoryWriter", "InstabilityCheck",
+    "IterationInterval", "Parameter", "ProgressMessenger", "RunPlan", "RunResult",
+    "Simulation", "SimulationUnstable", "SnapshotWriter", "TimeInterval", "WallTimeInterval",
+    "callbacks", "declare_case", "run_case",
 ]
