@@ -34,8 +34,8 @@ def _reynolds(default: float) -> Parameter:
                      10.0, 1e5, cli_flag="re")
 
 
-# The coupled run's default resolution: see docs/decisions.md, section "The default
-# resolution of standing-wave-fv" (measured in validation/RESULTS.md).
+# The resolution at which the first run of the coupled case shows the method at its best
+# within a minute (see validation/RESULTS.md, section "hybrid run standing-wave-fv").
 FV_DEFAULT_RESOLUTION = 50
 
 
