@@ -7,6 +7,7 @@ import json
 import subprocess
 import sys
 import textwrap
+import types
 from pathlib import Path
 
 import pytest
@@ -167,28 +168,69 @@ def test_an_output_directory_without_write_permission_is_refused(tmp_path, capsy
         capsys.readouterr().err
 
 
-def test_a_scene_file_needs_the_setup_layer_or_runs_through_it(tmp_path, capsys):
-    scene = tmp_path / "scene.toml"
-    scene.write_text("[fluid]\nrho0 = 1.0\n")
-    code = main(["run", str(scene), "--out", str(tmp_path / "run"), "--max-steps", "1",
-                 "--quiet", "--no-vtu"])
-    err = capsys.readouterr().err
-    try:
-        import hybrid.setup.scene_file  # noqa: F401
-    except ModuleNotFoundError:
-        assert code == 1 and "needs hybrid.setup.scene_file" in err
-    else:
-        assert "Traceback" not in err
+@pytest.fixture
+def fake_setup(monkeypatch):
+    """Stand-ins for ``hybrid.setup.scene_file.load_case`` and ``hybrid.setup.show
+    .draw_scene`` that record their calls (the setup package owns the real ones)."""
+    calls: dict[str, list] = {"load_case": [], "draw_scene": []}
+
+    def load_case(path, overrides=None):
+        calls["load_case"].append((Path(path), overrides))
+        cells = int((overrides or {}).get("cells", "8"))
+        return Case(name="scene", model=ToyModel(cells=cells), parameters={"cells": cells},
+                    scene={"regions": ["toy"]}, stop_time=0.05)
+
+    def draw_scene(scene, path):
+        calls["draw_scene"].append((scene, Path(path)))
+        Path(path).write_bytes(b"png")
+        return Path(path)
+
+    for name, attributes in (("hybrid.setup", {}), ("hybrid.setup.scene_file",
+                                                    {"load_case": load_case}),
+                             ("hybrid.setup.show", {"draw_scene": draw_scene})):
+        module = types.ModuleType(name)
+        module.__dict__.update(attributes)
+        monkeypatch.setitem(sys.modules, name, module)
+    return calls
+
+
+def test_a_scene_file_runs_through_the_setup_layers_loader(fake_setup, tmp_path):
+    scene = tmp_path / "tank.toml"
+    scene.write_text("# read by hybrid.setup.scene_file\n")
+    run_dir = tmp_path / "run"
+    assert main(["run", str(scene), "--set", "cells=12", "--out", str(run_dir), "--quiet",
+                 "--no-vtu"]) == 0
+    assert fake_setup["load_case"] == [(scene, {"cells": "12"})]
+    results = json.loads((run_dir / "results.json").read_text())
+    assert results["case"] == "tank" and results["parameters"] == {"cells": 12}
+    assert results["time"] == pytest.approx(0.05, abs=1e-12)
+    assert main(["run", "--restart", str(run_dir / "checkpoint.h5"), "--t-end", "0.1",
+                 "--quiet", "--no-vtu"]) == 0
+    assert fake_setup["load_case"][-1] == (scene.resolve(), {"cells": "12"})
+
+
+def test_show_draws_the_scene_of_a_case(fake_setup, tmp_path, capsys):
+    scene = tmp_path / "tank.toml"
+    scene.write_text("")
+    picture = tmp_path / "tank.png"
+    assert main(["show", str(scene), "--out", str(picture)]) == 0
+    assert fake_setup["draw_scene"] == [({"regions": ["toy"]}, picture)]
+    assert main(["show", "toy", "--out", str(tmp_path / "toy.png")]) == 1
+    assert "case 'toy' has no scene to show" in capsys.readouterr().err
+
+
+def test_scene_files_and_show_without_the_setup_layer(tmp_path, capsys, monkeypatch):
+    monkeypatch.setitem(sys.modules, "hybrid.setup", None)  # as if not installed
+    scene = tmp_path / "tank.toml"
+    scene.write_text("")
+    assert main(["run", str(scene), "--out", str(tmp_path / "run")]) == 1
+    assert "needs hybrid.setup.scene_file, which this installation does not have" in \
+        capsys.readouterr().err
+    assert main(["show", "toy"]) == 1
+    assert "needs hybrid.setup.show" in capsys.readouterr().err
     assert main(["run", str(tmp_path / "missing.toml")]) == 1
     assert f"scene file '{tmp_path / 'missing.toml'}' does not exist" in capsys.readouterr().err
-
-
-def test_show_of_a_case_without_a_scene_says_so(tmp_path, capsys):
-    code = main(["show", "toy", "--out", str(tmp_path / "toy.png")])
-    err = capsys.readouterr().err
-    assert code == 1
-    assert "case 'toy' has no scene to show" in err or "needs hybrid.setup.show" in err
-    assert not (tmp_path / "toy.png").exists()
+    assert not (tmp_path / "run").exists()
 
 
 def test_run_case_from_python_writes_the_command_lines_outputs(tmp_path):
