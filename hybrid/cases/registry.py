@@ -7,7 +7,8 @@ The registry finds the declarations by importing every ``*_case`` module of the
 modules import the solvers only inside their builders and reports, which keeps
 ``hybrid list`` and ``hybrid --help`` fast; the ``make_*`` functions (the Python API) live
 in the solver-importing modules next to them (``standing_wave_fv.py`` beside
-``standing_wave_case.py``).
+``standing_wave_case.py``); see docs/decisions.md, "Cases register themselves in light
+`*_case` modules".
 """
 from __future__ import annotations
 

@@ -35,7 +35,7 @@ def _reynolds(default: float) -> Parameter:
 
 
 # The resolution at which the first run of the coupled case shows the method at its best
-# within a minute (see validation/RESULTS.md, section "hybrid run standing-wave-fv").
+# within a minute: see docs/decisions.md, "The main job runs at lambda/dx = 50".
 FV_DEFAULT_RESOLUTION = 50
 
 
