@@ -22,7 +22,7 @@ from hybrid.simulation.case import CaseSpec
 from hybrid.simulation.run import (CHECKPOINT_NAME, DEFAULT_CHECK_STEPS,
                                    DEFAULT_CHECKPOINT_WALL, DEFAULT_HISTORY_ROWS,
                                    DEFAULT_PROGRESS_WALL, DEFAULT_SNAPSHOTS, UNSTABLE, RunPlan,
-                                   check_output_directory, execute)
+                                   check_output_directory, execute, optional_import)
 
 logger = logging.getLogger("hybrid.cli")
 
@@ -335,13 +335,10 @@ def command_show(args: argparse.Namespace) -> int:
     check_output_directory(out.parent if str(out.parent) else Path("."), name="--out")
     if out.is_dir():
         raise ValueError(f"--out = {str(out)!r} is a directory; give the picture's file name")
-    try:
-        from hybrid.setup.show import draw_scene
-    except ModuleNotFoundError as error:
-        if not (error.name or "").startswith("hybrid.setup"):
-            raise
+    draw_scene = optional_import("hybrid.setup.show", "draw_scene")
+    if draw_scene is None:
         raise ValueError("hybrid show needs hybrid.setup.show, which this installation "
-                         "does not have") from None
+                         "does not have")
     case = spec.build_case(parameters)
     if case.scene is None:
         raise ValueError(f"case {spec.name!r} has no scene to show: it is built without the "

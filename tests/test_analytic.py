@@ -4,8 +4,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hybrid.coupling.analytic import AnalyticSolution, LinearField, as_sample_points
-from hybrid.coupling.protocol import ExternalSolution, FieldSample
+from hybrid.solutions.analytic import AnalyticSolution, LinearField, as_sample_points
+from hybrid.protocol import ExternalSolution, FieldSample
 
 
 def taylor_green(x, y, t, nu=0.01):

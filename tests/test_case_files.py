@@ -16,7 +16,7 @@ from hybrid.cases import registry
 from hybrid.cli import main
 from hybrid.simulation.case import Case, Parameter, load_case_file, spec_from_function
 from hybrid.simulation.run import run_case
-from hybrid.simulation.toy_model import ToyModel
+from hybrid.cases.toy import ToyModel
 
 TINY = Path(__file__).parent / "data" / "tiny_case.py"
 
@@ -111,7 +111,7 @@ def test_a_registration_module_added_to_the_package_is_listed(tmp_path, monkeypa
     (tmp_path / "extra_case.py").write_text(textwrap.dedent('''
         from hybrid.cases.registry import register_case
         from hybrid.simulation.case import Case, Parameter
-        from hybrid.simulation.toy_model import ToyModel
+        from hybrid.cases.toy import ToyModel
 
         @register_case("extra-toy", description="a case no central list names",
                        parameters=(Parameter("cells", int, 8, "cells", "", 4, 32,

@@ -4,12 +4,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hybrid.cases.poiseuille_exact import (
+from hybrid.solutions.poiseuille import (
     PoiseuilleStartup,
     poiseuille_fourier_series,
     poiseuille_image_series,
 )
-from hybrid.coupling.protocol import ExternalSolution
+from hybrid.protocol import ExternalSolution
 
 U0, WIDTH, RE = 1.3, 0.8, 20.0
 

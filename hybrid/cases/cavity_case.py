@@ -1,5 +1,5 @@
 """The ``cavity`` case: the lid-driven cavity on one finite-volume block
-(:mod:`hybrid.fv.cavity`), with its centreline extrema against Ghia, Ghia & Shin (1982)."""
+(:mod:`hybrid.cases.cavity`), with its centreline extrema against Ghia, Ghia & Shin (1982)."""
 from __future__ import annotations
 
 import functools
@@ -24,9 +24,9 @@ from hybrid.simulation.case import Case, Parameter
                   1.0, 1e4, cli_flag="re"),
     ),
     stop_time=20.0, max_stop_time=1e5, time_unit="L/U",
-    requires=("hybrid.fv.cavity",))
+    requires=("hybrid.cases.cavity",))
 def cavity_case(resolution: int = 32, re: float = 100.0) -> Case:
-    from hybrid.fv.cavity import cavity_layout
+    from hybrid.cases.cavity import cavity_layout
 
     if resolution % 2:
         raise ValueError(f"parameter 'resolution' = {resolution} must be even (the "
@@ -39,7 +39,7 @@ def report_cavity(run_dir: Path, history: Mapping[str, np.ndarray], model: Any,
                   re: float) -> dict[str, Any]:
     """The centreline extrema (location, value) at the last time and, where Ghia et al.
     tabulate the Reynolds number, their relative errors against the table."""
-    from hybrid.fv.cavity import GHIA_EXTREMA, centreline_extrema
+    from hybrid.cases.cavity import GHIA_EXTREMA, centreline_extrema
     from hybrid.output.tables import write_quantities
 
     extrema = centreline_extrema(model)

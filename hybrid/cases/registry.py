@@ -21,6 +21,7 @@ from typing import Callable, Mapping, Sequence
 
 from hybrid.simulation.case import (Case, CaseSpec, Parameter, declare_case, load_case_file,
                                     spec_of)
+from hybrid.simulation.run import optional_import
 
 REGISTRATION_SUFFIX = "_case"
 
@@ -155,13 +156,10 @@ def scene_file_spec(path: str, settings: Mapping[str, str] | None = None) -> Cas
     file = Path(path)
     if not file.is_file():
         raise ValueError(f"scene file {path!r} does not exist")
-    try:
-        from hybrid.setup.scene_file import load_case
-    except ModuleNotFoundError as error:
-        if not (error.name or "").startswith("hybrid.setup"):
-            raise
+    load_case = optional_import("hybrid.setup.scene_file", "load_case")
+    if load_case is None:
         raise ValueError(f"scene file {path!r} needs hybrid.setup.scene_file, which this "
-                         "installation does not have") from None
+                         "installation does not have")
     overrides = dict(settings or {})
 
     def build() -> Case:

@@ -126,7 +126,7 @@ def standing_wave_pair_case(resolution: int = 25, lower_resolution: int = 0,
 def report_standing_wave(run_dir: Path, history: Mapping[str, np.ndarray],
                          model: Any) -> dict[str, Any]:
     """Kinetic energy and enstrophy histories against the linearised viscous reference."""
-    from hybrid.cases.standing_wave_reference import StandingWaveReference
+    from hybrid.solutions.standing_wave import StandingWaveReference
     from hybrid.output.plotting import pyplot
     from hybrid.output.tables import write_quantities
 

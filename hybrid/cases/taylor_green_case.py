@@ -63,7 +63,7 @@ def report_taylor_green(run_dir: Path, history: Mapping[str, np.ndarray],
 
 def fluid_particles(model: Any) -> Any:
     """The model's SPH output set restricted to fluid particles (kind 0)."""
-    from hybrid.coupling.protocol import ParticleOutput
+    from hybrid.protocol import ParticleOutput
 
     record = next(r for r in model.output_fields().values() if isinstance(r, ParticleOutput))
     keep = np.asarray(record.fields["kind"]) == 0 if "kind" in record.fields else \

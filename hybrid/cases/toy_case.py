@@ -1,4 +1,4 @@
-"""The ``toy`` case: the example model of :mod:`hybrid.simulation.toy_model`, with its
+"""The ``toy`` case: the example model of :mod:`hybrid.cases.toy`, with its
 report against the exact solutions (seconds to run)."""
 from __future__ import annotations
 
@@ -31,7 +31,7 @@ from hybrid.simulation.case import Case, Parameter
     stop_time=1.0, max_stop_time=1e4, time_unit="s")
 def toy_case(cells: int = 16, particles_per_side: int = 8, diffusivity: float = 0.01,
              wind: float = 1.0, swirl: float = 0.2, nan_at_step: int = 0) -> Case:
-    from hybrid.simulation.toy_model import ToyModel
+    from hybrid.cases.toy import ToyModel
 
     model = ToyModel(cells=cells, particles_per_side=particles_per_side,
                      diffusivity=diffusivity, wind=wind, swirl=swirl, nan_at_step=nan_at_step)

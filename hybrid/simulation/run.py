@@ -14,6 +14,7 @@ any work, so that the command line can refuse bad input before building the case
 """
 from __future__ import annotations
 
+import importlib
 import logging
 import math
 import os
@@ -39,6 +40,21 @@ DEFAULT_PROGRESS_WALL = 2.0
 DEFAULT_CHECK_STEPS = 10
 
 UNSTABLE = "unstable"
+
+
+def optional_import(module: str, attribute: str) -> Any:
+    """``module.attribute``, or ``None`` when the module (or a package above it) is not
+    part of this installation; an import error inside it is raised. For the optional
+    pieces of other layers (the setup layer's scene files and pictures), imported by name
+    so that an installation without them still runs every built-in case."""
+    try:
+        loaded = importlib.import_module(module)
+    except ModuleNotFoundError as error:
+        if error.name is not None and (module == error.name or
+                                       module.startswith(error.name + ".")):
+            return None
+        raise
+    return getattr(loaded, attribute)
 
 
 # ---- option checks ------------------------------------------------------------------------------
@@ -403,14 +419,9 @@ def _figures(plan: RunPlan, case: Case) -> list[tuple[Path, str]]:
         return written
     written.append((figures[0], "diagnostics against time"))
     fields = figures[1] if len(figures) > 1 else None
-    if _is_coupled(case.model):
-        try:
-            from hybrid.output.fields_figure import draw_fields
-        except ModuleNotFoundError as error:
-            if error.name != "hybrid.output.fields_figure":
-                raise
-        else:
-            fields = draw_fields(case.model, plan.out / "fields.png", case.scene)
+    draw_fields = optional_import("hybrid.output.fields_figure", "draw_fields")
+    if draw_fields is not None and _is_coupled(case.model):
+        fields = draw_fields(case.model, plan.out / "fields.png", case.scene)
     if fields is not None:
         written.append((Path(fields), "fields at the end"))
     return written

@@ -4,7 +4,7 @@ Run it with ``hybrid run tests/data/tiny_case.py --set cells=12``."""
 from __future__ import annotations
 
 from hybrid.simulation.case import Case, Parameter, declare_case
-from hybrid.simulation.toy_model import ToyModel
+from hybrid.cases.toy import ToyModel
 
 
 @declare_case(parameters=(Parameter("cells", int, 8, "grid cells per side", "cells", 4, 64),),
