@@ -244,3 +244,22 @@ def test_run_case_from_python_writes_the_command_lines_outputs(tmp_path):
     with pytest.raises(ValueError, match=r"--snapshot-interval = 1 is outside the allowed "
                                          r"range \(0, 0.2\]"):
         run_case(case, tmp_path / "again", t_end=0.2, snapshot_interval=1)
+
+
+def test_instability_bounds_are_half_the_sound_speed_of_every_sph_part():
+    from types import SimpleNamespace as Part
+
+    from hybrid.simulation.case import sound_speed_bounds
+
+    def sph(c0):
+        return Part(params=Part(c0=c0))
+
+    assert sound_speed_bounds(sph(10.0)) == {"u": (-5.0, 5.0), "v": (-5.0, 5.0)}
+    assert sound_speed_bounds(Part(sph=sph(4.0), fv=object())) == \
+        {"sph.u": (-2.0, 2.0), "sph.v": (-2.0, 2.0)}
+    assert sound_speed_bounds(Part(domains=[("upper", sph(2.0)), ("lower", sph(6.0))])) == {
+        "upper.u": (-1.0, 1.0), "upper.v": (-1.0, 1.0),
+        "lower.u": (-3.0, 3.0), "lower.v": (-3.0, 3.0)}
+    assert sound_speed_bounds(ToyModel()) == {}
+    declared = Case(name="x", model=sph(10.0), instability_bounds={"u": (None, 1.0)})
+    assert declared.bounds() == {"u": (None, 1.0)}
