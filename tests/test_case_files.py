@@ -69,6 +69,20 @@ def test_bad_case_files_are_refused_by_name(source, expected, tmp_path):
         load_case_file(path)
 
 
+def test_a_function_named_case_is_the_case_of_its_file(tmp_path):
+    path = tmp_path / "my_channel.py"
+    path.write_text("from hybrid.cases.toy import ToyModel\n"
+                    "from hybrid.simulation.case import Case\n"
+                    "def lid(x, y, t): return 1.0\n"
+                    "def case(cells: int = 8):\n"
+                    "    return Case(name='channel', model=ToyModel(cells=cells))\n")
+    spec = load_case_file(path)
+    assert spec.name == "my-channel" and [p.name for p in spec.parameters] == ["cells"]
+    with pytest.raises(ValueError, match="case function 'lid': parameter 'x' has no default"):
+        load_case_file(f"{path}:lid")
+    assert spec.build_case({"cells": "12"}).model.cells == 12
+
+
 def test_a_case_file_runs_from_the_command_line_with_its_parameters(tmp_path, capsys):
     run_dir = tmp_path / "tiny"
     assert main(["run", str(TINY), "--set", "cells=12", "--set", "wind=2", "--out",

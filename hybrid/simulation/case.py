@@ -341,10 +341,14 @@ def _first_paragraph(text: str | None) -> str:
 
 
 # ---- a user's case file ------------------------------------------------------------------------
+CONVENTIONAL_NAME = "case"
+
+
 def load_case_file(path: str | Path) -> CaseSpec:
     """The case a Python file defines: ``FILE`` or ``FILE:FUNCTION``. Without a function
     name the file must define exactly one case function: one marked by
-    :func:`declare_case`, else one annotated to return :class:`Case`."""
+    :func:`declare_case`, else one annotated to return :class:`Case`, else one named
+    ``case`` (its spec then takes the file's name)."""
     text = str(path)
     function_name = None
     head, colon, tail = text.rpartition(":")
@@ -371,7 +375,11 @@ def load_case_file(path: str | Path) -> CaseSpec:
             raise ValueError(f"case file {text!r} defines no function {function_name!r}")
     else:
         function = _the_case_function(module, text)
-    return replace(spec_of(function), source=str(file.resolve()) +
+    spec = spec_of(function)
+    if function.__name__ == CONVENTIONAL_NAME and \
+            getattr(function, _SPEC_ATTRIBUTE, None) is None:
+        spec = replace(spec, name=file.stem.replace("_", "-"))  # "case" names nothing
+    return replace(spec, source=str(file.resolve()) +
                    (f":{function_name}" if function_name else ""))
 
 
@@ -380,12 +388,14 @@ def _the_case_function(module: Any, text: str) -> Callable[..., Case]:
            if inspect.isfunction(value) and value.__module__ == module.__name__
            and not value.__name__.startswith("_")]
     declared = [f for f in own if isinstance(getattr(f, _SPEC_ATTRIBUTE, None), CaseSpec)]
-    candidates = declared or [f for f in own if _returns_case(f)]
+    candidates = declared or [f for f in own if _returns_case(f)] or \
+        [f for f in own if f.__name__ == CONVENTIONAL_NAME]
     if len(candidates) == 1:
         return candidates[0]
     if not candidates:
         raise ValueError(f"case file {text!r} defines no case function (a function marked "
-                         "with @declare_case or annotated '-> Case')")
+                         f"with @declare_case, annotated '-> Case' or named "
+                         f"{CONVENTIONAL_NAME!r})")
     names = ", ".join(f.__name__ for f in candidates)
     raise ValueError(f"case file {text!r} defines several case functions ({names}); pick one "
                      f"with {text}:NAME")
