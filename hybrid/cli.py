@@ -273,14 +273,14 @@ def make_plan(args: argparse.Namespace) -> RunPlan:
             if args.settings or args.resolution is not None or args.re is not None:
                 raise ValueError("a restart keeps the parameters of the run it continues; "
                                  "give no --set, --resolution or --re")
-            args.settings = [f"{k}={v}" for k, v in metadata.get("parameters", {}).items()]
+            args.settings = [f"{k}={v}" for k, v in metadata.get("overrides", {}).items()]
     if source is None:
         raise ValueError("CASE is missing: give a case name (see 'hybrid list'), a case "
                          "file (FILE.py), a scene file (FILE.toml) or --restart FILE")
     spec, values = _spec_and_values(source, args)
     if checkpoint is not None and is_scene_file(source):
         checkpoint.metadata = {**checkpoint.metadata, "parameters": {}}
-    return RunPlan.validated(
+    plan = RunPlan.validated(
         spec, values, out=args.out, t_end=args.t_end,
         snapshot_interval=args.snapshot_interval, history_interval=args.history_interval,
         checkpoint_interval=args.checkpoint_interval, wall_time_limit=args.wall_time_limit,
@@ -288,6 +288,9 @@ def make_plan(args: argparse.Namespace) -> RunPlan:
         progress_interval=args.progress_interval, threads=args.threads, quiet=args.quiet,
         export_vtu=not args.no_vtu, checkpoint=checkpoint, restart_path=args.restart,
         case_source=spec.source if is_case_file(source) or is_scene_file(source) else None)
+    if is_scene_file(source):
+        plan.overrides = _scene_settings(args)
+    return plan
 
 
 def command_run(args: argparse.Namespace) -> int:

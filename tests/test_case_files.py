@@ -14,6 +14,7 @@ import pytest
 
 from hybrid.cases import registry
 from hybrid.cli import main
+from hybrid.output.hdf5 import read_checkpoint
 from hybrid.simulation.case import Case, Parameter, load_case_file, spec_from_function
 from hybrid.simulation.run import run_case
 from hybrid.cases.toy import ToyModel
@@ -221,6 +222,7 @@ def test_a_scene_file_runs_through_the_setup_layers_loader(fake_setup, tmp_path)
     assert main(["run", "--restart", str(run_dir / "checkpoint.h5"), "--t-end", "0.1",
                  "--quiet", "--no-vtu"]) == 0
     assert fake_setup["load_case"][-1] == (scene.resolve(), {"cells": "12"})
+    assert read_checkpoint(run_dir / "checkpoint.h5").metadata["overrides"] == {"cells": "12"}
 
 
 def test_show_draws_the_scene_of_a_case(fake_setup, tmp_path, capsys):

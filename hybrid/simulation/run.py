@@ -120,7 +120,8 @@ class RunPlan:
     """Everything a run will do, validated before any of it is done.
 
     ``t_end`` is ``None`` until :meth:`complete` when neither the options nor the spec give
-    a stop time (a case whose builder says it); the output times wait for it."""
+    a stop time (a case whose builder says it); the output times wait for it.
+    ``overrides``: the text settings a scene file was loaded with, kept for a restart."""
 
     spec: CaseSpec
     parameters: dict[str, Any]
@@ -139,6 +140,7 @@ class RunPlan:
     checkpoint: Any = None
     restart_path: Path | None = None
     case_source: str | None = None
+    overrides: dict[str, str] | None = None
     _given_intervals: dict[str, Any] = field(default_factory=dict, repr=False)
     _stored_options: dict[str, Any] = field(default_factory=dict, repr=False)
 
@@ -243,6 +245,8 @@ class RunPlan:
                                     "history_interval": self.history_interval}}
         if self.case_source:
             metadata["case_source"] = self.case_source
+        if self.overrides is not None:  # a scene file is rebuilt from the same text
+            metadata["overrides"] = dict(self.overrides)
         return metadata
 
 
