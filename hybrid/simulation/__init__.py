@@ -12,12 +12,13 @@ from __future__ import annotations
 
 from hybrid.simulation import callbacks
 from hybrid.simulation.callbacks import (Checkpointer, HistoryWriter, InstabilityCheck,
-                                         ProgressMessenger, SnapshotWriter)
+                                         ProgressMessenger, Recorder, SnapshotWriter)
 from hybrid.simulation.runner import Simulation, SimulationUnstable
+from hybrid.simulation.sampled import SampledRun, run_sampled
 from hybrid.simulation.schedules import AnyOf, IterationInterval, TimeInterval, WallTimeInterval
 
 __all__ = [
     "AnyOf", "Checkpointer", "HistoryWriter", "InstabilityCheck", "IterationInterval",
-    "ProgressMessenger", "Simulation", "SimulationUnstable", "SnapshotWriter", "TimeInterval",
-    "WallTimeInterval", "callbacks",
+    "ProgressMessenger", "Recorder", "SampledRun", "Simulation", "SimulationUnstable",
+    "SnapshotWriter", "TimeInterval", "WallTimeInterval", "callbacks", "run_sampled",
 ]

@@ -1,4 +1,5 @@
-"""Standard callbacks: progress line, instability check, snapshots, history, checkpoints.
+"""Standard callbacks: progress line, instability check, samples, snapshots, history,
+checkpoints.
 
 Priorities order the callbacks within a step: the instability check runs first (nothing is
 written from a broken state), writers next, the checkpoint last (so it records the state
@@ -12,7 +13,7 @@ import os
 import sys
 import time as _time
 from pathlib import Path
-from typing import Any, Mapping, TextIO
+from typing import Any, Callable, Mapping, TextIO
 
 import numpy as np
 
@@ -232,8 +233,9 @@ class InstabilityCheck:
         self._passed = True
 
     def post_callbacks(self, sim: Simulation) -> None:
-        # Captured after all callbacks of the step so that a restart from it repeats none.
-        if self._passed:
+        # Captured after all callbacks of the step so that a restart from it repeats none;
+        # only when there is a file to save it to (a copy of every state array per check).
+        if self._passed and self.last_good_path is not None:
             self._last_good = sim.capture()
 
     def abort(self, sim: Simulation, error: BaseException) -> None:
@@ -247,6 +249,54 @@ class InstabilityCheck:
         logger.error("run failed; last good state (time %r, step %d) saved to %s",
                      self._last_good["model_times"][0], self._last_good["model_steps"][0],
                      self.saved_path)
+
+
+class Recorder:
+    """Keeps a row ``{"time", "step", **sample(sim)}`` each time it is called: the time
+    series a study needs at its output times (a :class:`TimeInterval` schedule lands the
+    steps on them) or every N steps.
+
+    ``sample(sim)`` returns a mapping of names to numbers (all rows the same names).
+    ``initial=False`` skips the initial state of a fresh run (samples after steps only).
+    The rows go into the checkpoint, so a restarted run continues the same series.
+    """
+
+    priority = PRIORITY_WRITER
+    name = "samples"
+
+    def __init__(self, sample: Callable[[Simulation], Mapping[str, float]],
+                 initial: bool = True, name: str | None = None) -> None:
+        if not callable(sample):
+            raise ValueError(f"Recorder sample = {sample!r} is not callable")
+        self.sample = sample
+        self.initial = bool(initial)
+        if name is not None:
+            self.name = name
+        self.rows: list[dict[str, float]] = []
+
+    def __call__(self, sim: Simulation) -> None:
+        if sim.at_initial_state and not self.initial:
+            return
+        row = {"time": sim.time, "step": float(sim.iteration)}
+        row.update({key: float(value) for key, value in self.sample(sim).items()})
+        self.rows.append(row)
+
+    def column(self, key: str) -> np.ndarray:
+        """One quantity over the rows, as an array."""
+        if self.rows and key not in self.rows[0]:
+            raise KeyError(f"Recorder has no column {key!r}; it has {sorted(self.rows[0])}")
+        return np.array([row[key] for row in self.rows], dtype=float)
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """Every quantity over the rows, as arrays (``time`` and ``step`` included)."""
+        keys = list(self.rows[0]) if self.rows else ["time", "step"]
+        return {key: self.column(key) for key in keys}
+
+    def state(self) -> dict[str, Any]:
+        return {"rows": [dict(row) for row in self.rows]}
+
+    def load_state(self, state: Mapping[str, Any]) -> None:
+        self.rows = [dict(row) for row in state.get("rows", [])]
 
 
 class SnapshotWriter:

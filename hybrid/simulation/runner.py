@@ -1,7 +1,8 @@
 """The :class:`Simulation` runner: advances models to a stop time and calls callbacks.
 
 A run is a loop of ``dt = min(model.stable_dt())`` (trimmed so the run lands exactly on
-every :class:`~hybrid.simulation.schedules.TimeInterval` actuation and on ``stop_time``),
+every landing :class:`~hybrid.simulation.schedules.TimeInterval` actuation and on
+``stop_time``; ``landing`` says how),
 ``model.step(dt)`` for every model, then the callbacks whose schedules are due, in order of
 ``priority`` (instability checks first, checkpoints last). Everything a callback or the
 runner needs to continue a run identically (schedule counters, output counters) goes into
@@ -37,6 +38,13 @@ STOP_ITERATION = "stop_iteration"
 WALL_TIME_LIMIT = "wall_time_limit"
 INTERRUPTED = "interrupted"
 STOPPED_BY_CALLBACK = "stopped_by_callback"
+
+LANDINGS = ("even", "clip")
+"""How a step is trimmed to land on a target time (an output time, ``stop_time``):
+``"even"`` makes the last two steps before it equal when a full step would leave a sliver
+(a tiny step disturbs schemes whose error depends on dt, such as a pressure projection);
+``"clip"`` takes full steps and clips the one that would pass the target, the step
+sequence of ``dt = min(stable_dt, target - t)`` loops (reproduces their results bit for bit)."""
 
 
 class SimulationUnstable(RuntimeError):
@@ -142,11 +150,15 @@ class Simulation:
         Catch SIGINT and SIGTERM during :meth:`run`: finish the current step, run the
         ``finalize`` hooks (a :class:`~hybrid.simulation.callbacks.Checkpointer` writes its
         final checkpoint) and return ``"interrupted"``. A second signal interrupts at once.
+    landing:
+        How a step is trimmed to land on a target time, one of :data:`LANDINGS`:
+        ``"even"`` (default) or ``"clip"``.
     """
 
     def __init__(self, models: Model | Iterable[Model], *, stop_time: float = math.inf,
                  stop_iteration: int | None = None, wall_time_limit: float | None = None,
-                 max_dt: float | None = None, handle_signals: bool = False) -> None:
+                 max_dt: float | None = None, handle_signals: bool = False,
+                 landing: str = "even") -> None:
         if hasattr(models, "step") or not isinstance(models, (list, tuple)):
             model_list = [models]
         else:
@@ -172,8 +184,14 @@ class Simulation:
             raise ValueError(f"models start at different times {times}; they must be "
                              "synchronised to be advanced together")
         self.handle_signals = bool(handle_signals)
+        if landing not in LANDINGS:
+            raise ValueError(f"landing = {landing!r} is not one of {LANDINGS}")
+        self.landing = landing
         self.callbacks: dict[str, Callback] = {}
         self.timers = StageTimers()
+        # wall seconds in each model's step (the "step" stage holds them all together)
+        self.step_seconds = [0.0] * len(self.models)
+        self._at_initial_state = False
         self.dt: float = math.nan
         self.stop_reason: str | None = None
         self.wall_time_previous_runs = 0.0
@@ -209,6 +227,12 @@ class Simulation:
         """Wall seconds spent in the current :meth:`run` call."""
         return 0.0 if self._run_wall_start is None else \
             _time.perf_counter() - self._run_wall_start
+
+    @property
+    def at_initial_state(self) -> bool:
+        """True while the callbacks are called on the initial state of a fresh run (before
+        its first step), e.g. for a recorder that samples after steps only."""
+        return self._at_initial_state
 
     @staticmethod
     def _tolerance_at(magnitude: float, dt: float) -> float:
@@ -411,7 +435,7 @@ class Simulation:
         targets = [self.stop_time]
         for callback in self.callbacks.values():
             next_time = getattr(callback.schedule, "next_time", None)
-            if next_time is not None:
+            if next_time is not None and getattr(callback.schedule, "land", True):
                 targets.append(next_time(self))
         trimmed = dt
         for target in targets:
@@ -420,7 +444,7 @@ class Simulation:
                 continue
             if gap <= dt:
                 trimmed = min(trimmed, gap)
-            elif gap < 2.0 * dt:
+            elif gap < 2.0 * dt and self.landing == "even":
                 # Two equal steps instead of a full one and a sliver.
                 trimmed = min(trimmed, 0.5 * gap)
         return trimmed
@@ -460,7 +484,11 @@ class Simulation:
             self._call_hooks("start")
             if not self._initialized:
                 self._initialized = True
-                self._run_due_callbacks()
+                self._at_initial_state = True
+                try:
+                    self._run_due_callbacks()
+                finally:
+                    self._at_initial_state = False
             while True:
                 reason = self._pending_stop()
                 if reason is not None:
@@ -468,6 +496,7 @@ class Simulation:
                 dt = self._next_dt()
                 with self.timers.stage("step"):
                     for index, model in enumerate(self.models):
+                        started = _time.perf_counter()
                         try:
                             model.step(dt)
                         except SimulationUnstable:
@@ -480,6 +509,7 @@ class Simulation:
                                 f"model step failed ({type(error).__name__}: {error})",
                                 self.time, self.iteration,
                                 location=f"model {index} ({type(model).__name__})") from error
+                        self.step_seconds[index] += _time.perf_counter() - started
                 self.dt = dt
                 self._check_synchronised()
                 self._run_due_callbacks()

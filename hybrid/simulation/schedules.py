@@ -2,7 +2,8 @@
 
 A schedule is asked ``due(sim)`` once after every completed step (and once at the initial
 state of a fresh run). :class:`TimeInterval` also tells the runner its next actuation time so
-that the time step is trimmed to land on it exactly.
+that the time step is trimmed to land on it exactly (unless built with ``land=False``: then
+it fires on the first step at or past each actuation time and leaves the steps alone).
 
 Schedules that keep state (the index of the next actuation) expose ``state()`` and
 ``load_state()`` so a restarted run fires on exactly the same steps as an uninterrupted one.
@@ -62,14 +63,17 @@ class TimeInterval:
     """Fires at simulated times ``start + k * interval`` (k = 0, 1, ...).
 
     The k-th actuation time is computed as ``start + k * interval`` rather than by adding
-    intervals, so it does not drift over long runs.
+    intervals, so it does not drift over long runs. With ``land=False`` the runner does not
+    trim its steps to these times: the schedule fires on the first step at or past each
+    (sampling that must not change the step sequence).
     """
 
-    def __init__(self, interval: float, start: float = 0.0) -> None:
+    def __init__(self, interval: float, start: float = 0.0, land: bool = True) -> None:
         self.interval = _require_positive_finite("TimeInterval interval", interval)
         if not math.isfinite(float(start)):
             raise ValueError(f"TimeInterval start = {start!r} must be finite")
         self.start = float(start)
+        self.land = bool(land)
         self.next_index: int | None = None
 
     def actuation_time(self, index: int) -> float:
@@ -116,7 +120,8 @@ class TimeInterval:
         self.next_index = state.get("next_index")
 
     def __repr__(self) -> str:
-        return f"TimeInterval({self.interval!r})"
+        landing = "" if self.land else ", land=False"
+        return f"TimeInterval({self.interval!r}{landing})"
 
 
 class WallTimeInterval:
@@ -162,7 +167,9 @@ class AnyOf:
         return any(results)
 
     def next_time(self, sim: "Simulation") -> float:
-        times = [s.next_time(sim) for s in self.schedules if hasattr(s, "next_time")]
+        """The earliest next actuation among the schedules the runner lands on."""
+        times = [s.next_time(sim) for s in self.schedules
+                 if hasattr(s, "next_time") and getattr(s, "land", True)]
         return min(times) if times else math.inf
 
     def skip_past(self, t: float, tolerance: float) -> None:
