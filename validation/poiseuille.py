@@ -33,6 +33,7 @@ import numpy as np
 from hybrid.cases.poiseuille import make_poiseuille
 from hybrid.coupling.mls import probe_velocity
 from hybrid.output.tables import write_results, write_table
+from hybrid.simulation import IterationInterval, run_sampled
 from hybrid.sweeps import add_sweep_arguments, run_sweep, sweep_description, sweep_options
 
 PAPER_TABLE_I = {
@@ -43,27 +44,19 @@ WINDOWS = ((5.0, 20.0), (40.0, 50.0))
 
 
 def run_case(name: str, d_over_dx: int, re: float, t_end_star: float, sample_every: int,
-             initial: str, progress_every: float) -> dict:
+             initial: str, progress_seconds: float = 10.0) -> dict:
     model, bands = make_poiseuille(d_over_dx, re, interfaces=(name == "interface"), initial=initial)
     t_end = 2.0 * t_end_star  # t* = t U0 / 2d with U0 = d = 1
-    samples = []
     start = time.perf_counter()
-    next_report = progress_every
-    step_time = 0.0
-    while model.time < t_end - 1e-12:
-        dt = min(model.stable_dt(), t_end - model.time)
-        tic = time.perf_counter()
-        model.step(dt)
-        step_time += time.perf_counter() - tic
-        if model.step_count % sample_every == 0:
-            u, v = probe_velocity(model, 1.0, 0.5)
-            samples.append((model.time / 2.0, u, v))
-        if model.time / 2.0 >= next_report:
-            print(f"[{name}] t*={model.time / 2:7.2f} step={model.step_count:7d} "
-                  f"u={samples[-1][1] if samples else float('nan'):.4f} "
-                  f"wall={time.perf_counter() - start:7.1f}s", file=sys.stderr)
-            next_report += progress_every
-    samples = np.array(samples)
+
+    def probe(sim):
+        u, v = probe_velocity(model, 1.0, 0.5)
+        return {"u": u, "v": v}
+
+    run = run_sampled(model, t_end, probe, IterationInterval(sample_every), label=name,
+                      initial=False, progress_interval=progress_seconds)
+    step_time = run.step_seconds
+    samples = np.column_stack([run.samples["time"] / 2.0, run.samples["u"], run.samples["v"]])
     out = {"case": name, "d_over_dx": d_over_dx, "steps": model.step_count,
            "wall_time_s": time.perf_counter() - start, "samples": samples}
     for a, b in WINDOWS:
@@ -133,8 +126,8 @@ def main(argv: list[str] | None = None) -> int:
     options = sweep_options(args, parser)
     print(f"{len(cases)} cases on {sweep_description(options)}", file=sys.stderr)
     runs = run_sweep(run_sweep_case,
-                     [(case, args.d_over_dx, args.re, args.t_end, args.sample_every, args.initial,
-                       max(args.t_end / 20, 0.05)) for case in cases], **options)
+                     [(case, args.d_over_dx, args.re, args.t_end, args.sample_every, args.initial)
+                      for case in cases], **options)
     results: dict = {"d_over_dx": args.d_over_dx, "re": args.re, "t_end_star": args.t_end}
     rows = []
     for run in runs:

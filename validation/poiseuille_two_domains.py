@@ -42,7 +42,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -54,6 +53,7 @@ from hybrid.cases.poiseuille_pair import (CHANNEL_LENGTH, CONTINUITY_FORM, MLS_O
 from hybrid.coupling.mls import probe_velocity
 from hybrid.coupling.sph_sph import DEFAULT_REFIT_SHIFT
 from hybrid.output.tables import write_results, write_table
+from hybrid.simulation import TimeInterval, run_sampled
 from hybrid.sweeps import add_sweep_arguments, run_sweep, sweep_description, sweep_options
 
 PAPER_TABLE_II = {"A": (25, 25, 0.90, 0.0021), "B": (50, 50, 0.97, 0.0015),
@@ -66,23 +66,16 @@ def run_row(name: str, d_outer: int, d_inner: int, args) -> dict:
     coupled = make_poiseuille_pair(d_outer, d_inner, args.re, mls_order=args.mls_order,
                                    continuity_form=args.continuity, refit_shift=args.refit_shift)
     t_end = 2.0 * args.t_end  # t* = t U0 / 2d
-    samples = []
-    next_sample = 0.0
-    next_report = t_end / 20
-    start = time.perf_counter()
-    while coupled.time < t_end - 1e-12:
-        coupled.step(min(coupled.stable_dt(), t_end - coupled.time))
-        if coupled.time >= next_sample - 1e-12:
-            u, v = probe_velocity(coupled.fine, *PROBE)
-            samples.append((coupled.time / 2.0, u, v))
-            next_sample += args.sample_dt
-        if coupled.time >= next_report:
-            print(f"[{name}] t*={coupled.time / 2:6.2f} step={coupled.step_count:6d} "
-                  f"sub={coupled.last_substeps} u={samples[-1][1]:.4f} "
-                  f"wall={time.perf_counter() - start:7.1f}s", file=sys.stderr)
-            next_report += t_end / 20
-    wall = time.perf_counter() - start
-    samples = np.array(samples)
+
+    def probe(sim):
+        u, v = probe_velocity(coupled.fine, *PROBE)
+        return {"u": u, "v": v}
+
+    # sampled on the first step at or past each sample time: the steps are not trimmed
+    run = run_sampled(coupled, t_end, probe, TimeInterval(args.sample_dt, land=False),
+                      label=name)
+    wall = run.simulation.wall_time
+    samples = np.column_stack([run.samples["time"] / 2.0, run.samples["u"], run.samples["v"]])
     out = {"row": name, "d_outer": d_outer, "d_inner": d_inner, "wall_time_s": wall,
            "steps": coupled.step_count, "inner_steps": coupled.fine.step_count,
            "substeps": coupled.last_substeps, "samples": samples,
@@ -103,12 +96,10 @@ def run_sweep_row(arguments: tuple) -> dict:
 
 
 def _time_stepping(model, duration: float) -> tuple[float, int]:
+    """The runner's wall time to advance ``model`` by ``duration``, and its step count."""
     model.stable_dt()  # first evaluation outside the timing
-    start = time.perf_counter()
-    t_end = model.time + duration
-    while model.time < t_end - 1e-12:
-        model.step(min(model.stable_dt(), t_end - model.time))
-    return time.perf_counter() - start, model.step_count
+    run = run_sampled(model, model.time + duration, label="cost")
+    return run.simulation.wall_time, model.step_count
 
 
 def subcycling_cost(d_outer: int, d_inner: int, re: float, duration: float,

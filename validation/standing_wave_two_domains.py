@@ -45,7 +45,6 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-import time
 from pathlib import Path
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # the reference's dense algebra vs numba threads
@@ -64,6 +63,7 @@ from hybrid.cases.standing_wave_reference import (  # noqa: E402
     standing_wave_history,
 )
 from hybrid.output.tables import write_results, write_table  # noqa: E402
+from hybrid.simulation import run_sampled  # noqa: E402
 from hybrid.sph.kernels import KERNELS, get_kernel  # noqa: E402
 
 PAPER = {  # (dom1, dom2): (Table III, Table IV), errors in %
@@ -97,24 +97,11 @@ def parse_rows(text: str) -> list[tuple[int, int]]:
 
 def _advance(model, energy, t_end: float, label: str, sample_dt: float) -> dict:
     """Step ``model`` to t_end, recording E_k every step; returns the history and timing."""
-    e0 = energy()
-    times, values = [model.time], [1.0]
-    start = time.perf_counter()
-    next_report = t_end / 10
-    while model.time < t_end - 1e-12:
-        dt = min(model.stable_dt(), t_end - model.time)
-        model.step(dt)
-        times.append(model.time)
-        values.append(energy() / e0)
-        if not np.isfinite(values[-1]):
-            raise FloatingPointError(f"[{label}] kinetic energy is not finite at t={model.time}")
-        if model.time >= next_report:
-            print(f"[{label}] t={model.time:6.2f} step={model.step_count:6d} E/E0={values[-1]:.4f} "
-                  f"wall={time.perf_counter() - start:7.1f}s", file=sys.stderr)
-            next_report += t_end / 10
-    wall = time.perf_counter() - start
-    times = np.array(times)
-    values = np.array(values)
+    run = run_sampled(model, t_end, lambda sim: {"kinetic_energy": energy()}, label=label)
+    e0 = run.samples["kinetic_energy"][0]
+    wall = run.simulation.wall_time
+    times = run.samples["time"]
+    values = run.samples["kinetic_energy"] / e0
     # a light history for the CSV (every sample_dt), the error uses every step
     keep = np.unique(np.searchsorted(times, np.arange(0.0, times[-1] + 1e-12, sample_dt)))
     return {"times": times, "energy": values, "wall_time_s": wall, "steps": model.step_count,

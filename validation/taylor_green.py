@@ -35,36 +35,41 @@ from pathlib import Path
 import numpy as np
 
 from hybrid.cases.taylor_green import make_taylor_green
+from hybrid.simulation import run_sampled
 from hybrid.sph.model import CFL_DEFAULT, CFL_MAX_STABLE
 from hybrid.sweeps import add_sweep_arguments, run_sweep, sweep_description, sweep_options
 
 logger = logging.getLogger("validation.taylor_green")
 
 
-def run_case(nx: int, re: float, t_end: float, record_every: int = 1, **options) -> dict:
-    """One run; returns the error measures, the histories and the final particle state."""
+def run_case(nx: int, re: float, t_end: float, **options) -> dict:
+    """One run; returns the error measures, the histories and the final particle state.
+
+    Max |u| and E_k are recorded every step; a run whose max |u| is not finite or exceeds
+    10 U stops there and counts as unstable."""
     setup_start = time.perf_counter()
     model = make_taylor_green(nx, re, **options)
     setup_time = time.perf_counter() - setup_start
     exact = model.exact
-    pa = model.particles
-    times = [0.0]
-    max_speed = [float(np.max(np.hypot(pa.u, pa.v)))]
-    energy = [float(0.5 * np.sum(pa.m * (pa.u ** 2 + pa.v ** 2)))]
-    finite = True
+
+    def speeds(sim):
+        pa = model.particles
+        speed = np.hypot(pa.u, pa.v)
+        # the initial E_k from u^2 + v^2, later ones from |u|^2: the tables' rounding
+        squared = pa.u ** 2 + pa.v ** 2 if sim.at_initial_state else speed ** 2
+        values = {"max_speed": float(np.max(speed)),
+                  "kinetic_energy": float(0.5 * np.sum(pa.m * squared))}
+        if not np.isfinite(values["max_speed"]) or values["max_speed"] > 10 * exact.velocity:
+            sim.stop("unstable")
+        return values
+
     start = time.perf_counter()
-    while model.time < t_end - 1e-12:
-        model.step(min(model.stable_dt(), t_end - model.time))
-        if model.step_count % record_every == 0 or model.time >= t_end - 1e-12:
-            pa = model.particles
-            speed = np.hypot(pa.u, pa.v)
-            times.append(model.time)
-            max_speed.append(float(np.max(speed)))
-            energy.append(float(0.5 * np.sum(pa.m * speed ** 2)))
-            if not np.isfinite(max_speed[-1]) or max_speed[-1] > 10 * exact.velocity:
-                finite = False
-                break
+    run = run_sampled(model, t_end, speeds, label=f"taylor-green nx={nx}", catch_unstable=True)
     wall_time = time.perf_counter() - start
+    finite = run.stable and run.stop_reason != "unstable"
+    times = run.samples["time"].tolist()
+    max_speed = run.samples["max_speed"].tolist()
+    energy = run.samples["kinetic_energy"].tolist()
     pa = model.particles
     speed = np.hypot(pa.u, pa.v)
     speed_exact = exact.speed(pa.x, pa.y, model.time)

@@ -27,6 +27,7 @@ from hybrid.coupling.mls import mls_interpolate
 from hybrid.interfaces.bands import Interface, InterfaceBands
 from hybrid.interfaces.geometry import Boundary
 from hybrid.output.tables import write_results, write_table
+from hybrid.simulation import TimeInterval, run_sampled
 from hybrid.sph.neighbours import CellList
 from hybrid.sph.particles import ParticleKind
 
@@ -105,31 +106,30 @@ def run(nx: int, re: float, decay_times: float, samples: int, band_over_radius: 
     periodic, bounded, bands = build_pair(nx, re, band_over_radius, start, viscosity_normalisation)
     points = evaluation_points(bounded, bands)
     t_end = decay_times / periodic.exact.decay_rate
-    sample_times = np.linspace(0.0, t_end, samples + 1)[1:]
-    history = []
     energy_a = [(0.0, periodic.diagnostics()["kinetic_energy"])]
-    wall = {"periodic": 0.0, "interfaces": 0.0}
-    for t_sample in sample_times:
-        while periodic.time < t_sample - 1e-12:
-            dt = min(periodic.stable_dt(), bounded.stable_dt(), t_sample - periodic.time)
-            start = time.perf_counter()
-            periodic.step(dt)
-            wall["periodic"] += time.perf_counter() - start
-            start = time.perf_counter()
-            bounded.step(dt)
-            wall["interfaces"] += time.perf_counter() - start
+
+    def compare(sim):
         difference = velocity_difference(periodic, bounded, points)
         diag_a = periodic.diagnostics()
         energy_a.append((periodic.time, diag_a["kinetic_energy"]))
         counts = bands.ghost_counts(bounded)
-        history.append({"t": periodic.time, "l2_difference": difference,
-                        "l2_error_periodic": error_against_exact(periodic),
-                        "l2_error_interfaces": error_against_exact(bounded),
-                        "kinetic_energy_periodic": diag_a["kinetic_energy"],
-                        "ghosts": int(counts.sum()), "steps": periodic.step_count})
-        print(f"t={periodic.time:8.4f} step={periodic.step_count:6d} "
-              f"l2_difference={difference:.5f} errors A={history[-1]['l2_error_periodic']:.5f} "
-              f"B={history[-1]['l2_error_interfaces']:.5f} ghosts={counts.tolist()}", file=sys.stderr)
+        return {"l2_difference": difference,
+                "l2_error_periodic": error_against_exact(periodic),
+                "l2_error_interfaces": error_against_exact(bounded),
+                "kinetic_energy_periodic": diag_a["kinetic_energy"], "ghosts": int(counts.sum())}
+
+    # both advance with the same steps (the smaller stable one), landed on the sample times
+    sampled = run_sampled([periodic, bounded], t_end, compare, TimeInterval(t_end / samples),
+                      label="taylor-green interfaces", initial=False)
+    columns = sampled.samples
+    history = [{"t": float(columns["time"][i]),
+                **{key: float(columns[key][i]) for key in ("l2_difference", "l2_error_periodic",
+                                                          "l2_error_interfaces",
+                                                          "kinetic_energy_periodic")},
+                "ghosts": int(columns["ghosts"][i]), "steps": int(columns["step"][i])}
+               for i in range(columns["time"].size)]
+    wall = {"periodic": sampled.simulation.step_seconds[0],
+            "interfaces": sampled.simulation.step_seconds[1]}
     times, energies = np.array(energy_a).T
     rate = -np.polyfit(times, np.log(energies), 1)[0]
     rate_exact = 2.0 * periodic.exact.decay_rate
