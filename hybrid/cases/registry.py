@@ -580,6 +580,8 @@ def case_names(include_unavailable: bool = False) -> list[str]:
 
 
 def list_cases(include_unavailable: bool = False) -> list[CaseSpec]:
+    """The registered cases (those whose optional dependencies are missing only when
+    ``include_unavailable``)."""
     return [spec for spec in _CASES if include_unavailable or available(spec)[0]]
 
 
