@@ -57,33 +57,27 @@ from hybrid.cases.standing_wave import SPH_FV_CFL, make_standing_wave
 from hybrid.cases.standing_wave_fv import make_standing_wave_fv
 from hybrid.cases.standing_wave_reference import StandingWaveReference, oscillation_errors
 from hybrid.output.tables import write_results, write_table
+from hybrid.simulation import TimeInterval, run_sampled
 from hybrid.sph.kernels import KERNELS
 
 
 def advance(model, times: np.ndarray, label: str) -> tuple[np.ndarray, np.ndarray, float, float]:
-    """Kinetic energy and enstrophy at the given times (steps trimmed to land on them), the
-    wall time of the steps and that of the sampling (the diagnostics: the enstrophy's
-    third-order velocity fit costs about one SPH step per sample)."""
-    energy = np.empty(times.size)
-    enstrophy = np.empty(times.size)
-    stepping = sampling = 0.0
-    report_every = max(1, times.size // 10)
-    for i, t_out in enumerate(times):
-        start = time.perf_counter()
-        while model.time < t_out - 1e-12:
-            model.step(min(model.stable_dt(), t_out - model.time))
-        middle = time.perf_counter()
+    """Kinetic energy and enstrophy at the output times ``times[k] = k dt_out`` (steps
+    landed on them), the wall time of the steps and that of the sampling (the diagnostics:
+    the enstrophy's third-order velocity fit costs about one SPH step per sample)."""
+    interval = float(times[1] - times[0])
+    if times[0] != 0.0 or not np.array_equal(times, np.arange(times.size) * interval):
+        raise ValueError(f"{label}: output times must be k * dt_out from 0, got {times[:3]}...")
+
+    def energies(sim):
         diag = model.diagnostics()
-        sampling += time.perf_counter() - middle
-        stepping += middle - start
-        if not math.isfinite(diag["kinetic_energy"]):
-            raise FloatingPointError(f"{label}: kinetic energy not finite at t={model.time:.4g}")
-        energy[i] = diag["kinetic_energy"]
-        enstrophy[i] = diag["enstrophy"]
-        if i % report_every == 0:
-            print(f"[{label}] t={model.time:7.3f} E_k/E_k0={energy[i] / energy[0]:.4f} "
-                  f"wall={stepping + sampling:6.1f}s", file=sys.stderr)
-    return energy, enstrophy, stepping, sampling
+        return {"kinetic_energy": diag["kinetic_energy"], "enstrophy": diag["enstrophy"]}
+
+    run = run_sampled(model, float(times[-1]), energies, TimeInterval(interval), label=label)
+    energy, enstrophy = run.samples["kinetic_energy"], run.samples["enstrophy"]
+    if energy.size != times.size:
+        raise RuntimeError(f"{label}: {energy.size} samples for {times.size} output times")
+    return energy, enstrophy, run.step_seconds, run.sampling_seconds
 
 
 def relative_l2(value: np.ndarray, reference: np.ndarray) -> float:
@@ -227,18 +221,13 @@ def main(argv: list[str] | None = None) -> int:
         period = 2.0 * math.pi / model.setup.frequency
         target = args.long_periods * period
         start = time.perf_counter()
-        reached = 0.0
-        try:
-            while model.time < target - 1e-12:
-                model.step(min(model.stable_dt(), target - model.time))
-                if model.step_count % 200 == 0:
-                    diag = model.diagnostics()
-                    if not math.isfinite(diag["kinetic_energy"]) or diag["max_speed"] > 10 * model.setup.max_speed:
-                        break
-            reached = model.time
-        except (FloatingPointError, ValueError) as error:
-            print(f"long run stopped at t={model.time:.4g}: {error}", file=sys.stderr)
-            reached = model.time
+        # checked every 200 steps: a non-finite state or a speed ten times the wave's
+        run = run_sampled(model, target, label="long run", check_interval=200,
+                          bounds={"max_speed": (None, 10 * model.setup.max_speed)},
+                          catch_unstable=True)
+        if run.error is not None:
+            print(f"long run stopped at t={model.time:.4g}: {run.error}", file=sys.stderr)
+        reached = model.time
         results["long_run_periods"] = reached / period
         results["long_run_wall_time_s"] = time.perf_counter() - start
 
