@@ -112,3 +112,23 @@ def test_run_sampled_stops_on_a_non_finite_state_and_reports_it():
 def test_run_sampled_refuses_bad_intervals(keyword, value):
     with pytest.raises(ValueError, match=keyword):
         run_sampled(ToyModel(cells=8), 1.0, **{keyword: value})
+
+
+def test_fixed_dt_takes_the_prescribed_steps_without_asking_stable_dt():
+    model = ToyModel(cells=8)
+    dt = 0.3 * model.stable_dt()
+    asked = []
+    original = model.stable_dt
+    model.stable_dt = lambda: asked.append(1) or original()
+    reference = ToyModel(cells=8)
+    for _ in range(7):
+        reference.step(dt)
+    run = run_sampled(model, math.inf, lambda s: {"dt": s.dt}, initial=False, fixed_dt=dt,
+                      stop_iteration=7, progress_interval=None)
+    assert run.stop_reason == "stop_iteration" and not asked
+    assert run.samples["dt"].tolist() == [dt] * 7
+    assert model.time == reference.time
+    assert np.array_equal(model.state_arrays()["temperature"],
+                          reference.state_arrays()["temperature"])
+    with pytest.raises(ValueError, match="fixed_dt = 0.1 and max_dt = 0.2"):
+        Simulation(ToyModel(cells=8), stop_time=1.0, fixed_dt=0.1, max_dt=0.2)

@@ -153,12 +153,16 @@ class Simulation:
     landing:
         How a step is trimmed to land on a target time, one of :data:`LANDINGS`:
         ``"even"`` (default) or ``"clip"``.
+    fixed_dt:
+        Take every step at this dt (model time units; still trimmed to land on targets)
+        instead of ``min(stable_dt)``, which is then not asked: a study of the time error
+        prescribes its steps. A model that cannot take the step refuses it in ``step``.
     """
 
     def __init__(self, models: Model | Iterable[Model], *, stop_time: float = math.inf,
                  stop_iteration: int | None = None, wall_time_limit: float | None = None,
                  max_dt: float | None = None, handle_signals: bool = False,
-                 landing: str = "even") -> None:
+                 landing: str = "even", fixed_dt: float | None = None) -> None:
         if hasattr(models, "step") or not isinstance(models, (list, tuple)):
             model_list = [models]
         else:
@@ -179,6 +183,10 @@ class Simulation:
         self.stop_iteration = _optional_positive("stop_iteration", stop_iteration, integer=True)
         self.wall_time_limit = _optional_positive("wall_time_limit", wall_time_limit)
         self.max_dt = _optional_positive("max_dt", max_dt)
+        self.fixed_dt = _optional_positive("fixed_dt", fixed_dt)
+        if self.fixed_dt is not None and self.max_dt is not None:
+            raise ValueError(f"fixed_dt = {fixed_dt!r} and max_dt = {max_dt!r} are both given; "
+                             "give one (fixed_dt sets every step)")
         times = [float(model.time) for model in self.models]
         if max(times) - min(times) > self._tolerance_at(max(abs(t) for t in times), 0.0):
             raise ValueError(f"models start at different times {times}; they must be "
@@ -422,8 +430,10 @@ class Simulation:
 
     # ---- time stepping ---------------------------------------------------------------------
     def _next_dt(self) -> float:
-        stable = [float(model.stable_dt()) for model in self.models]
-        dt = min(stable)
+        if self.fixed_dt is not None:
+            dt = self.fixed_dt
+        else:
+            dt = min(float(model.stable_dt()) for model in self.models)
         if not math.isfinite(dt) or dt <= 0.0:
             raise SimulationUnstable(f"stable_dt() returned {dt!r} (must be finite and > 0)",
                                      self.time, self.iteration, array="stable_dt",

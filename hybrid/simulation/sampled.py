@@ -53,7 +53,8 @@ def run_sampled(models: Any, stop_time: float,
                 check_interval: int = 1,
                 bounds: Mapping[str, tuple[float | None, float | None]] | None = None,
                 progress_interval: float | None = 10.0, landing: str = "clip",
-                max_dt: float | None = None, stream: TextIO | None = None,
+                max_dt: float | None = None, fixed_dt: float | None = None,
+                stop_iteration: int | None = None, stream: TextIO | None = None,
                 callbacks: Iterable[tuple[Callable[[Simulation], Any], Schedule]] = (),
                 catch_unstable: bool = False) -> SampledRun:
     """Advance ``models`` to ``stop_time``, recording ``sample(sim)`` when ``schedule`` is due.
@@ -64,7 +65,9 @@ def run_sampled(models: Any, stop_time: float,
     :class:`~hybrid.simulation.callbacks.InstabilityCheck`) every ``check_interval`` steps;
     a progress line goes to ``stream`` (stderr) every ``progress_interval`` wall seconds
     (``None``: none). ``landing`` is the runner's (``"clip"``: full steps, the last before a
-    target clipped to it). Extra ``callbacks`` are ``(function, schedule)`` pairs.
+    target clipped to it); ``max_dt``, ``fixed_dt`` and ``stop_iteration`` are the runner's
+    too (``stop_time=math.inf`` with ``stop_iteration``: a fixed number of steps). Extra
+    ``callbacks`` are ``(function, schedule)`` pairs.
     An instability raises :class:`SimulationUnstable` unless ``catch_unstable``: then the
     run returns with the samples so far and ``stop_reason = "unstable"``.
     """
@@ -76,7 +79,8 @@ def run_sampled(models: Any, stop_time: float,
                                               and progress_interval > 0):
         raise ValueError(f"progress_interval = {progress_interval!r} is outside the allowed "
                          "range (0, inf) (wall seconds), or None for no progress line")
-    sim = Simulation(models, stop_time=stop_time, landing=landing, max_dt=max_dt)
+    sim = Simulation(models, stop_time=stop_time, stop_iteration=stop_iteration,
+                     landing=landing, max_dt=max_dt, fixed_dt=fixed_dt)
     sim.add_callback(InstabilityCheck(bounds=bounds), IterationInterval(check_interval))
     recorder = None
     if sample is not None:
