@@ -47,11 +47,11 @@ def taylor_green_case(case: dict[str, Any]) -> dict[str, Any]:
     """One Taylor-Green run; the final state sorted by position (storage order is a cell
     sort) and the wall time inside the worker."""
     from hybrid.cases.taylor_green import make_taylor_green
+    from hybrid.simulation import run_sampled
 
     start = time.perf_counter()
     model = make_taylor_green(case["nx"], case["re"], perturbation=0.05, seed=case["seed"])
-    while model.time < case["t_end"] - 1e-12:
-        model.step(min(model.stable_dt(), case["t_end"] - model.time))
+    run_sampled(model, case["t_end"], label=f"seed {case['seed']}")
     pa = model.particles
     order = np.lexsort((pa.y, pa.x))
     return {"seed": case["seed"], "steps": model.step_count, "time": model.time,

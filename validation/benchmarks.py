@@ -236,16 +236,14 @@ def fv_throughput(n: int, repeats: int, steps: int) -> dict[str, float]:
 # ---- time to error ---------------------------------------------------------------------------------
 def time_to_error(resolutions: list[int], t_end: float) -> list[dict[str, float]]:
     from hybrid.cases.taylor_green import make_taylor_green
+    from hybrid.simulation import run_sampled
 
     rows = []
     for nx in resolutions:
         model = make_taylor_green(nx, 100.0, perturbation=0.1, seed=1)
         model.step(model.stable_dt() * 1e-3)  # kernels loaded outside the timing
         model = make_taylor_green(nx, 100.0, perturbation=0.1, seed=1)
-        start = time.perf_counter()
-        while model.time < t_end - 1e-12:
-            model.step(min(model.stable_dt(), t_end - model.time))
-        wall = time.perf_counter() - start
+        wall = run_sampled(model, t_end, label=f"time to error nx={nx}").simulation.wall_time
         pa = model.particles
         exact = model.exact.sample(pa.x, pa.y, model.time)
         error = math.sqrt(float(np.sum((pa.u - exact.u) ** 2 + (pa.v - exact.v) ** 2))

@@ -35,7 +35,6 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import argparse
 import math
 import sys
-import time
 from pathlib import Path
 
 import matplotlib
@@ -47,6 +46,7 @@ import numpy as np
 from hybrid.fv import FVBlock, FVLayout, TaylorGreenField
 from hybrid.fv.analysis import fitted_order, pressure_errors, velocity_errors
 from hybrid.output.tables import write_results, write_table
+from hybrid.simulation import run_sampled
 from hybrid.sweeps import add_sweep_arguments, run_sweep, sweep_description, sweep_options
 
 L = 2.0 * math.pi
@@ -74,20 +74,23 @@ def run(layout: FVLayout, exact: TaylorGreenField, t_end: float, steps: int) -> 
     dt = t_end / steps
     layout.set_initial(velocity=lambda x, y: exact.velocity(x, y, 0.0),
                        pressure=lambda x, y: exact.pressure(x, y, -0.5 * dt))
-    imbalance = imbalance_before = 0.0
-    schwarz = []
-    start = time.perf_counter()
-    for _ in range(steps):
-        layout.step(dt)
+
+    def step_stats(sim):
         stats = layout.last_stats
-        imbalance = max(imbalance, stats["flux_relative_after_correction"])
         before = max((rt.flux_before / rt.flux_scale if rt.flux_scale > 0 else 0.0)
                      for rt in (layout.runtime(k) for k in range(len(layout.blocks))))
-        imbalance_before = max(imbalance_before, before)
-        schwarz.append(stats["schwarz_iterations"])
-    return {"seconds": time.perf_counter() - start, "imbalance": imbalance,
-            "imbalance_before": imbalance_before, "schwarz_mean": float(np.mean(schwarz)),
-            "schwarz_max": int(max(schwarz))}
+        return {"imbalance": stats["flux_relative_after_correction"], "before": before,
+                "schwarz": stats["schwarz_iterations"]}
+
+    # a convergence study prescribes its steps: exactly `steps` of dt
+    run = run_sampled(layout, math.inf, step_stats, initial=False, fixed_dt=dt,
+                      stop_iteration=steps, label=f"chimera {len(layout.blocks)} blocks")
+    samples = run.samples
+    schwarz = samples["schwarz"]
+    return {"seconds": run.simulation.wall_time,
+            "imbalance": max(0.0, float(np.max(samples["imbalance"]))),
+            "imbalance_before": max(0.0, float(np.max(samples["before"]))),
+            "schwarz_mean": float(np.mean(schwarz)), "schwarz_max": int(max(schwarz))}
 
 
 def inner_difference(chimera: FVLayout, fine: FVLayout) -> float:

@@ -31,7 +31,6 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import argparse
 import math
 import sys
-import time
 from pathlib import Path
 
 import matplotlib
@@ -43,6 +42,7 @@ import numpy as np
 from hybrid.fv import FVBlock, FVLayout, TaylorGreenField
 from hybrid.fv.analysis import fitted_order, pressure_errors, solved_velocities, velocity_errors
 from hybrid.output.tables import write_results, write_table
+from hybrid.simulation import run_sampled
 from hybrid.sweeps import add_sweep_arguments, run_sweep, sweep_description, sweep_options
 
 L = 2.0 * math.pi
@@ -57,12 +57,11 @@ def run(n: int, nu: float, t_end: float, steps: int,
     dt = t_end / steps
     layout.set_initial(velocity=lambda x, y: exact.velocity(x, y, 0.0),
                        pressure=lambda x, y: exact.pressure(x, y, -0.5 * dt))
-    start = time.perf_counter()
-    max_div = 0.0
-    for _ in range(steps):
-        layout.step(dt)
-        max_div = max(max_div, layout.diagnostics()["max_div"])
-    return layout, dt, max_div, time.perf_counter() - start
+    # a time-convergence study prescribes its steps: exactly `steps` of dt
+    run = run_sampled(layout, math.inf, lambda sim: {"max_div": layout.diagnostics()["max_div"]},
+                      initial=False, fixed_dt=dt, stop_iteration=steps, label=f"fv n={n}")
+    max_div = max(0.0, float(np.max(run.samples["max_div"])))
+    return layout, dt, max_div, run.simulation.wall_time
 
 
 def run_case(case: dict) -> dict:
