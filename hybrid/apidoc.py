@@ -11,7 +11,7 @@ The build is strict so that a broken docstring fails the tests
 (``tests/test_api_reference.py``): a public name without a docstring, or a docstring whose
 cross-reference (``:class:`~hybrid.x.Y```, ``:func:``, ``:meth:``, ...) names nothing that
 imports, is an error; all of them are collected and raised together as
-:class:`ReferenceError`.
+:class:`ApiReferenceError`.
 """
 from __future__ import annotations
 
@@ -32,7 +32,7 @@ ROLE = re.compile(r":(?:class|func|meth|mod|data|attr|exc|obj):`~?([^`<>]+?)`")
 """A Sphinx-style cross-reference; group 1 is its (dotted) target."""
 
 
-class ReferenceError(Exception):
+class ApiReferenceError(Exception):
     """The reference cannot be built: names without docstrings, references that do not
     resolve, modules that do not import. The message lists every problem."""
 
@@ -304,12 +304,12 @@ def _short_repr(value: Any) -> str:
 
 def build(out_dir: str | Path | None = None) -> dict[str, str]:
     """Build the reference; returns ``{filename: markdown}`` and writes the files into
-    ``out_dir`` when given. Raises :class:`ReferenceError` listing every problem."""
+    ``out_dir`` when given. Raises :class:`ApiReferenceError` listing every problem."""
     pages, problems = discover_pages()
     for page in pages:
         _check(page, problems)
     if problems:
-        raise ReferenceError(problems)
+        raise ApiReferenceError(problems)
     files = {page.filename: render(page) for page in pages}
     index = ["# API reference", "", "Generated from the docstrings by "
              "`python -m hybrid.apidoc docs/api`.", ""]
@@ -335,7 +335,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         files = build(args.out)
-    except ReferenceError as error:
+    except ApiReferenceError as error:
         print(error, file=sys.stderr)
         return 1
     print(f"wrote {len(files)} pages to {args.out}")

@@ -65,7 +65,7 @@ def test_a_reference_to_nothing_fails_the_build(monkeypatch):
         """Calls :func:`hybrid.simulation.no_such_function`."""
 
     _module_with(probe, monkeypatch)
-    with pytest.raises(apidoc.ReferenceError, match="no_such_function"):
+    with pytest.raises(apidoc.ApiReferenceError, match="no_such_function"):
         apidoc.build()
 
 
@@ -74,7 +74,7 @@ def test_a_public_name_without_docstring_fails_the_build(monkeypatch):
         pass
 
     _module_with(undocumented, monkeypatch)
-    with pytest.raises(apidoc.ReferenceError, match="undocumented: no docstring"):
+    with pytest.raises(apidoc.ApiReferenceError, match="undocumented: no docstring"):
         apidoc.build()
 
 
