@@ -10,7 +10,7 @@ import pytest
 
 from hybrid.simulation import (IterationInterval, Recorder, Simulation, SimulationUnstable,
                                TimeInterval, run_sampled)
-from hybrid.simulation.toy_model import ToyModel
+from hybrid.cases.toy import ToyModel
 
 
 def plain_loop(model, output_times):

@@ -59,7 +59,7 @@ def run_case(nx: int, re: float, t_end: float, **options) -> dict:
         squared = pa.u ** 2 + pa.v ** 2 if sim.at_initial_state else speed ** 2
         values = {"max_speed": float(np.max(speed)),
                   "kinetic_energy": float(0.5 * np.sum(pa.m * squared))}
-        if not np.isfinite(values["max_speed"]) or values["max_speed"] > 10 * exact.velocity:
+        if not np.isfinite(values["max_speed"]) or values["max_speed"] > 10 * exact.velocity_scale:
             sim.stop("unstable")
         return values
 
@@ -131,14 +131,14 @@ def run_job(job: dict) -> dict:
     options = dict(job.get("options", {}))
     cfl = options.get("cfl")
     if job.get("lift_cfl_limit") and cfl is not None:
-        import hybrid.sph.model as sph_model
+        import hybrid.sph.parameters as sph_parameters
 
-        accepted = sph_model.CFL_MAX_STABLE
-        sph_model.CFL_MAX_STABLE = max(accepted, cfl)
+        accepted = sph_parameters.CFL_MAX_STABLE
+        sph_parameters.CFL_MAX_STABLE = max(accepted, cfl)
         try:
             return run_case(job["nx"], job["re"], job["t_end"], **options)
         finally:
-            sph_model.CFL_MAX_STABLE = accepted
+            sph_parameters.CFL_MAX_STABLE = accepted
     return run_case(job["nx"], job["re"], job["t_end"], **options)
 
 
