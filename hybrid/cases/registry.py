@@ -95,11 +95,14 @@ def _module_exists(name: str) -> bool:
 
 
 def list_cases(include_unavailable: bool = False) -> list[CaseSpec]:
+    """The registered cases (those whose optional dependencies are missing only when
+    ``include_unavailable``)."""
     discover()
     return [spec for spec in _REGISTRY.values() if include_unavailable or available(spec)[0]]
 
 
 def case_names(include_unavailable: bool = False) -> list[str]:
+    """The names of :func:`list_cases`."""
     return [spec.name for spec in list_cases(include_unavailable)]
 
 

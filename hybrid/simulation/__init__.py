@@ -15,15 +15,17 @@ from __future__ import annotations
 
 from hybrid.simulation import callbacks
 from hybrid.simulation.callbacks import (Checkpointer, HistoryWriter, InstabilityCheck,
-                                         ProgressMessenger, SnapshotWriter)
+                                         ProgressMessenger, Recorder, SnapshotWriter)
 from hybrid.simulation.case import Case, CaseSpec, Parameter, declare_case
 from hybrid.simulation.run import RunPlan, RunResult, run_case
 from hybrid.simulation.runner import Simulation, SimulationUnstable
+from hybrid.simulation.sampled import SampledRun, run_sampled
 from hybrid.simulation.schedules import AnyOf, IterationInterval, TimeInterval, WallTimeInterval
 
 __all__ = [
     "AnyOf", "Case", "CaseSpec", "Checkpointer", "HistoryWriter", "InstabilityCheck",
-    "IterationInterval", "Parameter", "ProgressMessenger", "RunPlan", "RunResult",
-    "Simulation", "SimulationUnstable", "SnapshotWriter", "TimeInterval", "WallTimeInterval",
-    "callbacks", "declare_case", "run_case",
+    "IterationInterval", "Parameter", "ProgressMessenger", "Recorder", "RunPlan",
+    "RunResult", "SampledRun", "Simulation", "SimulationUnstable", "SnapshotWriter",
+    "TimeInterval", "WallTimeInterval", "callbacks", "declare_case", "run_case",
+    "run_sampled",
 ]
