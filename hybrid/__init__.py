@@ -54,6 +54,11 @@ _PUBLIC = {
     "make_poiseuille_pair": "hybrid.cases.poiseuille_pair",
     "StandingWaveReference": "hybrid.solutions.standing_wave",
     # running
+    "Case": "hybrid.simulation.case",
+    "Parameter": "hybrid.simulation.case",
+    "declare_case": "hybrid.simulation.case",
+    "run_case": "hybrid.simulation.run",
+    "get_case": "hybrid.cases.registry",
     "Simulation": "hybrid.simulation",
     "StageTimers": "hybrid.timing",
 }
