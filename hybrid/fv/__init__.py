@@ -11,7 +11,7 @@ Five lines make a run::
 from __future__ import annotations
 
 from hybrid.fv.block import FVBlock
-from hybrid.fv.boundary import FreeSlip, Fringe, NoSlip, Periodic, PrescribedVelocity
+from hybrid.fv.boundary import FreeSlip, Fringe, NoSlip, Outflow, Periodic, PrescribedVelocity
 from hybrid.fv.layout import CFL_LIMIT, FVLayout
 
 __all__ = [
@@ -21,6 +21,7 @@ __all__ = [
     "FreeSlip",
     "Fringe",
     "NoSlip",
+    "Outflow",
     "Periodic",
     "PrescribedVelocity",
 ]

@@ -11,7 +11,7 @@ from hybrid.fv import stencil_kernels as sk
 from hybrid.fv.block import FVBlock
 from hybrid.fv.boundary import PrescribedVelocity
 from hybrid.fv.kinds import SIDE_NAMES
-from hybrid.fv.operators import gradient_matrix, pressure_matrix, velocity_laplacian
+from hybrid.fv.operators import gradient_matrix, gradient_offset, pressure_matrix, velocity_laplacian
 from hybrid.fv.solvers import DIRECT_MAX_UNKNOWNS, HelmholtzSolver, PoissonSolver
 from hybrid.fv.topology import BlockTopology
 
@@ -23,6 +23,7 @@ class BlockRuntime:
     topo: BlockTopology
     lap: dict[str, Any]
     grad: dict[str, Any]
+    grad_offset: dict[str, np.ndarray]
     helmholtz: dict[str, HelmholtzSolver]
     poisson: PoissonSolver
     u: np.ndarray
@@ -103,6 +104,8 @@ def assemble_block(topo: BlockTopology, poisson_method: str, amg: str, poisson_t
     lap = {c: velocity_laplacian(topo.faces[c], blk.dx, blk.dy) for c in ("u", "v")}
     grad = {"u": gradient_matrix(topo.cells, topo.faces["u"], blk.dx),
             "v": gradient_matrix(topo.cells, topo.faces["v"], blk.dy)}
+    grad_offset = {"u": gradient_offset(topo.cells, topo.faces["u"], blk.dx),
+                   "v": gradient_offset(topo.cells, topo.faces["v"], blk.dy)}
     helm = {c: HelmholtzSolver(lap[c], helmholtz_tol, helmholtz_max_iterations,
                                name=f"{blk.name}.{c}") for c in ("u", "v")}
     matrix = pressure_matrix(topo.cells, topo.faces, blk.dx, blk.dy)
@@ -110,8 +113,9 @@ def assemble_block(topo: BlockTopology, poisson_method: str, amg: str, poisson_t
         poisson_method == "auto" and matrix.shape[0] <= DIRECT_MAX_UNKNOWNS)
     poisson = PoissonSolver(matrix, topo.cells.component, topo.cells.n_components,
                             poisson_tol, poisson_max_iterations,
-                            "direct" if direct else amg, name=blk.name)
-    rt = BlockRuntime(topo=topo, lap=lap, grad=grad, helmholtz=helm, poisson=poisson,
+                            "direct" if direct else amg, name=blk.name,
+                            grounded=topo.cells.grounded)
+    rt = BlockRuntime(topo=topo, lap=lap, grad=grad, grad_offset=grad_offset, helmholtz=helm, poisson=poisson,
                       u=np.zeros(blk.array_shape("u")), v=np.zeros(blk.array_shape("v")),
                       p=np.zeros(blk.array_shape("p")))
     rt.phi = np.zeros(topo.cells.n_active)
@@ -179,10 +183,12 @@ def divergence(rt: BlockRuntime, u: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 
 def fill_pressure_ghosts(rt: BlockRuntime, p: np.ndarray, external: np.ndarray | None = None) -> None:
-    """Wall ghosts (extrapolated), external cells (given) and periodic copies of a pressure array."""
+    """Wall ghosts (extrapolated), outflow ghosts (Dirichlet reflection), external cells
+    (given) and periodic copies of a pressure array."""
     cells = rt.topo.cells
     flat = p.ravel()
     flat[cells.wall_dst] = cells.wall_c1 * flat[cells.wall_src1] + cells.wall_c2 * flat[cells.wall_src2]
+    flat[cells.dirichlet_dst] = 2.0 * cells.dirichlet_value - flat[cells.dirichlet_src]
     if external is not None and cells.external_flat.size:
         flat[cells.external_flat] = external
     flat[cells.duplicate_dst] = flat[cells.duplicate_src]

@@ -7,16 +7,20 @@ A side is one of ``left``, ``right``, ``bottom``, ``top``. Its condition is one 
 * :class:`FreeSlip` -- wall with zero normal velocity and zero shear;
 * :class:`PrescribedVelocity` -- wall or inflow whose velocity is a callable
   ``velocity(x, y, t) -> (u, v)``;
+* :class:`Outflow` -- an open side ("do nothing"): zero normal gradient of both velocity
+  components and a reference pressure; the normal velocity on the side is solved for;
 * :class:`Fringe` -- an overset side: the ghost cells outside it take their values from
   another block (chimera donor) or from an external solution.
 
-Strings ``"periodic"``, ``"no_slip"``, ``"free_slip"`` and ``"fringe"`` are accepted in
-place of the objects.
+Strings ``"periodic"``, ``"no_slip"``, ``"free_slip"``, ``"outflow"`` and ``"fringe"`` are
+accepted in place of the objects.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 from typing import Callable, Union
+
+import math
 
 import numpy as np
 
@@ -64,22 +68,44 @@ class PrescribedVelocity:
 
 
 @dataclass(frozen=True)
+class Outflow:
+    """An open side: ``du/dn = dv/dn = 0`` and ``p = pressure`` on the side.
+
+    The faces on the side are unknowns of the momentum equation and of the projection
+    (their ghosts beyond the side mirror the interior), and the pressure is a Dirichlet
+    condition there: the Poisson problem of a region touching an outflow is regular, and
+    the outflow flux is whatever makes every cell divergence-free (see docs/decisions.md,
+    "Outflow: a Dirichlet side of the Poisson problem").
+    """
+
+    pressure: float = 0.0
+    kind: str = "outflow"
+
+    def __post_init__(self) -> None:
+        value = float(self.pressure)
+        if not math.isfinite(value):
+            raise ValueError(f"Outflow pressure = {self.pressure!r} must be finite")
+        object.__setattr__(self, "pressure", value)
+
+
+@dataclass(frozen=True)
 class Fringe:
     """An overset side: ghost values come from another block or an external solution."""
 
     kind: str = "fringe"
 
 
-BoundaryCondition = Union[Periodic, NoSlip, FreeSlip, PrescribedVelocity, Fringe]
+BoundaryCondition = Union[Periodic, NoSlip, FreeSlip, PrescribedVelocity, Outflow, Fringe]
 
-_BY_NAME = {"periodic": Periodic, "no_slip": NoSlip, "free_slip": FreeSlip, "fringe": Fringe}
+_BY_NAME = {"periodic": Periodic, "no_slip": NoSlip, "free_slip": FreeSlip, "outflow": Outflow,
+            "fringe": Fringe}
 
 WALL_KINDS = ("no_slip", "free_slip", "velocity")
 
 
 def as_boundary_condition(value: object, block: str, side: str) -> BoundaryCondition:
     """Turn a string or a condition object into a condition object, or raise ValueError."""
-    if isinstance(value, (Periodic, NoSlip, FreeSlip, PrescribedVelocity, Fringe)):
+    if isinstance(value, (Periodic, NoSlip, FreeSlip, PrescribedVelocity, Outflow, Fringe)):
         return value
     if isinstance(value, str) and value in _BY_NAME:
         return _BY_NAME[value]()
@@ -96,4 +122,6 @@ def describe(condition: BoundaryCondition) -> str:
     if isinstance(condition, PrescribedVelocity):
         name = getattr(condition.velocity, "__qualname__", type(condition.velocity).__name__)
         return f"velocity:{name}"
+    if isinstance(condition, Outflow):
+        return f"outflow:p={condition.pressure:.17g}"
     return condition.kind

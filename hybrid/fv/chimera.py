@@ -99,7 +99,8 @@ class ChimeraCoupling:
                 external_p[k] = 0.5 * (rt.external_old["p"] + rt.external_new["p"])
             fill_pressure_ghosts(rt, rt.p_new, external_p.get(k))
         self.match_pressure_levels(external_p)
-        if not any(rt.topo.has_external for rt in self.runtime) and len(self.runtime) > 1:
+        fixed_level = any(rt.topo.has_external or rt.topo.cells.has_outflow for rt in self.runtime)
+        if not fixed_level and len(self.runtime) > 1:
             shift = pressure_gauge - composite_mean(self.runtime, "p_new")
             for k, rt in enumerate(self.runtime):
                 rt.p_new.ravel()[rt.topo.cells.active_flat] += shift
@@ -111,10 +112,13 @@ class ChimeraCoupling:
 
     def match_pressure_levels(self, external_p: dict[int, np.ndarray]) -> None:
         """Shift each block's pressure to the level of its coarser donors or external source
-        (coarsest first, so every donor is final when a finer block reads it)."""
+        (coarsest first, so every donor is final when a finer block reads it). A block
+        with an outflow side keeps the level its outflow pressure sets."""
         for k in self.coarsest_first:
             rt = self.runtime[k]
             cells = rt.topo.cells
+            if cells.has_outflow:
+                continue
             match = cells.match_flat
             if rt.topo.has_external and match.size and "match" in rt.external_new:
                 reference = 0.5 * (rt.external_old["match"] + rt.external_new["match"])

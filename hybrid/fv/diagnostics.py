@@ -96,6 +96,21 @@ def flow_diagnostics(runtime: list[BlockRuntime], rho0: float) -> dict[str, floa
             "max_speed": max_speed}
 
 
+def side_flux(rt: BlockRuntime, side: str) -> float:
+    """Outward volume flux (per unit depth) through one side of a block, from its faces."""
+    blk = rt.block
+    nx, ny = blk.nx, blk.ny
+    if side == "left":
+        return -float(rt.u[1:ny + 1, 1].sum()) * blk.dy
+    if side == "right":
+        return float(rt.u[1:ny + 1, nx + 1].sum()) * blk.dy
+    if side == "bottom":
+        return -float(rt.v[1, 1:nx + 1].sum()) * blk.dx
+    if side == "top":
+        return float(rt.v[ny + 1, 1:nx + 1].sum()) * blk.dx
+    raise ValueError(f"side = {side!r} must be one of ('left', 'right', 'bottom', 'top')")
+
+
 def output_grids(runtime: list[BlockRuntime]) -> dict[str, ParticleOutput | GridOutput]:
     """One grid per block: u, v, p, vorticity, divergence and cell status at centres."""
     out: dict[str, ParticleOutput | GridOutput] = {}

@@ -160,19 +160,24 @@ class ExternalFringes:
 
 
 def correct_fluxes(rt: BlockRuntime, ub: np.ndarray, vb: np.ndarray) -> None:
-    """Shift the fringe normal velocities so each active region has zero net outflow."""
+    """Shift the fringe normal velocities so each active region has zero net outflow.
+
+    A region touching an outflow side is left alone: its outflow faces are unknowns of
+    the projection and take up whatever the other boundary faces bring in."""
     bnd = rt.topo.boundary
     if bnd.flat.size == 0:
         rt.flux_before = rt.flux_after = rt.flux_scale = 0.0
         return
     n_regions = rt.topo.cells.n_components
+    floating = ~rt.topo.cells.grounded
     is_u = bnd.component == 0
     values = np.empty(bnd.flat.size)
     values[is_u] = ub.ravel()[bnd.flat[is_u]]
     values[~is_u] = vb.ravel()[bnd.flat[~is_u]]
     flux = bnd.sign * bnd.area * values
-    net = np.bincount(bnd.region, weights=flux, minlength=n_regions)
-    adjustable_area = np.bincount(bnd.region, weights=bnd.area * bnd.adjustable, minlength=n_regions)
+    net = np.bincount(bnd.region, weights=flux, minlength=n_regions) * floating
+    adjustable_area = np.bincount(bnd.region, weights=bnd.area * bnd.adjustable,
+                                  minlength=n_regions) * floating
     rt.flux_before = float(np.abs(net).max())
     rt.flux_scale = float(np.abs(flux).sum())
     shift = np.where(adjustable_area > 0, net / np.where(adjustable_area > 0, adjustable_area, 1.0), 0.0)
@@ -183,4 +188,5 @@ def correct_fluxes(rt: BlockRuntime, ub: np.ndarray, vb: np.ndarray) -> None:
     ub.ravel()[bnd.flat[is_u]] = corrected[is_u]
     vb.ravel()[bnd.flat[~is_u]] = corrected[~is_u]
     flux_after = bnd.sign * bnd.area * corrected
-    rt.flux_after = float(np.abs(np.bincount(bnd.region, weights=flux_after, minlength=n_regions)).max())
+    rt.flux_after = float(np.abs(np.bincount(bnd.region, weights=flux_after, minlength=n_regions)
+                                 * floating).max())

@@ -9,8 +9,8 @@ import numpy as np
 from hybrid.fv.block import FVBlock
 from hybrid.fv.kinds import (CELL_ACTIVE, CELL_EXTERNAL, CELL_FRINGE, CELL_NAMES, FACE_EXTERNAL,
                              FACE_FRINGE, FACE_REFLECT, FACE_UNKNOWN, FACE_UNUSED, FACE_WALL,
-                             SIDE_BOTTOM, SIDE_LEFT, SIDE_RIGHT, SIDE_TOP, canonical_map, is_wall,
-                             propagate, side_kind)
+                             SIDE_BOTTOM, SIDE_LEFT, SIDE_RIGHT, SIDE_TOP, canonical_map, is_outflow,
+                             is_wall, propagate, side_kind)
 
 
 @dataclass
@@ -63,6 +63,10 @@ def classify_faces(block: FVBlock, status: np.ndarray, component: str) -> FaceSe
     wall_bottom, wall_top = is_wall(block, SIDE_BOTTOM), is_wall(block, SIDE_TOP)
     wall_x_side = np.where(side_x == SIDE_LEFT, wall_left, wall_right)
     wall_y_side = np.where(side_y == SIDE_BOTTOM, wall_bottom, wall_top)
+    open_x_side = np.where(side_x == SIDE_LEFT, is_outflow(block, SIDE_LEFT),
+                           is_outflow(block, SIDE_RIGHT))
+    open_y_side = np.where(side_y == SIDE_BOTTOM, is_outflow(block, SIDE_BOTTOM),
+                           is_outflow(block, SIDE_TOP))
     px, py = block.periodic_x, block.periodic_y
     if component == "u":
         outside_x = (~np.bool_(px)) & ((I == 0) | (I == nx + 2))
@@ -86,11 +90,21 @@ def classify_faces(block: FVBlock, status: np.ndarray, component: str) -> FaceSe
     on_line = line_x if component == "u" else line_y
     line_is_wall = wall_x_side if component == "u" else wall_y_side
     tangential_is_wall = wall_y_side if component == "u" else wall_x_side
+    line_is_open = open_x_side if component == "u" else open_y_side
+    tangential_is_open = open_y_side if component == "u" else open_x_side
+    # beyond an outflow side the normal ghost mirrors the face inside (zero normal gradient)
+    normal_mirror = normal_outside & line_is_open & ~tangential_outside
+    kind[normal_mirror] = FACE_REFLECT
     decided = normal_outside.copy()
     wall = ~decided & on_line & line_is_wall
     kind[wall & ~tangential_outside] = FACE_WALL
-    decided |= wall
-    reflect = ~decided & tangential_outside & tangential_is_wall
+    # a wall line's entry beyond an outflow side is read by the outflow faces: it mirrors
+    decided |= wall & ~(tangential_outside & tangential_is_open)
+    # the faces on an outflow side are unknowns (the cell inside is checked to be active)
+    open_line = ~decided & on_line & line_is_open & ~tangential_outside
+    kind[open_line] = FACE_UNKNOWN
+    decided |= open_line
+    reflect = ~decided & tangential_outside & (tangential_is_wall | tangential_is_open)
     kind[reflect] = FACE_REFLECT
     decided |= reflect
     rest = ~decided
@@ -106,21 +120,29 @@ def classify_faces(block: FVBlock, status: np.ndarray, component: str) -> FaceSe
     kind[rest & ~both_active & any_external] = FACE_EXTERNAL
     kind[rest & ~both_active & ~any_external & any_fringe] = FACE_FRINGE
     kind = propagate(kind, canonical)
-    # reflection rules (canonical destinations)
+    # reflection rules (canonical destinations): tangential ghosts mirror the first face
+    # inside the side, normal ghosts beyond an outflow the face one cell inside it
     refl = (kind == FACE_REFLECT) & is_canonical
     Jr, Ir = np.nonzero(refl)
     if component == "u":
-        sides = np.where(Jr == 0, SIDE_BOTTOM, SIDE_TOP)
-        Js = np.where(Jr == 0, 1, ny)
-        Is = Ir
-        wall_xs, wall_ys = x[Jr, Ir], np.where(Jr == 0, block.y0, block.y1)
+        normal = (Ir == 0) | (Ir == nx + 2)
+        sides = np.where(normal, np.where(Ir == 0, SIDE_LEFT, SIDE_RIGHT),
+                         np.where(Jr == 0, SIDE_BOTTOM, SIDE_TOP))
+        Js = np.where(normal, Jr, np.where(Jr == 0, 1, ny))
+        Is = np.where(normal, np.where(Ir == 0, 2, nx), Ir)
+        wall_xs = np.where(normal, np.where(Ir == 0, block.x0, block.x1), x[Jr, Ir])
+        wall_ys = np.where(normal, y[Jr, Ir], np.where(Jr == 0, block.y0, block.y1))
     else:
-        sides = np.where(Ir == 0, SIDE_LEFT, SIDE_RIGHT)
-        Is = np.where(Ir == 0, 1, nx)
-        Js = Jr
-        wall_xs, wall_ys = np.where(Ir == 0, block.x0, block.x1), y[Jr, Ir]
+        normal = (Jr == 0) | (Jr == ny + 2)
+        sides = np.where(normal, np.where(Jr == 0, SIDE_BOTTOM, SIDE_TOP),
+                         np.where(Ir == 0, SIDE_LEFT, SIDE_RIGHT))
+        Is = np.where(normal, Ir, np.where(Ir == 0, 1, nx))
+        Js = np.where(normal, np.where(Jr == 0, 2, ny), Jr)
+        wall_xs = np.where(normal, x[Jr, Ir], np.where(Ir == 0, block.x0, block.x1))
+        wall_ys = np.where(normal, np.where(Jr == 0, block.y0, block.y1), y[Jr, Ir])
     src = canonical[Js, Is]
-    a = np.array([+1.0 if side_kind(block, s) == "free_slip" else -1.0 for s in sides], dtype=float)
+    mirror_kinds = ("free_slip", "outflow")
+    a = np.array([+1.0 if side_kind(block, s) in mirror_kinds else -1.0 for s in sides], dtype=float)
     wall_sel = (kind == FACE_WALL) & is_canonical
     Jw, Iw = np.nonzero(wall_sel)
     if component == "u":

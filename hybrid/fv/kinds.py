@@ -38,6 +38,10 @@ def is_wall(block: FVBlock, side: int) -> bool:
     return side_kind(block, side) in ("no_slip", "free_slip", "velocity")
 
 
+def is_outflow(block: FVBlock, side: int) -> bool:
+    return side_kind(block, side) == "outflow"
+
+
 def propagate(values: np.ndarray, canonical: np.ndarray) -> np.ndarray:
     """Every entry takes the value of its canonical entry (periodic images become copies)."""
     return values.ravel()[canonical.ravel()].reshape(values.shape)

@@ -16,7 +16,10 @@ extrapolation to the integer time levels.
 Pressure level: a single block keeps the mean of its initial pressure (the increments
 have zero mean); in a chimera layout each finer block follows its coarser donors and the
 whole layout keeps the area mean over the cells counted once (a hole does not conserve
-the mean of one block); a block with an external fringe follows the external source.
+the mean of one block); a block with an external fringe follows the external source. A
+block with an :class:`~hybrid.fv.boundary.Outflow` side has its level set there (its
+Poisson problem is regular: Dirichlet on the outflow, the increment phi is zero on it),
+and the layout then keeps no gauge of its own.
 
 Chimera: the fringe values of each block at t^{n+1} are interpolated from donor blocks;
 the blocks are solved in turn (coarsest first, Gauss-Seidel) until no fringe value
@@ -42,7 +45,8 @@ from hybrid.protocol import ExternalSolution, FieldSample, GridOutput, ParticleO
 from hybrid.fv.block import FVBlock
 from hybrid.fv.block_runtime import BlockRuntime, assemble_block, fill_boundaries
 from hybrid.fv.chimera import ChimeraCoupling
-from hybrid.fv.diagnostics import composite_mean, counted_cells, flow_diagnostics, output_grids
+from hybrid.fv.diagnostics import (composite_mean, counted_cells, flow_diagnostics, output_grids,
+                                   side_flux)
 from hybrid.fv.external import ExternalFringes, region_mask
 from hybrid.fv.sampling import EXTRAPOLATION_STEPS, sample_blocks, time_weight
 from hybrid.fv.solvers import AMG_METHODS
@@ -393,13 +397,18 @@ class FVLayout:
 
     # -- diagnostics and output -----------------------------------------------------------
     def diagnostics(self) -> dict[str, float]:
-        """Kinetic energy, enstrophy, max |div u|, fringe fluxes and solver statistics.
+        """Kinetic energy, enstrophy, max |div u|, fringe fluxes, solver statistics and
+        (with outflow sides) the volume flux out through them, ``outflow_flux``.
 
         Energy and enstrophy are MAC-consistent (see
         :func:`~hybrid.fv.diagnostics.flow_diagnostics`).
         """
         self._require_initialised()
         out = flow_diagnostics(self._runtime, self.rho0)
+        outflows = [(rt, side) for rt in self._runtime for side, bc in rt.block.bc.items()
+                    if bc.kind == "outflow"]
+        if outflows:
+            out["outflow_flux"] = sum(side_flux(rt, side) for rt, side in outflows)
         out["time"] = self.time
         out.update({k: float(v) for k, v in self.last_stats.items()})
         return out
@@ -472,6 +481,11 @@ class FVLayout:
 
     def topology(self, block: int | str) -> BlockTopology:
         return self.runtime(block).topo
+
+    def side_flux(self, block: int | str, side: str) -> float:
+        """Outward volume flux (per unit depth) through one side of a block."""
+        self._require_initialised()
+        return side_flux(self.runtime(block), side)
 
     def counted_cells(self, block: int | str) -> np.ndarray:
         """(ny, nx) mask of the block's cells that count for integrals over the layout:

@@ -4,7 +4,9 @@
   aggregation as an option) built once per block layout and reused every step as the
   preconditioner of a conjugate-gradient iteration, warm-started from the previous
   solution. The Neumann problems are singular: the right-hand side is projected on zero
-  mean in each connected active region, and so is every preconditioned residual.
+  mean in each connected active region, and so is every preconditioned residual. A
+  region that touches an outflow side (``grounded``) has a Dirichlet condition there: its
+  problem is regular and is solved as it stands (no projection, no pinned cell).
   ``method="direct"`` factorises the matrix once instead (sparse LU, one pinned cell per
   region), which on small blocks is much cheaper per solve than the Python-level CG and
   V-cycle (:data:`DIRECT_MAX_UNKNOWNS`: the layout's ``poisson_method="auto"`` picks it
@@ -40,19 +42,25 @@ ROUND_OFF = 1e-13
 
 
 class PoissonSolver:
-    """Singular (all-Neumann or periodic) Poisson solves with a reused pyamg hierarchy."""
+    """Poisson solves with a reused pyamg hierarchy: singular (all-Neumann or periodic) in
+    the floating regions, regular in the ``grounded`` ones (True per region)."""
 
     setups_total = 0
     """Hierarchies built by every instance in this process (for tests and benchmarks)."""
 
     def __init__(self, matrix: sp.csr_matrix, regions: np.ndarray, n_regions: int, tol: float,
-                 max_iterations: int = 100, method: str = "ruge_stuben", name: str = "") -> None:
+                 max_iterations: int = 100, method: str = "ruge_stuben", name: str = "",
+                 grounded: np.ndarray | None = None) -> None:
         if method not in POISSON_METHODS:
             raise ValueError(f"poisson method {method!r} is not one of {POISSON_METHODS}")
         self.matrix = matrix.tocsr()
         self.regions = regions
         self.n_regions = n_regions
         self.region_sizes = np.bincount(regions, minlength=n_regions).astype(float)
+        self.grounded = (np.zeros(n_regions, dtype=bool) if grounded is None
+                         else np.asarray(grounded, dtype=bool))
+        if self.grounded.shape != (n_regions,):
+            raise ValueError(f"grounded has shape {self.grounded.shape}, expected ({n_regions},)")
         self.tol = tol
         self.max_iterations = max_iterations
         self.name = name
@@ -75,13 +83,15 @@ class PoissonSolver:
         self.last_incompatibility = 0.0
 
     def _factorise(self) -> None:
-        """LU of the matrix with the first cell of each region pinned (its row and column
-        replaced by the identity). For a right-hand side with zero mean in every region the
-        pinned row's equation follows from the others, so the pinned system's solution
-        solves the singular one up to the per-region constant removed afterwards."""
+        """LU of the matrix with the first cell of each floating region pinned (its row and
+        column replaced by the identity). For a right-hand side with zero mean in every
+        such region the pinned row's equation follows from the others, so the pinned
+        system's solution solves the singular one up to the per-region constant removed
+        afterwards. Grounded regions are regular and keep every row."""
         first = np.full(self.n_regions, -1, dtype=np.int64)
         order = np.arange(self.regions.size)[::-1]
         first[self.regions[order]] = order
+        first[self.grounded] = -1
         self.pinned = first[first >= 0]
         keep = np.ones(self.matrix.shape[0])
         keep[self.pinned] = 0.0
@@ -90,13 +100,16 @@ class PoissonSolver:
         self.lu = spla.splu(pinned.tocsc())
 
     def _remove_region_means(self, values: np.ndarray) -> np.ndarray:
+        """``values`` less their mean in each floating region (grounded ones untouched)."""
         if self.n_regions == 1:
-            return values - values.mean()
+            return values if self.grounded[0] else values - values.mean()
         means = np.bincount(self.regions, weights=values, minlength=self.n_regions) / self.region_sizes
+        means[self.grounded] = 0.0
         return values - means[self.regions]
 
     def solve(self, rhs: np.ndarray, x0: np.ndarray | None = None, scale: float = 0.0) -> np.ndarray:
-        """Solve ``matrix x = rhs`` (rhs made compatible first); returns x with zero mean.
+        """Solve ``matrix x = rhs`` (rhs made compatible first in the floating regions);
+        returns x with zero mean in each floating region.
 
         ``scale``: magnitude of the terms whose cancellation gave ``rhs``; a right-hand
         side below round-off of it (a flow at rest under gravity, say) is taken as zero,
@@ -127,7 +140,7 @@ class PoissonSolver:
 
     def _projected_cg(self, b: np.ndarray, x0: np.ndarray | None) -> tuple[np.ndarray, list[float]]:
         """CG preconditioned by one AMG V-cycle, with the null space (one constant per
-        region) projected out of every preconditioned residual. Without the projection the
+        floating region) projected out of every preconditioned residual. Without the projection the
         V-cycle's constant component grows until CG loses positivity on large grids."""
         a = self.matrix
         x = np.zeros_like(b) if x0 is None else self._remove_region_means(np.asarray(x0, dtype=float))

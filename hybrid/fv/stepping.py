@@ -82,7 +82,7 @@ def explicit_terms(rt: BlockRuntime, dt: float, dt_old: float | None, nu: float,
             n_star = (1.0 + 0.5 * ratio) * n_conv - 0.5 * ratio * rt.conv_old[comp]
         else:
             n_star = n_conv
-        grad_p = rt.grad[comp] @ p_active / rho0
+        grad_p = (rt.grad[comp] @ p_active + rt.grad_offset[comp]) / rho0
         if grad_p.size:
             scale = max(scale, dt * (abs(g) + float(np.abs(grad_p).max())))
         rt.explicit[comp] = (arr.ravel()[fs.unknown_flat]

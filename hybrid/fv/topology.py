@@ -4,7 +4,8 @@ Built once per layout (plain numpy, no numba: it runs once).
 
 Cells (extended grid, see :mod:`hybrid.fv.block`) are ``ACTIVE`` (solved), ``FRINGE``
 (values interpolated from a donor block), ``EXTERNAL`` (values from an external
-solution), ``HOLE`` (unused) or ``WALL`` (ghost cell behind a physical wall). Periodic
+solution), ``HOLE`` (unused) or ``WALL`` (ghost cell behind a physical wall or an outflow
+side; behind an outflow its pressure is the Dirichlet reflection ``2 p_out - p_inside``). Periodic
 ghost cells are copies of their images: every array entry has a *canonical* entry, itself
 for non-periodic positions.
 
@@ -32,9 +33,10 @@ from scipy.sparse.csgraph import connected_components
 
 from hybrid.fv.block import FVBlock
 from hybrid.fv.faces import FaceSet, cell_of_face, check_and_trim, classify_faces
-from hybrid.fv.kinds import (CELL_ACTIVE, CELL_EXTERNAL, CELL_FRINGE, CELL_HOLE, CELL_WALL,
+from hybrid.fv.kinds import (CELL_ACTIVE, CELL_NAMES, CELL_EXTERNAL, CELL_FRINGE, CELL_HOLE, CELL_WALL,
                              FACE_EXTERNAL, FACE_FRINGE, FACE_UNKNOWN, SIDE_BOTTOM, SIDE_LEFT,
-                             SIDE_RIGHT, SIDE_TOP, canonical_map, propagate, side_kind)
+                             SIDE_NAMES, SIDE_RIGHT, SIDE_TOP, canonical_map, propagate,
+                             side_kind)
 from hybrid.fv.stencils import biquadratic_stencil, bilinear_stencil, stencil_owned
 
 
@@ -51,6 +53,9 @@ class CellSet:
     wall_src2: np.ndarray
     wall_c1: np.ndarray
     wall_c2: np.ndarray
+    dirichlet_dst: np.ndarray
+    dirichlet_src: np.ndarray
+    dirichlet_value: np.ndarray
     fringe_flat: np.ndarray
     external_flat: np.ndarray
     duplicate_dst: np.ndarray
@@ -58,6 +63,7 @@ class CellSet:
     owned: np.ndarray
     component: np.ndarray
     n_components: int
+    grounded: np.ndarray
     match_flat: np.ndarray
     x: np.ndarray
     y: np.ndarray
@@ -65,6 +71,11 @@ class CellSet:
     @property
     def n_active(self) -> int:
         return int(self.active_flat.size)
+
+    @property
+    def has_outflow(self) -> bool:
+        """True if a region of the block touches an outflow side (its pressure level is set)."""
+        return bool(self.grounded.any())
 
 
 @dataclass
@@ -197,6 +208,8 @@ def classify_cells(block: FVBlock, status: np.ndarray, faces: dict[str, FaceSet]
         cols.append(b)
     rows = np.concatenate(rows)
     cols = np.concatenate(cols)
+    inner = (rows >= 0) & (cols >= 0)  # an outflow face has a ghost on one side
+    rows, cols = rows[inner], cols[inner]
     n = active_flat.size
     graph = coo_matrix((np.ones(rows.size), (rows, cols)), shape=(n, n))
     n_components, component = connected_components(graph, directed=False)
@@ -221,7 +234,16 @@ def classify_cells(block: FVBlock, status: np.ndarray, faces: dict[str, FaceSet]
     two_point = (st[src1] == CELL_ACTIVE) & (st[src2] == CELL_ACTIVE)
     c1 = np.where(two_point, 2.0, 1.0)
     c2 = np.where(two_point, -1.0, 0.0)
-    keep = st[src1] == CELL_ACTIVE
+    ghost_side = np.where(Iw == 0, SIDE_LEFT, np.where(Iw == nx + 1, SIDE_RIGHT,
+                                                       np.where(Jw == 0, SIDE_BOTTOM, SIDE_TOP)))
+    behind_outflow = np.array([side_kind(block, int(sd)) == "outflow" for sd in ghost_side],
+                              dtype=bool)
+    outflow_pressure = np.array([getattr(block.bc[SIDE_NAMES[int(sd)]], "pressure", 0.0)
+                                 for sd in ghost_side], dtype=float)
+    keep = (st[src1] == CELL_ACTIVE) & ~behind_outflow
+    dirichlet = (st[src1] == CELL_ACTIVE) & behind_outflow
+    grounded = np.zeros(n_components, dtype=bool)
+    grounded[component[active_number[src1[dirichlet]]]] = True
     # cells bordering the active region (8-neighbourhood) that take values from outside
     active_full = status == CELL_ACTIVE
     near = _near_active_with_edges(active_full)
@@ -235,7 +257,7 @@ def classify_cells(block: FVBlock, status: np.ndarray, faces: dict[str, FaceSet]
     touches = _near_active_with_edges(outside)
     match_flat = flat[active_full & is_canonical & touches]
     owned = active_full.copy().ravel()
-    owned[flat[Jw, Iw][keep]] = True
+    owned[flat[Jw, Iw][keep | dirichlet]] = True
     owned = owned[canonical.ravel()].reshape(shape)
     x, y = block.mesh("p")
     dup = ~is_canonical
@@ -249,6 +271,9 @@ def classify_cells(block: FVBlock, status: np.ndarray, faces: dict[str, FaceSet]
         wall_src2=src2[keep],
         wall_c1=c1[keep],
         wall_c2=c2[keep],
+        dirichlet_dst=flat[Jw, Iw][dirichlet],
+        dirichlet_src=src1[dirichlet],
+        dirichlet_value=outflow_pressure[dirichlet],
         fringe_flat=fringe_flat,
         external_flat=external_flat,
         duplicate_dst=flat[dup],
@@ -256,6 +281,7 @@ def classify_cells(block: FVBlock, status: np.ndarray, faces: dict[str, FaceSet]
         owned=owned,
         component=component.astype(np.int64),
         n_components=int(n_components),
+        grounded=grounded,
         match_flat=match_flat,
         x=x,
         y=y,
@@ -328,6 +354,52 @@ def find_donors(receiver: int, points: tuple[np.ndarray, np.ndarray], kind: str,
     return groups, todo
 
 
+def check_outflow_sides(k: int, blocks: list[FVBlock], status: np.ndarray | None = None) -> None:
+    """Raise if an outflow side of ``blocks[k]`` is not on the layout's outer boundary.
+
+    An outflow side fixes the pressure and lets the projection choose the normal
+    velocity, so it must bound the flow: a side inside another block (that is an overset
+    side, a ``fringe``) or one whose cells a finer block or an external fringe has taken
+    (``status`` given: after hole cutting) has no well-defined outflow.
+    """
+    block = blocks[k]
+    nx, ny = block.nx, block.ny
+    for side in range(4):
+        if side_kind(block, side) != "outflow":
+            continue
+        name = SIDE_NAMES[side]
+        if side in (SIDE_LEFT, SIDE_RIGHT):
+            xs = np.full(ny, block.x0 if side == SIDE_LEFT else block.x1)
+            ys = block.y0 + (np.arange(ny) + 0.5) * block.dy
+        else:
+            xs = block.x0 + (np.arange(nx) + 0.5) * block.dx
+            ys = np.full(nx, block.y0 if side == SIDE_BOTTOM else block.y1)
+        for other in blocks:
+            if other is block:
+                continue
+            tol_x, tol_y = 1e-9 * other.size[0], 1e-9 * other.size[1]
+            inside = ((xs > other.x0 + tol_x) & (xs < other.x1 - tol_x)
+                      & (ys > other.y0 + tol_y) & (ys < other.y1 - tol_y))
+            if inside.any():
+                raise ValueError(
+                    f"block {block.name!r}: outflow side {name!r} lies inside block "
+                    f"{other.name!r} (near ({xs[inside][0]:.6g}, {ys[inside][0]:.6g})); an "
+                    f"outflow must be on the outer boundary of the layout: make the side a "
+                    f"'fringe' or end block {other.name!r} there")
+        if status is None:
+            continue
+        inner = {SIDE_LEFT: status[1:-1, 1], SIDE_RIGHT: status[1:-1, nx],
+                 SIDE_BOTTOM: status[1, 1:-1], SIDE_TOP: status[ny, 1:-1]}[side]
+        if (inner != CELL_ACTIVE).any():
+            first = int(np.nonzero(inner != CELL_ACTIVE)[0][0])
+            raise ValueError(
+                f"block {block.name!r}: outflow side {name!r} borders "
+                f"{int((inner != CELL_ACTIVE).sum())} cells that are not solved by the block "
+                f"(the first, cell {first} along the side, is "
+                f"{CELL_NAMES.get(int(inner[first]), '?')}: a finer block or an external "
+                f"fringe covers it); the cells along an outflow side must be active")
+
+
 def build_topologies(blocks: list[FVBlock], external_masks: dict[int, np.ndarray],
                      overlap_cells: float, overlap_fraction: float = 0.0,
                      interpolation: str = "bilinear") -> list[BlockTopology]:
@@ -342,6 +414,7 @@ def build_topologies(blocks: list[FVBlock], external_masks: dict[int, np.ndarray
         finer = [blocks[o] for o in range(n) if priority[o] > priority[k]]
         cut_holes(block, status, finer, overlap_cells, overlap_fraction)
         status = mark_fringe_around_active(block, status)
+        check_outflow_sides(k, blocks, status)
         if not (status == CELL_ACTIVE).any():
             raise ValueError(f"block {block.name!r}: no active cell left after hole cutting")
         faces = {c: classify_faces(block, status, c) for c in ("u", "v")}
