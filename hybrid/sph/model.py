@@ -46,15 +46,17 @@ from __future__ import annotations
 
 import logging
 import math
-from typing import Any
+from typing import Any, Mapping
 
 import numpy as np
 
 from hybrid.protocol import GridOutput, ParticleOutput
+from hybrid.sph import force_kernels as fk
 from hybrid.sph import gradient_kernels as gk
 from hybrid.sph import rhs_kernels as rk
 from hybrid.sph import shifting_kernels as sk
 from hybrid.sph import update_kernels as uk
+from hybrid.sph.forces import BodySelector, check_bodies, force_diagnostics, group_forces
 from hybrid.sph.kernels import get_kernel, kernel_value
 from hybrid.sph.neighbours import CellList
 from hybrid.sph import parameters as sph_parameters
@@ -106,7 +108,8 @@ class _Work:
 
 
 class SPHModel:
-    """A 2-D delta-SPH domain: particles, parameters, RK4 stepping, boundary hooks.
+    """A 2-D delta-SPH domain: particles, parameters, RK4 stepping, boundary hooks, and
+    the forces on named wall ``bodies`` (``{name: region(x, y) -> bool}``).
 
     ``particles`` is used in place (positions, velocities and densities evolve in it).
     Boundary objects registered with :meth:`add_boundary` may define
@@ -116,9 +119,13 @@ class SPHModel:
     indices are not stable across steps (the storage is reordered by cell).
     """
 
-    def __init__(self, particles: Particles, params: SPHParameters, time: float = 0.0) -> None:
+    def __init__(self, particles: Particles, params: SPHParameters, time: float = 0.0,
+                 bodies: Mapping[str, BodySelector] | None = None) -> None:
         if not isinstance(params, SPHParameters):
             raise ValueError(f"params must be SPHParameters, got {type(params).__name__}")
+        self.bodies = check_bodies(bodies)
+        """Named wall bodies, each ``region(x, y) -> bool`` over wall positions: their
+        forces are in :meth:`diagnostics` (see :meth:`wall_forces`)."""
         self.particles = particles
         self.params = params
         self.time = float(time)
@@ -223,6 +230,7 @@ class SPHModel:
                                         p.kernel_id, p.radius, p.delta > 0, work.l_s,
                                         work.grad_rho_s, lambda_s, moment, p.bulk_viscosity, bulk,
                                         divergence)
+        self._rhs_arrays = (visc_u, visc_v, moment, bulk)
         with self.timers.stage("rhs"):
             rk.rhs_pass(cells.x_sorted, cells.y_sorted, work.u_s, work.v_s, visc_u, visc_v,
                         work.rho_s, work.p_s, work.vol_s, work.grad_rho_s, moment, bulk,
@@ -399,13 +407,42 @@ class SPHModel:
         grad[cells.order[:count]] = grad_s
         return grad
 
+    def wall_particle_forces(self) -> np.ndarray:
+        """Force (n x 2) of the fluid on every WALL particle at the current state (zero on
+        the others): minus the wall particle's share of the fluid's momentum equation
+        (:mod:`hybrid.sph.force_kernels`). Evaluates one right-hand side."""
+        p = self.params
+        self.evaluate_rhs(self.time)
+        count = self._cells.n_sorted
+        cells = self._cells
+        work = self._work
+        visc_u, visc_v, moment, bulk = self._rhs_arrays
+        force_s = np.empty((2, count))
+        fk.wall_force_pass(cells.x_sorted, cells.y_sorted, visc_u, visc_v, work.rho_s, work.p_s,
+                           work.m_s, work.vol_s, moment, bulk, work.kind_s, self._segments(),
+                           count, p.h, p.kernel_id, p.radius, p.rho0, p.viscosity_k,
+                           p.viscosity_form == "morris", force_s[0], force_s[1])
+        force = np.zeros((self.particles.n, 2))
+        force[cells.order[:count]] = force_s.T
+        return force
+
+    def wall_forces(self, groups: Mapping[str, Any] | None = None) -> dict[str, tuple[float, float]]:
+        """``{name: (Fx, Fy)}``, the force of the fluid on each group of wall particles.
+
+        ``groups`` maps names to a ``region(x, y) -> bool`` or a boolean mask over the
+        current particles (only its WALL entries count); None: the model's ``bodies``.
+        """
+        groups = self.bodies if groups is None else groups
+        return group_forces(self.particles, self.wall_particle_forces(), groups)
+
     def vorticity(self, order: int | None = None) -> np.ndarray:
         """omega = dv/dx - du/dy from :meth:`velocity_gradient` of that ``order``."""
         grad = self.velocity_gradient(order)
         return grad[:, 2] - grad[:, 1]
 
     def diagnostics(self) -> dict[str, float]:
-        """Kinetic energy, enstrophy, mass, momentum and max speed of the FLUID particles."""
+        """Kinetic energy, enstrophy, mass, momentum and max speed of the FLUID particles,
+        and ``force_x_<body>``, ``force_y_<body>`` of every declared body."""
         pa = self.particles
         fluid = pa.kind == ParticleKind.FLUID
         m = pa.m[fluid]
@@ -422,6 +459,7 @@ class SPHModel:
             "momentum_y": float(np.sum(m * v)),
             "max_speed": float(np.sqrt(np.max(u * u + v * v))) if u.size else 0.0,
             "n_fluid": float(np.count_nonzero(fluid)),
+            **force_diagnostics(self.wall_forces() if self.bodies else {}),
         }
 
     def state_arrays(self) -> dict[str, np.ndarray]:

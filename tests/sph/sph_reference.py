@@ -28,11 +28,9 @@ def kernel_arrays(r, h, kind, radius):
     return np.where(inside, w, 0.0), np.where(inside, f, 0.0)
 
 
-def reference_rhs(particles, params):
-    """(drho, du, dv, p, rho) of every particle: wall extrapolation, L_i, G_i, RHS.
-
-    FROZEN particles are left out of every sum; non-FLUID particles get zero derivatives.
-    """
+def reference_wall_state(particles, params):
+    """Fluid pressures from the state equation, dummy wall values from the fluid, volumes
+    and the pair geometry: what every pair sum of the right-hand side reads."""
     kind = particles.kind.astype(int)
     active = kind != ParticleKind.FROZEN
     x, y = particles.x.copy(), particles.y.copy()
@@ -65,6 +63,51 @@ def reference_rhs(particles, params):
         p[i] = pw
         rho[i] = rho0 + pw / c0**2
     vol = np.where(wall, m / rho0, m / rho)
+    return {"kind": kind, "active": active, "fluid": fluid, "wall": wall, "x": x, "y": y,
+            "u": u, "v": v, "rho": rho, "p": p, "m": m, "visc_u": visc_u, "visc_v": visc_v,
+            "vol": vol, "dx": dx, "dy": dy, "r": r, "w": w, "f": f}
+
+
+def reference_wall_forces(particles, params):
+    """Force (n x 2) of the fluid on each WALL particle j: ``-sum_i m_i a_ij`` over FLUID
+    particles i, ``a_ij`` the pressure and viscous pair terms of i's momentum equation
+    with neighbour j (no bulk viscosity, no moment normalisation)."""
+    st = reference_wall_state(particles, params)
+    k_visc = 8.0 * params.nu
+    n = len(st["x"])
+    force = np.zeros((n, 2))
+    for j in np.flatnonzero(st["wall"] & st["active"]):
+        for i in np.flatnonzero(st["fluid"]):
+            if st["r"][i, j] >= params.radius:
+                continue
+            rx, ry = st["dx"][i, j], st["dy"][i, j]  # x_i - x_j
+            grad = st["f"][i, j] * np.array([rx, ry])  # grad_i W_ij
+            vol_j = st["vol"][j]
+            rho_i = st["rho"][i]
+            acc = -(st["p"][i] + st["p"][j]) * grad * vol_j / rho_i
+            dvel = np.array([st["visc_u"][j] - st["visc_u"][i], st["visc_v"][j] - st["visc_v"][i]])
+            if getattr(params, "viscosity_form", "monaghan") == "morris":
+                viscous = -0.25 * dvel * st["f"][i, j] * vol_j
+            else:
+                pij = -(dvel[0] * rx + dvel[1] * ry) / st["r"][i, j] ** 2
+                viscous = pij * grad * vol_j
+            acc = acc + k_visc * params.rho0 / rho_i * viscous
+            force[j] -= st["m"][i] * acc
+    return force
+
+
+def reference_rhs(particles, params):
+    """(drho, du, dv, p, rho) of every particle: wall extrapolation, L_i, G_i, RHS.
+
+    FROZEN particles are left out of every sum; non-FLUID particles get zero derivatives.
+    """
+    state = reference_wall_state(particles, params)
+    kind, active, fluid, wall = state["kind"], state["active"], state["fluid"], state["wall"]
+    x, u, v, rho, p = state["x"], state["u"], state["v"], state["rho"], state["p"]
+    visc_u, visc_v, vol = state["visc_u"], state["visc_v"], state["vol"]
+    dx, dy, r, w, f = state["dx"], state["dy"], state["r"], state["w"], state["f"]
+    c0, rho0, h = params.c0, params.rho0, params.h
+    gx, gy = params.gravity
     n = len(x)
     grad_rho = np.zeros((n, 2))
     bulk = np.zeros(n)
