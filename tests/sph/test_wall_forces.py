@@ -76,7 +76,7 @@ def test_hydrostatic_tank_carries_the_weight_of_its_water():
     assert 0.9 < order < 1.1
 
 
-def _poiseuille_channel(n_across, nu=0.5, um=1.0, layers=4):
+def _poiseuille_channel(n_across, nu=0.5, um=1.0, layers=4, viscosity_form="monaghan"):
     """Fluid in a periodic channel [0, 12 dx] x [0, 1] between no-slip dummy walls, driven
     by g_x = 8 nu um, started from its exact profile u = 4 um y (1 - y)."""
     dx = 1.0 / n_across
@@ -89,7 +89,7 @@ def _poiseuille_channel(n_across, nu=0.5, um=1.0, layers=4):
     particles = Particles.from_arrays(x=x, y=y, u=np.where(fluid, 4 * um * y * (1 - y), 0.0),
                                       rho=np.ones_like(x), m=np.full(x.size, dx * dx), kind=kind)
     params = SPHParameters(dx=dx, c0=10 * um, velocity_scale=um, nu=nu,
-                           gravity=(8.0 * nu * um, 0.0),
+                           gravity=(8.0 * nu * um, 0.0), viscosity_form=viscosity_form,
                            box=Box(0.0, n_long * dx, None, None, periodic_x=True))
     bodies = {"bottom": lambda x, y: y < 0, "top": lambda x, y: y > 1}
     return SPHModel(particles, params, bodies=bodies)
@@ -123,3 +123,29 @@ def test_bodies_are_checked():
     with pytest.raises(ValueError, match="wall group 'nothing' selects no WALL particle"):
         model.wall_forces({"nothing": lambda x, y: x < -1})
     assert set(model.diagnostics()) >= {"force_x_lid", "force_y_lid"}
+
+
+def test_control_surface_balance_agrees_with_the_wall_particle_force():
+    # two independent estimates of the bottom wall's force in the steady channel: the wall
+    # particles' share, and shear plus body force across a line inside the fluid read by
+    # MLS. The Morris viscous operator is isotropic on the lattice, so the SPH stress is
+    # rho nu du/dy; the Monaghan-Cleary one is not (its effective axial viscosity is a few
+    # per cent low), and a balance with the nominal nu would carry that offset
+    from hybrid.coupling.control_surface import control_surface_force
+    from hybrid.coupling.sph_domain import SPHDomainSolution
+
+    model = _poiseuille_channel(16, viscosity_form="morris")
+    while model.time < 1.0:
+        model.step(model.stable_dt())
+    wall_x, wall_y = model.wall_forces()["bottom"]
+    params = model.params
+    length = params.box.length_x
+    source = SPHDomainSolution(model, mls_order=2)
+    for yc in (0.3, 0.7):
+        x = np.linspace(length, 0.0, 49)
+        volume = (params.rho0 * params.gravity[0] * yc * length, 0.0)
+        fx, fy = control_surface_force(source, x, np.full(x.size, yc), model.time, params.rho0,
+                                       params.nu, step=0.5 * params.dx, closed=False,
+                                       volume_force=volume)
+        assert fx == pytest.approx(wall_x, rel=2e-3)
+        assert abs(fy - wall_y) < 2e-3 * abs(wall_x)
