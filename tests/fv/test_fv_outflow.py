@@ -226,3 +226,36 @@ def test_outflow_side_taken_by_an_external_fringe_is_an_error():
     layout.set_external_fringe(0, lambda x, y: (x > 1.5) & (y > 0.5), _Still())
     with pytest.raises(ValueError, match="outflow side 'right' borders 4 cells"):
         layout.build()
+
+
+class _Uniform:
+    """The uniform stream (u0, 0) at pressure p0, as an external solution."""
+
+    def __init__(self, u0, p0):
+        self.u0, self.p0 = u0, p0
+
+    def sample(self, x, y, t):
+        shape = np.shape(x)
+        return FieldSample(np.full(shape, self.p0), np.full(shape, self.u0), np.zeros(shape))
+
+
+def test_a_hole_fed_by_an_external_solution_next_to_an_outflow():
+    # the issue-21 topology: a channel block with a hole whose fringe another solver
+    # feeds, inflow left, outflow right; the hole's net flux is zero here, so the stream
+    # stays uniform and leaves in full, at the outflow's pressure level
+    u0, p_out = 0.6, 0.2
+    block = FVBlock("duct", (0.0, 0.0), (2.0, 1.0), (24, 12),
+                    {"left": PrescribedVelocity(_uniform(u0)), "right": Outflow(p_out),
+                     "bottom": "free_slip", "top": "free_slip"})
+    layout = FVLayout(block, nu=0.05)
+    layout.set_external_fringe(0, lambda x, y: (x - 0.7) ** 2 + (y - 0.5) ** 2 < 0.2 ** 2,
+                               _Uniform(u0, p_out))
+    layout.set_initial(velocity=_uniform(u0), pressure=lambda x, y: np.full_like(x, p_out))
+    for _ in range(10):
+        layout.step(layout.stable_dt())
+    rt = layout.runtime(0)
+    assert rt.topo.cells.external_flat.size > 0 and rt.topo.cells.has_outflow
+    assert velocity_errors(layout, lambda x, y: _uniform(u0)(x, y)).max < 1e-12
+    np.testing.assert_allclose(rt.p_level[rt.topo.cells.status == 0], p_out, atol=1e-12)
+    inflow = -layout.side_flux(0, "left")
+    assert abs(layout.side_flux(0, "right") - inflow) < 1e-13 * inflow
