@@ -37,6 +37,7 @@ LAYERS: dict[str, int] = {
     "hybrid/cases/": 8,
     "hybrid/cli.py": 9,
     "hybrid/sweeps.py": 9,
+    "hybrid/apidoc.py": 9,
     "hybrid/__init__.py": 9,
 }
 # Layers whose entries may import each other (single modules, not packages of peers).
