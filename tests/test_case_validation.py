@@ -203,8 +203,8 @@ def test_an_unknown_sph_kernel_is_refused_by_name():
 def test_the_coupled_wave_refuses_a_smoothing_length_outside_its_kernels_range():
     from hybrid.cases.standing_wave_fv import make_standing_wave_fv
 
-    with pytest.raises(ValueError, match=r"sph_h_over_dx=1.4 is outside \[1.5, 3.0\] for "
-                                         r"sph_kernel 'wendland_c4'"):
+    with pytest.raises(ValueError, match=r"SPH region 'sph': h_over_dx=1.4 is outside "
+                                         r"\[1.5, 3.0\] for kernel 'wendland_c4'"):
         make_standing_wave_fv(40, sph_kernel="wendland_c4", sph_h_over_dx=1.4)
     with pytest.raises(ValueError, match="kernel='cubic' is not known"):
         make_standing_wave_fv(40, sph_kernel="cubic")

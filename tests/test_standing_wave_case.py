@@ -76,7 +76,7 @@ def test_still_tank_stays_at_rest():
 
 
 def test_a_settling_that_blows_up_stops_with_where_and_when():
-    from hybrid.cases.standing_wave import _check_settling
+    from hybrid.setup.hydrostatic import check_settling as _check_settling
     from hybrid.simulation import SimulationUnstable
 
     model = make_standing_wave(16, 500.0).model

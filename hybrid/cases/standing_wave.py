@@ -57,7 +57,7 @@ from hybrid.coupling.protocol import ExternalSolution, FieldSample
 from hybrid.cases.standing_wave_reference import inviscid_frequency, standing_wave_initial_velocity
 from hybrid.interfaces.bands import Interface, InterfaceBands
 from hybrid.interfaces.geometry import Boundary
-from hybrid.simulation.runner import SimulationUnstable
+from hybrid.setup.hydrostatic import hydrostatic_pressure, settle
 from hybrid.sph.model import MACH_FACTOR, SPHModel, SPHParameters
 from hybrid.sph.neighbours import Box
 from hybrid.sph.particles import ParticleKind, Particles
@@ -199,23 +199,6 @@ def fluid_kinetic_energy(*models: SPHModel) -> float:
     return total
 
 
-def hydrostatic_pressure(y: np.ndarray, rho0: float, gravity: float, c0: float,
-                         kind: str = "exact") -> np.ndarray:
-    """Hydrostatic pressure under a surface at ``y = 0``.
-
-    ``"linear"``: ``-rho0 g y``. ``"exact"``: the rest state of the weakly compressible fluid,
-    ``dp/dy = -rho g`` with ``rho = rho0 + p / c0^2``, i.e. ``rho0 c0^2 (exp(-g y / c0^2) - 1)``,
-    which differs from the linear one by ``g |y| / (2 c0^2)`` (0.5 % at the bottom for the
-    default ``c0``) and leaves the discrete bulk at rest (the linear one accelerates it by
-    ``g (1 - rho0 / rho)``, about ``-g^2 |y| / c0^2``).
-    """
-    if kind == "linear":
-        return -rho0 * gravity * np.asarray(y, float)
-    if kind == "exact":
-        return rho0 * c0 * c0 * np.expm1(-gravity * np.asarray(y, float) / (c0 * c0))
-    raise ValueError(f"hydrostatic={kind!r} must be 'exact' or 'linear'")
-
-
 def lattice_spacing(lambda_over_dx: int, wavelength: float = 1.0,
                     depth: float = 0.5) -> tuple[float, float, int]:
     """``(dx, dy, ny)`` of the lattice (see the module docstring)."""
@@ -230,22 +213,6 @@ def snap_to_lattice(level: float, lambda_over_dx: int, wavelength: float = 1.0,
     _, dy, ny = lattice_spacing(lambda_over_dx, wavelength, depth)
     j = int(round((level + depth) / dy))
     return -depth + min(max(j, 1), ny - 1) * dy
-
-
-def _check_settling(model: SPHModel, fluid: np.ndarray, c0: float) -> None:
-    """Stop a settling that blew up: a still tank has no particle near the sound speed."""
-    pa = model.particles
-    speed2 = pa.u[fluid] ** 2 + pa.v[fluid] ** 2
-    worst = int(np.argmax(np.where(np.isfinite(speed2), speed2, np.inf)))
-    speed = math.sqrt(speed2[worst]) if np.isfinite(speed2[worst]) else math.inf
-    if speed < c0:
-        return
-    index = int(np.flatnonzero(fluid)[worst])
-    raise SimulationUnstable(f"the still tank did not settle: a fluid particle moves at {speed:.3g}, "
-                             f"above the sound speed c0 = {c0:.3g}", model.time, model.step_count,
-                             array="u, v", index=(index,), value=speed,
-                             position=(float(pa.x[index]), float(pa.y[index])),
-                             location=f"fluid particle {index} of the settling tank")
 
 
 @functools.lru_cache(maxsize=8)
@@ -289,19 +256,8 @@ def _still_tank(lambda_over_dx: int, setup: StandingWaveSetup, c0: float, hydros
                              np.full(n_wall, int(ParticleKind.WALL), np.int8)]),
         free_slip=np.concatenate([np.zeros(n_fluid, np.int8), np.ones(n_wall, np.int8)]))
     model = SPHModel(particles, params)
-    while model.time < settle_time * (1 - 1e-12):
-        dt = min(model.stable_dt(), settle_time - model.time)
-        model.step(dt)
-        pa = model.particles
-        fluid = pa.kind == ParticleKind.FLUID
-        _check_settling(model, fluid, c0)
-        factor = math.exp(-settle_damping * dt)
-        pa.u[fluid] *= factor
-        pa.v[fluid] *= factor
-    pa = model.particles
-    pa.u[:] = 0.0
-    pa.v[:] = 0.0
-    arrays = pa.arrays()
+    settle(model, settle_time, settle_damping)
+    arrays = model.particles.arrays()
     for values in arrays.values():
         values.setflags(write=False)
     return arrays

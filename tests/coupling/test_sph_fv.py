@@ -68,9 +68,9 @@ def test_a_finer_fv_block_over_the_overlap_carries_the_wave():
 
 
 def test_a_finer_fv_block_that_does_not_fit_is_refused_before_any_work():
-    with pytest.raises(ValueError, match="fv_refinement=2: the fine block would start"):
+    with pytest.raises(ValueError, match="FV region 'bulk': refinement=2: the fine block would start"):
         make_standing_wave_fv(25, 500.0, fv_refinement=2)
-    with pytest.raises(ValueError, match=r"fv_refinement=5 must be an integer in \[1, 4\]"):
+    with pytest.raises(ValueError, match=r"FV region 'bulk': refinement=5 must be an integer in \[1, 4\]"):
         make_standing_wave_fv(50, 500.0, fv_refinement=5)
 
 

@@ -1,0 +1,215 @@
+"""What the derivation and the checks both need to know about a scene's geometry: the
+domain's sides and their conditions, the SPH lattice of a spacing, each SPH region's edges
+(on the outline or shared with a neighbour region), the FV overlap rule.
+
+Plain functions on the declaration; nothing here builds a solver.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from hybrid.setup.scene import (FV, MIN_OVERLAP_LENGTHS, SPH, Analytic, Body, Condition,
+                                Edge, FreeSurface, Periodic, Region, Scene, SceneError)
+from hybrid.setup.shapes import Rectangle
+
+SIDES = ("bottom", "top", "left", "right")
+SIDE_AXIS = {"bottom": "y", "top": "y", "left": "x", "right": "x"}
+OUTWARD = {"bottom": (0.0, -1.0), "top": (0.0, 1.0), "left": (-1.0, 0.0), "right": (1.0, 0.0)}
+INTERFACE_NAMES = {"bottom": "lower", "top": "upper", "left": "left", "right": "right"}
+TOLERANCE = 1e-9
+
+
+def side_value(rect: Rectangle, side: str) -> float:
+    return {"bottom": rect.y0, "top": rect.y1, "left": rect.x0, "right": rect.x1}[side]
+
+
+def side_span(rect: Rectangle, side: str) -> tuple[float, float]:
+    return (rect.x0, rect.x1) if SIDE_AXIS[side] == "y" else (rect.y0, rect.y1)
+
+
+def scale_of(scene: Scene) -> float:
+    box = scene.box
+    return max(box.x1 - box.x0, box.y1 - box.y0)
+
+
+def close(a: float, b: float, scene: Scene) -> bool:
+    return abs(a - b) <= TOLERANCE * scale_of(scene)
+
+
+def domain_side_parts(scene: Scene, side: str) -> list:
+    """The boundary parts declared on one side of the domain."""
+    box = scene.box
+    axis = SIDE_AXIS[side]
+    return [part for part in scene.boundaries if isinstance(part.where, Edge)
+            and part.where.axis == axis and close(part.where.value, side_value(box, side), scene)]
+
+
+def side_condition(scene: Scene, side: str) -> Condition | None:
+    """The condition on a whole side of the domain: Periodic along a periodic axis, else the
+    condition of the part declared there (None if none is)."""
+    normal_axis = "x" if side in ("left", "right") else "y"
+    if normal_axis in scene.periodic:
+        return Periodic()
+    parts = domain_side_parts(scene, side)
+    return parts[0].condition if parts else None
+
+
+def free_surface_level(scene: Scene) -> tuple[float, FreeSurface] | None:
+    """The height of the free surface (the domain's top declared FreeSurface) or None."""
+    condition = side_condition(scene, "top")
+    if isinstance(condition, FreeSurface):
+        return scene.box.y1, condition
+    return None
+
+
+def bodies(scene: Scene) -> list:
+    return [part for part in scene.boundaries if isinstance(part.where, Body)]
+
+
+@dataclass(frozen=True)
+class Lattice:
+    """The particle lattice of one spacing over the whole domain: ``nx x ny`` points at
+    ``(x0 + (i + 1/2) dx, y0 + (j + 1/2) dy)``; along each axis the whole number of spacings
+    nearest above the extent over ``dx``, so walls and surfaces fall between two rows."""
+
+    x0: float
+    y0: float
+    dx: float
+    dy: float
+    nx: int
+    ny: int
+
+    def snap(self, value: float, axis: str) -> float:
+        """The lattice line between two rows (or columns) nearest to ``value``."""
+        origin, spacing, n = (self.x0, self.dx, self.nx) if axis == "x" else (self.y0, self.dy, self.ny)
+        j = int(round((value - origin) / spacing))
+        return origin + min(max(j, 1), n - 1) * spacing
+
+
+def lattice_of(scene: Scene, dx: float) -> Lattice:
+    box = scene.box
+    lx, ly = box.x1 - box.x0, box.y1 - box.y0
+    nx = int(math.ceil(lx / dx - 1e-9))
+    ny = int(math.ceil(ly / dx - 1e-9))
+    return Lattice(box.x0, box.y0, lx / nx, ly / ny, nx, ny)
+
+
+@dataclass(frozen=True)
+class RegionEdge:
+    """One side of a rectangular region: on the domain's outline (``condition``), across a
+    periodic seam the region spans (``periodic``), or shared with ``neighbour``."""
+
+    side: str
+    value: float
+    span: tuple[float, float]
+    condition: Condition | None = None
+    neighbour: str | None = None
+    periodic: bool = False
+
+    @property
+    def is_interface(self) -> bool:
+        return self.neighbour is not None
+
+
+def rectangle_of(region: Region) -> Rectangle:
+    rect = region.shape.as_rectangle()
+    if rect is None:
+        raise SceneError(f"{type(region).__name__} region {region.name!r}: its shape is not a rectangle; "
+                         "the derivation of SPH regions works on rectangles")
+    return rect
+
+
+def spans_axis(scene: Scene, rect: Rectangle, axis: str) -> bool:
+    box = scene.box
+    if axis == "x":
+        return close(rect.x0, box.x0, scene) and close(rect.x1, box.x1, scene)
+    return close(rect.y0, box.y0, scene) and close(rect.y1, box.y1, scene)
+
+
+def snapped_rectangle(scene: Scene, region: SPH) -> Rectangle:
+    """The SPH region's rectangle with its sides inside the domain moved to the nearest
+    lattice lines (no particle sits on an interface)."""
+    rect = rectangle_of(region)
+    box = scene.box
+    lattice = lattice_of(scene, region.dx)
+    values = {}
+    for side in SIDES:
+        value = side_value(rect, side)
+        axis = "x" if side in ("left", "right") else "y"
+        on_outline = close(value, side_value(box, side), scene)
+        values[side] = side_value(box, side) if on_outline else lattice.snap(value, axis)
+    return Rectangle((values["left"], values["bottom"]), (values["right"], values["top"]))
+
+
+def region_at(scene: Scene, x: float, y: float, exclude: str) -> list[str]:
+    """Names of the regions (other than ``exclude``) whose shape holds the point, the point
+    wrapped into the domain along periodic axes."""
+    box = scene.box
+    if "x" in scene.periodic:
+        x = box.x0 + (x - box.x0) % (box.x1 - box.x0)
+    if "y" in scene.periodic:
+        y = box.y0 + (y - box.y0) % (box.y1 - box.y0)
+    return [r.name for r in scene.regions if r.name != exclude
+            and bool(r.shape.contains(np.array([x]), np.array([y]))[0])]
+
+
+def region_edges(scene: Scene, region: Region, rect: Rectangle | None = None) -> list[RegionEdge]:
+    """The four sides of a rectangular region, each classified (see :class:`RegionEdge`)."""
+    rect = rect or rectangle_of(region)
+    box = scene.box
+    step = 1e-6 * scale_of(scene)
+    edges = []
+    for side in SIDES:
+        value = side_value(rect, side)
+        span = side_span(rect, side)
+        normal_axis = "x" if side in ("left", "right") else "y"
+        along_axis = "y" if normal_axis == "x" else "x"
+        on_outline = close(value, side_value(box, side), scene)
+        if on_outline and normal_axis in scene.periodic and spans_axis(scene, rect, normal_axis):
+            edges.append(RegionEdge(side, value, span, periodic=True))
+            continue
+        if on_outline and normal_axis not in scene.periodic:
+            edges.append(RegionEdge(side, value, span, condition=side_condition(scene, side)))
+            continue
+        # inside the domain (or on a periodic seam): who is on the other side?
+        nx, ny = OUTWARD[side]
+        neighbours: set[str] = set()
+        for fraction in (0.25, 0.5, 0.75):
+            along = span[0] + fraction * (span[1] - span[0])
+            px, py = (value + nx * step, along) if normal_axis == "x" else (along, value + ny * step)
+            neighbours.update(region_at(scene, px, py, region.name))
+        if len(neighbours) > 1:
+            raise SceneError(f"region {region.name!r}: its {side} edge at {normal_axis} = {value:.6g} borders "
+                             f"several regions {sorted(neighbours)}; one interface per edge")
+        if not neighbours:
+            raise SceneError(f"region {region.name!r}: beyond its {side} edge at {normal_axis} = {value:.6g} "
+                             "(inside the domain) the fluid belongs to no region; extend a region to it")
+        del along_axis
+        edges.append(RegionEdge(side, value, span, neighbour=neighbours.pop()))
+    return edges
+
+
+def overlap_cells(fv: FV, sph: SPH, scene: Scene) -> int:
+    """FV cells between an SPH interface and the FV fringe: the declared ``overlap`` in
+    whole cells, else a kernel radius plus one cell and at least MIN_OVERLAP_LENGTHS length
+    scales (the fringe where the SPH no longer feels the ghosts that carry the FV field)."""
+    h = fv.cell_size
+    if fv.overlap is not None:
+        return int(math.ceil(fv.overlap / h - 1e-9))
+    return max(int(math.ceil(sph.radius / h - 1e-9)) + 1,
+               int(math.ceil(MIN_OVERLAP_LENGTHS * scene.fluid.length_scale / h - 1e-9)))
+
+
+def sph_regions(scene: Scene) -> list[SPH]:
+    return [r for r in scene.regions if isinstance(r, SPH)]
+
+
+def fv_regions(scene: Scene) -> list[FV]:
+    return [r for r in scene.regions if isinstance(r, FV)]
+
+
+def analytic_regions(scene: Scene) -> list[Analytic]:
+    return [r for r in scene.regions if isinstance(r, Analytic)]
