@@ -27,6 +27,8 @@ def check_scene(scene: Scene) -> None:
     check_regions_in_domain(scene)
     check_overlap_and_coverage(scene)
     check_solver_combination(scene)
+    for region in plan.fv_regions(scene):
+        check_fv_cells(scene, region)
     for region in plan.sph_regions(scene):
         check_sph_region(scene, region)
     for region in plan.fv_regions(scene):
@@ -237,10 +239,23 @@ def check_sph_region(scene: Scene, region: SPH) -> None:
                                  f"reaches {normal} = {far:.4g}, outside its donor {edge.neighbour!r}'s computed region")
 
 
+def check_fv_cells(scene: Scene, region: FV) -> None:
+    """An FV region holds at least one of its cells' centres (its own computed cells)."""
+    box = scene.box
+    h = region.cell_size
+    _periods(scene, h, f"FV region {region.name!r}: cell_size")
+    xs = box.x0 + (np.arange(int(math.ceil((box.x1 - box.x0) / h - 1e-9))) + 0.5) * h
+    ys = box.y0 + (np.arange(int(math.ceil((box.y1 - box.y0) / h - 1e-9))) + 0.5) * h
+    gx, gy = np.meshgrid(xs, ys)
+    if not np.any(region.shape.contains(gx.ravel(), gy.ravel())):
+        x0, x1, y0, y1 = region.shape.bounds()
+        raise SceneError(f"FV region {region.name!r} has no computed cell: no centre of its cells of "
+                         f"{h:g} lies in it ({x1 - x0:.4g} by {y1 - y0:.4g})")
+
+
 def check_fv_region(scene: Scene, region: FV) -> None:
     from hybrid.setup.derive import fv_axis_plan
 
-    _periods(scene, region.cell_size, f"FV region {region.name!r}: cell_size")
     surface = plan.free_surface_level(scene)
     x0, x1, y0, y1 = region.shape.bounds()
     if surface is not None and y1 >= surface[0] - plan.TOLERANCE * plan.scale_of(scene):

@@ -445,11 +445,14 @@ def build_fv(scene: Scene, fv: FV, sph: SPHPart | None):
     else:
         blocks, fringe_block, mask = _refined_blocks(scene, fv, sph, px, py, sides)
     if sph is not None:
-        interface = [e for e in sph.edges if e.neighbour == fv.name][0]
-        levels = {"sph_interface": interface.value, "band_bottom": interface.value - sph.region.band,
-                  "fv_top": py.start + py.length}
-        if py.fringe_lines:
-            levels["fringe_level"] = py.fringe_lines[0][1]
+        for edge in (e for e in sph.edges if e.neighbour == fv.name):
+            if edge.side == "bottom":
+                levels.update(sph_interface=edge.value, band_bottom=edge.value - sph.region.band,
+                              fringe_level=py.fringe_lines[0][1], fv_top=py.start + py.length)
+            else:
+                levels[f"sph_interface_{edge.side}"] = edge.value
+        for direction, line in px.fringe_lines:
+            levels[f"fringe_{'left' if direction == 'above' else 'right'}"] = line
     acceleration = scene.fluid.acceleration
     layout = FVLayout(blocks, nu=scene.fluid.viscosity, rho0=scene.fluid.rho0,
                       gravity=(acceleration[0], acceleration[1]), cfl=fv.cfl, max_dt=fv.max_dt,
