@@ -35,6 +35,7 @@ from hybrid.coupling.protocol import FieldSample
 from hybrid.interfaces.bands import Interface, InterfaceBands
 from hybrid.interfaces.geometry import Boundary
 from hybrid.setup.hydrostatic import hydrostatic_pressure, settled_tank
+from hybrid.setup.plan import bodies as plan_bodies
 from hybrid.setup.plan import (INTERFACE_NAMES, SIDE_AXIS, SIDES, Lattice, RegionEdge,
                                free_surface_level, fv_regions, lattice_of,
                                overlap_cells, rectangle_of, region_edges, side_condition,
@@ -177,6 +178,26 @@ def _wall_points(scene: Scene, lattice: Lattice, layers: tuple[int, int],
     return np.concatenate(px), np.concatenate(py), np.concatenate(flag)
 
 
+
+def _bodies_split(scene: Scene, x: np.ndarray, y: np.ndarray, depth: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Lattice points inside wall bodies: (fluid, body wall, free-slip flag). A point inside
+    a body is a wall particle when within ``depth`` of the outline (the kernel's reach),
+    else dropped."""
+    fluid = np.ones(x.shape, bool)
+    wall = np.zeros(x.shape, bool)
+    slip = np.zeros(x.shape, np.int8)
+    for part in plan_bodies(scene):
+        shape = part.where.shape
+        inside = shape.contains(x, y)
+        near = np.zeros(x.shape, bool)
+        for angle in np.linspace(0.0, 2.0 * math.pi, 16, endpoint=False):
+            for reach in (0.5 * depth, depth):
+                near |= ~shape.contains(x + reach * math.cos(angle), y + reach * math.sin(angle))
+        fluid &= ~inside
+        wall |= inside & near
+        slip[inside & near] = int(isinstance(part.condition, FreeSlip))
+    return fluid, wall & ~fluid, slip
+
 @dataclass
 class SPHPart:
     """An SPH region as derived: its model, bands, snapped rectangle and edges."""
@@ -227,6 +248,10 @@ def build_sph(scene: Scene, region: SPH) -> SPHPart:
         fx, fy = (a.ravel() for a in np.meshgrid(xs, ys))
         wx, wy, wflag = _wall_points(scene, lattice, layers, (-math.inf, math.inf), (-math.inf, math.inf),
                                      set(SIDES))
+        in_fluid, in_body, body_slip = _bodies_split(scene, fx, fy, max(layers) * max(lattice.dx, lattice.dy))
+        wx, wy = np.concatenate([wx, fx[in_body]]), np.concatenate([wy, fy[in_body]])
+        wflag = np.concatenate([wflag, body_slip[in_body]])
+        fx, fy = fx[in_fluid], fy[in_fluid]
         settle_params = sph_parameters(scene, region, rect, c0, shifting=False,
                                        free_surface=free_surface_level(scene) is not None, fixed_dt=None)
         settle_params = SPHParameters(**{**settle_params.__dict__, "box": sph_box(scene, scene.box)})
@@ -238,7 +263,8 @@ def build_sph(scene: Scene, region: SPH) -> SPHPart:
         fluid = tank["kind"] == int(ParticleKind.FLUID)
         inside = (tank["x"] > keep_x[0]) & (tank["x"] < keep_x[1]) & (tank["y"] > keep_y[0]) & (tank["y"] < keep_y[1])
         wall_sides = _wall_side_of(scene, tank["x"], tank["y"])
-        wall_kept = ~fluid & np.isin(wall_sides, list(touched)) & _along_kept(scene, tank["x"], tank["y"], keep_x, keep_y)
+        wall_kept = ~fluid & ((np.isin(wall_sides, list(touched)) & _along_kept(scene, tank["x"], tank["y"], keep_x, keep_y))
+                              | ((wall_sides == "") & inside))
         keep = (fluid & inside) | wall_kept
         arrays = {name: values[keep].copy() for name, values in tank.items()}
     else:
@@ -246,6 +272,10 @@ def build_sph(scene: Scene, region: SPH) -> SPHPart:
         inside = (fx > keep_x[0]) & (fx < keep_x[1]) & (fy > keep_y[0]) & (fy < keep_y[1])
         fx, fy = fx[inside], fy[inside]
         wx, wy, wflag = _wall_points(scene, lattice, layers, keep_x, keep_y, touched)
+        in_fluid, in_body, body_slip = _bodies_split(scene, fx, fy, max(layers) * max(lattice.dx, lattice.dy))
+        wx, wy = np.concatenate([wx, fx[in_body]]), np.concatenate([wy, fy[in_body]])
+        wflag = np.concatenate([wflag, body_slip[in_body]])
+        fx, fy = fx[in_fluid], fy[in_fluid]
         p_fluid = sph_pressure(scene, c0, fx, fy)
         p_wall = sph_pressure(scene, c0, wx, wy)
         rho_fluid = rho0 + p_fluid / (c0 * c0)
