@@ -46,7 +46,6 @@ on a boundary); the level used is :attr:`StandingWaveDomain.interface_levels`.
 """
 from __future__ import annotations
 
-import functools
 import math
 from dataclasses import dataclass, field
 from typing import Any, Sequence
@@ -55,12 +54,13 @@ import numpy as np
 
 from hybrid.coupling.protocol import ExternalSolution, FieldSample
 from hybrid.cases.standing_wave_reference import inviscid_frequency, standing_wave_initial_velocity
-from hybrid.interfaces.bands import Interface, InterfaceBands
-from hybrid.interfaces.geometry import Boundary
-from hybrid.setup.hydrostatic import hydrostatic_pressure, settle
-from hybrid.sph.model import MACH_FACTOR, SPHModel, SPHParameters
-from hybrid.sph.neighbours import Box
-from hybrid.sph.particles import ParticleKind, Particles
+from hybrid.interfaces.bands import InterfaceBands
+from hybrid.setup import (SPH, Analytic, BoundaryPart, Edge, FreeSlip, FreeSurface, Fluid,
+                          InitialState, Rectangle, Scene)
+from hybrid.setup.hydrostatic import hydrostatic_pressure
+from hybrid.sph.kernels import get_kernel
+from hybrid.sph.model import MACH_FACTOR, SPHModel
+from hybrid.sph.particles import ParticleKind
 
 SPH_FV_CFL = 2.0
 """Acoustic CFL of the SPH domain of the SPH-FV standing wave
@@ -215,54 +215,6 @@ def snap_to_lattice(level: float, lambda_over_dx: int, wavelength: float = 1.0,
     return -depth + min(max(j, 1), ny - 1) * dy
 
 
-@functools.lru_cache(maxsize=8)
-def _still_tank(lambda_over_dx: int, setup: StandingWaveSetup, c0: float, hydrostatic: str,
-                settle_time: float, settle_damping: float,
-                overrides: tuple[tuple[str, Any], ...]) -> dict[str, np.ndarray]:
-    """Particles of the whole-depth tank at rest (fluid and bottom walls), settled.
-
-    Settling runs the still tank with the velocity damped by ``exp(-settle_damping dt)``
-    after every step, so the near-surface layer, where the truncated kernel leaves the
-    hydrostatic start out of balance, relaxes to the discrete rest state; the column's
-    acoustic mode (period ``4 H / c0``) is damped with it. Returned arrays are read-only.
-    """
-    depth, wavelength, gravity, rho0 = setup.depth, setup.wavelength, setup.gravity, setup.rho0
-    dx, dy, ny = lattice_spacing(lambda_over_dx, wavelength, depth)
-    row_y = -depth + (np.arange(ny) + 0.5) * dy
-    column_x = (np.arange(lambda_over_dx) + 0.5) * dx
-    fx, fy = (a.ravel() for a in np.meshgrid(column_x, row_y))
-    volume = dx * dy
-    pressure = hydrostatic_pressure(fy, rho0, gravity, c0, hydrostatic)
-    density = rho0 + pressure / (c0 * c0)
-    settings = dict(overrides)
-    for name in ("shifting", "free_surface", "fixed_dt"):
-        settings.pop(name, None)
-    params = SPHParameters(dx=dx, c0=c0, velocity_scale=setup.velocity_scale, nu=setup.nu, rho0=rho0,
-                           gravity=(0.0, -gravity), box=Box(0.0, wavelength, None, None, periodic_x=True),
-                           shifting=False, free_surface=True, **settings)
-    layers = int(math.ceil(params.radius / dy - 1e-9))
-    wall_rows = -depth - (np.arange(layers) + 0.5) * dy
-    wx, wy = (a.ravel() for a in np.meshgrid(column_x, wall_rows))
-    wall_p = hydrostatic_pressure(wy, rho0, gravity, c0, hydrostatic)
-    n_fluid, n_wall = fx.size, wx.size
-    particles = Particles.from_arrays(
-        x=np.concatenate([fx, wx]), y=np.concatenate([fy, wy]),
-        u=np.zeros(n_fluid + n_wall), v=np.zeros(n_fluid + n_wall),
-        rho=np.concatenate([density, rho0 + wall_p / (c0 * c0)]),
-        p=np.concatenate([pressure, wall_p]),
-        # wall particles keep the volume m / rho0 in the SPH model
-        m=np.concatenate([density * volume, np.full(n_wall, rho0 * volume)]),
-        kind=np.concatenate([np.full(n_fluid, int(ParticleKind.FLUID), np.int8),
-                             np.full(n_wall, int(ParticleKind.WALL), np.int8)]),
-        free_slip=np.concatenate([np.zeros(n_fluid, np.int8), np.ones(n_wall, np.int8)]))
-    model = SPHModel(particles, params)
-    settle(model, settle_time, settle_damping)
-    arrays = model.particles.arrays()
-    for values in arrays.values():
-        values.setflags(write=False)
-    return arrays
-
-
 def make_standing_wave(
     lambda_over_dx: int,
     re: float = 1500.0,
@@ -305,69 +257,37 @@ def make_standing_wave(
     c0 = setup.default_sound_speed if c0 is None else float(c0)
     dx, dy, ny = lattice_spacing(int(lambda_over_dx), wavelength, depth)
     tolerance = 1e-9 * depth
-    holds_bottom = y_lo <= -depth + tolerance
-    holds_surface = y_hi >= -tolerance
+    holds_bottom, holds_surface = y_lo <= -depth + tolerance, y_hi >= -tolerance
     levels: dict[str, float] = {}
-    if not holds_bottom:
-        y_lo = levels.setdefault("lower", snap_to_lattice(y_lo, int(lambda_over_dx), wavelength, depth))
-    else:
-        y_lo = -depth
-    if not holds_surface:
-        y_hi = levels.setdefault("upper", snap_to_lattice(y_hi, int(lambda_over_dx), wavelength, depth))
-    else:
-        y_hi = 0.0
+    y_lo = -depth if holds_bottom else levels.setdefault(
+        "lower", snap_to_lattice(y_lo, int(lambda_over_dx), wavelength, depth))
+    y_hi = 0.0 if holds_surface else levels.setdefault(
+        "upper", snap_to_lattice(y_hi, int(lambda_over_dx), wavelength, depth))
     if not y_hi - y_lo >= dy * (1 - 1e-9):
         raise ValueError(f"y_range={y_range!r} holds no row of particles at lambda/dx={lambda_over_dx} "
                          f"(row spacing {dy:.6g})")
-
-    box = Box(0.0, wavelength, None, None, periodic_x=True)
-    params = SPHParameters(dx=dx, c0=c0, velocity_scale=setup.velocity_scale, nu=setup.nu,
-                           rho0=rho0, gravity=(0.0, -gravity), box=box, shifting=shifting,
-                           free_surface=holds_surface, **overrides)
-    radius = params.radius
+    kernel, h_over_dx = overrides.pop("kernel", "wendland_c2"), overrides.pop("h_over_dx", 2.0)
+    radius = get_kernel(kernel).radius(float(h_over_dx) * dx)
     band = max(DEFAULT_BAND_FRACTION * wavelength, radius) if band_width is None else float(band_width)
     if not (math.isfinite(band) and band >= radius * (1 - 1e-12)):
         raise ValueError(f"band_width={band_width!r} must be >= the kernel radius {radius:.6g}")
-    if not (math.isfinite(settle_time) and settle_time >= 0):
-        raise ValueError(f"settle_time={settle_time!r} must be a finite number >= 0")
-    if not (math.isfinite(settle_damping) and settle_damping > 0):
-        raise ValueError(f"settle_damping={settle_damping!r} must be a finite number > 0")
-    tank = _still_tank(int(lambda_over_dx), setup, c0, hydrostatic, float(settle_time),
-                       float(settle_damping), tuple(sorted(overrides.items())))
-    reach = band + radius  # band plus the frozen layer behind it
-    fluid = tank["kind"] == int(ParticleKind.FLUID)
-    keep = fluid.copy()
+    source = StandingWaveStart(setup, c0, hydrostatic) if interface_source is None else interface_source
+    regions: list[Any] = [SPH("water", Rectangle((0.0, y_lo), (wavelength, y_hi)), dx, kernel, h_over_dx,
+                              band_width=band, c0=c0, manage_filling=manage_filling,
+                              fill_threshold=fill_threshold, options={"shifting": shifting, **overrides})]
     if not holds_bottom:
-        keep &= tank["y"] > y_lo - reach
+        regions.append(Analytic("below", Rectangle((0.0, -depth), (wavelength, y_lo)), source))
     if not holds_surface:
-        keep &= tank["y"] < y_hi + reach
-    if holds_bottom:
-        keep |= ~fluid
-    arrays = {name: values[keep].copy() for name, values in tank.items()}
-    moving = arrays["kind"] == int(ParticleKind.FLUID)
-    u, v = initial_velocity(setup, arrays["x"][moving], arrays["y"][moving])
-    arrays["u"][moving] = u
-    arrays["v"][moving] = v
-    model = SPHModel(Particles.from_arrays(**arrays), params)
-
-    bands = None
-    if levels:
-        source = interface_source
-        if source is None:
-            source = StandingWaveStart(setup, c0, hydrostatic)
-        interfaces = []
-        if "lower" in levels:
-            # walking in -x keeps the water (above the line) on the right
-            interfaces.append(Interface(Boundary([(wavelength, levels["lower"]), (0.0, levels["lower"])]),
-                                        source, band, fill_threshold=fill_threshold,
-                                        manage_filling=manage_filling,
-                                        seed_region=(0.0, wavelength, -depth, 0.0), name="lower"))
-        if "upper" in levels:
-            interfaces.append(Interface(Boundary([(0.0, levels["upper"]), (wavelength, levels["upper"])]),
-                                        source, band, fill_threshold=fill_threshold,
-                                        manage_filling=manage_filling,
-                                        seed_region=(0.0, wavelength, -depth, 0.0), name="upper"))
-        bands = InterfaceBands(model, interfaces, lattice_origin=(0.5 * dx, -depth + 0.5 * dy))
+        regions.append(Analytic("above", Rectangle((0.0, y_hi), (wavelength, 0.0)), source))
+    start = InitialState(velocity=lambda x, y: initial_velocity(setup, x, y), hydrostatic=hydrostatic,
+                         settle_time=settle_time, settle_damping=settle_damping)
+    scene = Scene(domain=Rectangle((0.0, -depth), (wavelength, 0.0)), periodic="x", regions=regions,
+                  fluid=Fluid(rho0=rho0, nu=setup.nu, velocity_scale=setup.velocity_scale,
+                              length_scale=wavelength, gravity=(0.0, -gravity), initial=start),
+                  boundaries=[BoundaryPart("bottom", Edge(y=-depth), FreeSlip()),
+                              BoundaryPart("surface", Edge(y=0.0), FreeSurface())], name="standing-wave")
+    model = scene.build().model
+    bands = next((b for b in model.boundaries if isinstance(b, InterfaceBands)), None)
     model.standing_wave = setup
     return StandingWaveDomain(model=model, bands=bands, setup=setup, y_range=(y_lo, y_hi),
                               interface_levels=levels, holds_surface=holds_surface,

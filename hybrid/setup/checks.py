@@ -222,19 +222,18 @@ def check_sph_region(scene: Scene, region: SPH) -> None:
         name = plan.INTERFACE_NAMES[edge.side]
         normal = "x" if edge.side in ("left", "right") else "y"
         thickness = (snapped.x1 - snapped.x0) if normal == "x" else (snapped.y1 - snapped.y0)
-        least = radius + region.dx
-        if thickness < least:
+        if thickness < radius * (1 - 1e-9):
             raise SceneError(f"SPH region {region.name!r} is {thickness:.4g} thick across its interface {name!r} with "
-                             f"{edge.neighbour!r}, less than the kernel radius plus a spacing ({least:.4g})")
-        # the band lies in the neighbour's water: its far side too
+                             f"{edge.neighbour!r}, less than the kernel radius ({radius:.4g})")
+        # the band lies in the neighbour's water, its far side too (or it ends at a wall)
         ox, oy = plan.OUTWARD[edge.side]
         for fraction in (0.01, 0.5, 0.99):
             along = edge.span[0] + fraction * (edge.span[1] - edge.span[0])
-            far = edge.value + (ox if normal == "x" else oy) * band * (1 + 1e-6)
+            far = edge.value + (ox if normal == "x" else oy) * band * (1 - 1e-9)
             px, py = (far, along) if normal == "x" else (along, far)
             in_domain = (box.x0 <= px <= box.x1 or "x" in scene.periodic) and \
                         (box.y0 <= py <= box.y1 or "y" in scene.periodic)
-            if not in_domain or edge.neighbour not in plan.region_at(scene, px, py, region.name):
+            if in_domain and edge.neighbour not in plan.region_at(scene, px, py, region.name):
                 raise SceneError(f"SPH region {region.name!r}: the band of interface {name!r} (width {band:.4g}) "
                                  f"reaches {normal} = {far:.4g}, outside its donor {edge.neighbour!r}'s computed region")
 

@@ -93,7 +93,8 @@ def sph_pressure(scene: Scene, c0: float, x: np.ndarray, y: np.ndarray) -> np.nd
     if gy == 0.0:
         return np.zeros(np.shape(x))
     surface = _surface(scene)
-    return hydrostatic_pressure(y - surface if surface else y, scene.fluid.rho0, -gy, c0)
+    return hydrostatic_pressure(y - surface if surface else y, scene.fluid.rho0, -gy, c0,
+                                scene.fluid.initial.hydrostatic)
 
 
 class InitialField:
@@ -259,7 +260,7 @@ def build_sph(scene: Scene, region: SPH) -> SPHPart:
         tank = settled_tank((np.concatenate([fx, wx]).tobytes(), np.concatenate([fy, wy]).tobytes(),
                              flags.tobytes()), fx.size, volume, _surface(scene), -scene.fluid.gravity[1],
                             tuple(sorted(settle_params.__dict__.items(), key=lambda kv: kv[0])),
-                            float(initial.settle_time), float(initial.settle_damping))
+                            float(initial.settle_time), float(initial.settle_damping), initial.hydrostatic)
         fluid = tank["kind"] == int(ParticleKind.FLUID)
         inside = (tank["x"] > keep_x[0]) & (tank["x"] < keep_x[1]) & (tank["y"] > keep_y[0]) & (tank["y"] < keep_y[1])
         wall_sides = _wall_side_of(scene, tank["x"], tank["y"])
@@ -330,10 +331,8 @@ def _bands(scene: Scene, region: SPH, model: SPHModel, rect: Rectangle, edges: l
     if not interfaces:
         return None
     box = scene.box
-    reach = region.band + model.params.radius + lattice.dx
-    keep_x, keep_y = _keep_range(rect, edges, reach)
-    seed_region = (max(box.x0, keep_x[0]), min(box.x1, keep_x[1]),
-                   max(box.y0, keep_y[0]), min(box.y1, keep_y[1]))
+    # seeds come from the band only; the domain bounds the band's packing (walls)
+    seed_region = (box.x0, box.x1, box.y0, box.y1)
     placeholder = InitialField(scene, c0)
     made = []
     for edge in interfaces:

@@ -74,16 +74,16 @@ def settle(model: SPHModel, settle_time: float, settle_damping: float) -> None:
 @functools.lru_cache(maxsize=8)
 def settled_tank(points: tuple[bytes, ...], n_fluid: int, volume: float, surface: float,
                  gravity: float, parameters: tuple[tuple[str, Any], ...], settle_time: float,
-                 settle_damping: float) -> dict[str, np.ndarray]:
+                 settle_damping: float, kind: str = "exact") -> dict[str, np.ndarray]:
     """The still tank of fluid and wall particles at ``points`` (the bytes of x, y and the
     walls' free-slip flags; fluid first), started from the exact hydrostatic state under
-    ``surface`` and settled. Cached, so regions cut from one tank share it; the arrays
+    ``surface`` (``kind`` "exact" or "linear", :func:`hydrostatic_pressure`) and settled. Cached, so regions cut from one tank share it; the arrays
     returned are read-only."""
     x, y, free_slip = (np.frombuffer(b, dtype=d) for b, d in zip(points, (np.float64, np.float64, np.int8)))
     params = SPHParameters(**dict(parameters))
     rho0, c0 = params.rho0, params.c0
     n_wall = x.size - n_fluid
-    pressure = hydrostatic_pressure(y - surface if surface else y, rho0, gravity, c0)
+    pressure = hydrostatic_pressure(y - surface if surface else y, rho0, gravity, c0, kind)
     density = rho0 + pressure / (c0 * c0)
     particles = Particles.from_arrays(
         x=x.copy(), y=y.copy(), u=np.zeros(x.size), v=np.zeros(x.size),

@@ -153,12 +153,15 @@ class InitialState:
     """The state at t = 0: ``velocity(x, y) -> (u, v)`` (None: at rest) and ``pressure``
     ``"hydrostatic"`` (under the free surface, or the domain's top; the SPH then settles
     the still water for ``settle_time`` with the velocity damped at ``settle_damping``
-    before the velocity is put on) or a callable ``(x, y) -> p`` (total pressure)."""
+    before the velocity is put on) or a callable ``(x, y) -> p`` (total pressure). The SPH's
+    hydrostatic column is the weakly compressible rest state (``hydrostatic="exact"``) or
+    ``-rho0 g y`` (``"linear"``, see :mod:`hybrid.setup.hydrostatic`)."""
 
     velocity: VelocityField | None = None
     pressure: str | ScalarField = "hydrostatic"
     settle_time: float = 2.0
     settle_damping: float = 5.0
+    hydrostatic: str = "exact"
 
     def __post_init__(self) -> None:
         if self.velocity is not None and not callable(self.velocity):
@@ -168,6 +171,8 @@ class InitialState:
                              "callable (x, y) -> p")
         if not (math.isfinite(self.settle_time) and self.settle_time >= 0):
             raise SceneError(f"InitialState: settle_time={self.settle_time!r} must be a finite number >= 0")
+        if self.hydrostatic not in ("exact", "linear"):
+            raise SceneError(f"InitialState: hydrostatic={self.hydrostatic!r} must be 'exact' or 'linear'")
         if not (math.isfinite(self.settle_damping) and self.settle_damping > 0):
             raise SceneError(f"InitialState: settle_damping={self.settle_damping!r} must be a finite number > 0")
 

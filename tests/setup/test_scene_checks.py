@@ -69,8 +69,12 @@ def test_regions_that_overlap_without_an_interface():
 
 
 def test_a_band_outside_its_donors_region():
-    refused(wave(sph=SPH("sph", Rectangle((0.0, -0.3), (1.0, 0.0)), 1 / 25, band_width=0.3)),
-            "SPH region 'sph'", "interface 'lower'", "width 0.3", "outside its donor 'fv'")
+    """The left band, 1.6 wide, crosses the FV part (1.5 wide with the periodic seam) into
+    the SPH region itself; a band that ends at a wall is only cut short, and allowed."""
+    domain, block = Rectangle((0.0, 0.0), (3.0, 1.0)), Rectangle((1.0, 0.0), (2.5, 1.0))
+    scene = channel(regions=[SPH("sph", block, 0.05, band_width=1.6), FV("fv", Difference(domain, block), 0.05)])
+    refused(scene, "SPH region 'sph'", "interface 'left'", "width 1.6", "x = -0.6", "outside its donor 'fv'")
+    wave(sph=SPH("sph", Rectangle((0.0, -0.3), (1.0, 0.0)), 1 / 25, band_width=0.3)).check()
 
 
 def test_an_overlap_below_the_stable_minimum():
@@ -79,7 +83,7 @@ def test_an_overlap_below_the_stable_minimum():
 
 
 def test_a_region_too_thin_for_the_kernel():
-    refused(wave(sph_level=-0.1), "SPH region 'sph' is 0.1154 thick", "interface 'lower'", "(0.2)")
+    refused(wave(sph_level=-0.1), "SPH region 'sph' is 0.1154 thick", "interface 'lower'", "kernel radius (0.16)")
 
 
 def test_an_fv_block_with_no_computed_cells():
