@@ -21,12 +21,14 @@ from typing import Any
 import numpy as np
 
 from hybrid.cases.poiseuille_exact import PoiseuilleStartup
-from hybrid.interfaces.bands import Interface, InterfaceBands
-from hybrid.interfaces.geometry import Boundary
+from hybrid.interfaces.bands import InterfaceBands
 from hybrid.interfaces.packing import PackingParameters, pack_particles
-from hybrid.sph.model import SPHModel, SPHParameters
+from hybrid.setup import (SPH, Analytic, BoundaryPart, Edge, Fluid, NoSlip, Outflow, Rectangle, Scene,
+                          Velocity)
+from hybrid.sph.kernels import get_kernel
+from hybrid.sph.model import SPHModel
 from hybrid.sph.neighbours import Box
-from hybrid.sph.particles import ParticleKind, Particles
+from hybrid.sph.particles import ParticleKind
 
 
 def channel_viscous_options(nu: float) -> dict[str, Any]:
@@ -76,58 +78,47 @@ def make_poiseuille(
     width, length, u0 = 1.0, 2.0, 1.0
     dx = width / d_over_dx
     exact = PoiseuilleStartup.from_reynolds(re, u0, width)
-    for name, value in channel_viscous_options(exact.nu).items():
-        overrides.setdefault(name, value)
-    overrides.setdefault("shifting", True)
-    probe = SPHParameters(dx=dx, c0=mach_factor * u0, velocity_scale=u0)
-    radius = probe.radius
-    wall_layers = int(math.ceil(radius / dx - 1e-9))
+    options = {**channel_viscous_options(exact.nu), "shifting": True, **overrides}
+    kernel, h_over_dx = options.pop("kernel", "wendland_c2"), options.pop("h_over_dx", 2.0)
+    radius = get_kernel(kernel).radius(float(h_over_dx) * dx)
     band = band_over_radius * radius
+    channel = Rectangle((0.0, 0.0), (length, width))
+    walls = [BoundaryPart("bottom", Edge(y=0.0), NoSlip()), BoundaryPart("top", Edge(y=width), NoSlip())]
+    regions: list = [SPH("channel", channel, dx, kernel, h_over_dx, band_width=band, c0=mach_factor * u0,
+                         fill_threshold=fill_threshold, options=options)]
     if interfaces:
         # room for the band and the frozen layer behind it, in whole lattice spacings
         margin = int(math.ceil((band + radius) / dx - 1e-9)) * dx
-        x_lo, x_hi = -margin, length + margin
-        box = Box()
+        domain = Rectangle((-margin, 0.0), (length + margin, width))
+        regions += [Analytic("inflow", Rectangle((-margin, 0.0), (0.0, width)), exact),
+                    Analytic("outflow", Rectangle((length, 0.0), (length + margin, width)), exact)]
+        walls += [BoundaryPart("upstream", Edge(x=-margin), Velocity(lambda x, y, t: (exact.velocity(y, t), 0.0))),
+                  BoundaryPart("downstream", Edge(x=length + margin), Outflow())]
     else:
-        x_lo, x_hi = 0.0, length
-        box = Box(0.0, length, None, None, periodic_x=True)
-    params = SPHParameters(dx=dx, c0=mach_factor * u0, velocity_scale=u0, nu=exact.nu,
-                           gravity=(exact.body_force, 0.0), box=box, **overrides)
-    nx = int(round((x_hi - x_lo) / dx))
-    xs = x_lo + (np.arange(nx) + 0.5) * dx
-    ys = (np.arange(d_over_dx) + 0.5) * dx
-    wall_ys = np.concatenate([-(np.arange(wall_layers) + 0.5) * dx,
-                              width + (np.arange(wall_layers) + 0.5) * dx])
-    fx, fy = (a.ravel() for a in np.meshgrid(xs, ys))
-    wx, wy = (a.ravel() for a in np.meshgrid(xs, wall_ys))
+        domain = channel
+    scene = Scene(domain=domain, periodic="" if interfaces else "x", boundaries=walls, regions=regions,
+                  fluid=Fluid(nu=exact.nu, velocity_scale=u0, length_scale=width,
+                              body_force=(exact.body_force, 0.0)), name="poiseuille")
+    model = scene.build().model
     if initial == "packed":
-        rng = np.random.default_rng(seed)
-        fx = fx + packing_disorder * dx * rng.uniform(-1, 1, fx.size)
-        fy = np.clip(fy + packing_disorder * dx * rng.uniform(-1, 1, fy.size), 0.1 * dx, width - 0.1 * dx)
-        x = np.concatenate([fx, wx])
-        y = np.concatenate([fy, wy])
-        movable = np.zeros(x.size, bool)
-        movable[: fx.size] = True
-        pack_box = Box(x_lo, x_hi, None, None, periodic_x=True)
-        pack_particles(x, y, movable, dx, params.h, params.kernel, pack_box,
-                       PackingParameters(max_iterations=2000, energy_tolerance=1e-5))
-        fx, fy = x[movable], y[movable]
-    n_fluid, n_wall = fx.size, wx.size
-    kind = np.concatenate([np.full(n_fluid, int(ParticleKind.FLUID), np.int8),
-                           np.full(n_wall, int(ParticleKind.WALL), np.int8)])
-    particles = Particles.from_arrays(
-        x=np.concatenate([fx, wx]), y=np.concatenate([fy, wy]),
-        u=np.zeros(n_fluid + n_wall), v=np.zeros(n_fluid + n_wall),
-        rho=np.full(n_fluid + n_wall, params.rho0), p=np.zeros(n_fluid + n_wall),
-        m=np.full(n_fluid + n_wall, params.rho0 * dx * dx), kind=kind)
-    model = SPHModel(particles, params)
+        _pack_fluid(model, packing_disorder, seed, width)
     model.exact = exact
-    bands = None
-    if interfaces:
-        region = (x_lo - dx, x_hi + dx, 0.0, width)
-        inflow = Interface(Boundary([(0.0, 0.0), (0.0, width)]), exact, band,
-                           fill_threshold=fill_threshold, seed_region=region, name="inflow")
-        outflow = Interface(Boundary([(length, width), (length, 0.0)]), exact, band,
-                            fill_threshold=fill_threshold, seed_region=region, name="outflow")
-        bands = InterfaceBands(model, [inflow, outflow])
-    return model, bands
+    return model, next((b for b in model.boundaries if isinstance(b, InterfaceBands)), None)
+
+
+def _pack_fluid(model: SPHModel, disorder: float, seed: int, width: float) -> None:
+    """Displace the fluid particles at random by up to ``disorder`` dx and pack them with
+    every other particle held (a test of the packing tool: the lattice is its fixed point)."""
+    pa, params = model.particles, model.params
+    dx = params.dx
+    fluid = pa.kind == ParticleKind.FLUID
+    rng = np.random.default_rng(seed)
+    n = int(np.count_nonzero(fluid))
+    x, y = pa.x.copy(), pa.y.copy()
+    x[fluid] += disorder * dx * rng.uniform(-1, 1, n)
+    y[fluid] = np.clip(y[fluid] + disorder * dx * rng.uniform(-1, 1, n), 0.1 * dx, width - 0.1 * dx)
+    box = params.box if params.box.periodic_x else Box(float(x.min()) - dx, float(x.max()) + dx, None, None,
+                                                       periodic_x=True)
+    pack_particles(x, y, fluid, dx, params.h, params.kernel, box,
+                   PackingParameters(max_iterations=2000, energy_tolerance=1e-5))
+    pa.x[:], pa.y[:] = x, y

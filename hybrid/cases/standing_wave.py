@@ -276,9 +276,9 @@ def make_standing_wave(
                               band_width=band, c0=c0, manage_filling=manage_filling,
                               fill_threshold=fill_threshold, options={"shifting": shifting, **overrides})]
     if not holds_bottom:
-        regions.append(Analytic("below", Rectangle((0.0, -depth), (wavelength, y_lo)), source))
+        regions.append(Analytic("lower", Rectangle((0.0, -depth), (wavelength, y_lo)), source))
     if not holds_surface:
-        regions.append(Analytic("above", Rectangle((0.0, y_hi), (wavelength, 0.0)), source))
+        regions.append(Analytic("upper", Rectangle((0.0, y_hi), (wavelength, 0.0)), source))
     start = InitialState(velocity=lambda x, y: initial_velocity(setup, x, y), hydrostatic=hydrostatic,
                          settle_time=settle_time, settle_damping=settle_damping)
     scene = Scene(domain=Rectangle((0.0, -depth), (wavelength, 0.0)), periodic="x", regions=regions,

@@ -341,9 +341,11 @@ def _bands(scene: Scene, region: SPH, model: SPHModel, rect: Rectangle, edges: l
         manage = region.manage_filling
         if manage is None:
             manage = not spans_period(scene, edge)
+        # named after the analytic region that feeds it, else after the SPH region's side
+        name = neighbour.name if isinstance(neighbour, Analytic) else INTERFACE_NAMES[edge.side]
         made.append(Interface(interface_boundary(edge), source, region.band,
                               fill_threshold=region.fill_threshold, manage_filling=manage,
-                              seed_region=seed_region, name=INTERFACE_NAMES[edge.side]))
+                              seed_region=seed_region, name=name))
     return InterfaceBands(model, made, lattice_origin=(lattice.x0 + 0.5 * lattice.dx,
                                                        lattice.y0 + 0.5 * lattice.dy))
 
