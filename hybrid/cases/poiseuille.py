@@ -22,13 +22,11 @@ import numpy as np
 
 from hybrid.cases.poiseuille_exact import PoiseuilleStartup
 from hybrid.interfaces.bands import InterfaceBands
-from hybrid.interfaces.packing import PackingParameters, pack_particles
+from hybrid.interfaces.packing import PackingParameters
 from hybrid.setup import (SPH, Analytic, BoundaryPart, Edge, Fluid, NoSlip, Outflow, Rectangle, Scene,
                           Velocity)
 from hybrid.sph.kernels import get_kernel
 from hybrid.sph.model import SPHModel
-from hybrid.sph.neighbours import Box
-from hybrid.sph.particles import ParticleKind
 
 
 def channel_viscous_options(nu: float) -> dict[str, Any]:
@@ -84,8 +82,11 @@ def make_poiseuille(
     band = band_over_radius * radius
     channel = Rectangle((0.0, 0.0), (length, width))
     walls = [BoundaryPart("bottom", Edge(y=0.0), NoSlip()), BoundaryPart("top", Edge(y=width), NoSlip())]
+    packed = initial == "packed"
     regions: list = [SPH("channel", channel, dx, kernel, h_over_dx, band_width=band, c0=mach_factor * u0,
-                         fill_threshold=fill_threshold, options=options)]
+                         fill_threshold=fill_threshold, disorder=packing_disorder if packed else 0.0, seed=seed,
+                         packing=PackingParameters(max_iterations=2000, energy_tolerance=1e-5) if packed else None,
+                         options=options)]
     if interfaces:
         # room for the band and the frozen layer behind it, in whole lattice spacings
         margin = int(math.ceil((band + radius) / dx - 1e-9)) * dx
@@ -100,25 +101,5 @@ def make_poiseuille(
                   fluid=Fluid(nu=exact.nu, velocity_scale=u0, length_scale=width,
                               body_force=(exact.body_force, 0.0)), name="poiseuille")
     model = scene.build().model
-    if initial == "packed":
-        _pack_fluid(model, packing_disorder, seed, width)
     model.exact = exact
     return model, next((b for b in model.boundaries if isinstance(b, InterfaceBands)), None)
-
-
-def _pack_fluid(model: SPHModel, disorder: float, seed: int, width: float) -> None:
-    """Displace the fluid particles at random by up to ``disorder`` dx and pack them with
-    every other particle held (a test of the packing tool: the lattice is its fixed point)."""
-    pa, params = model.particles, model.params
-    dx = params.dx
-    fluid = pa.kind == ParticleKind.FLUID
-    rng = np.random.default_rng(seed)
-    n = int(np.count_nonzero(fluid))
-    x, y = pa.x.copy(), pa.y.copy()
-    x[fluid] += disorder * dx * rng.uniform(-1, 1, n)
-    y[fluid] = np.clip(y[fluid] + disorder * dx * rng.uniform(-1, 1, n), 0.1 * dx, width - 0.1 * dx)
-    box = params.box if params.box.periodic_x else Box(float(x.min()) - dx, float(x.max()) + dx, None, None,
-                                                       periodic_x=True)
-    pack_particles(x, y, fluid, dx, params.h, params.kernel, box,
-                   PackingParameters(max_iterations=2000, energy_tolerance=1e-5))
-    pa.x[:], pa.y[:] = x, y

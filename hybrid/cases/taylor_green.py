@@ -35,10 +35,9 @@ import math
 import numpy as np
 
 from hybrid.coupling.protocol import FieldSample
-from hybrid.interfaces.packing import PackingParameters, pack_particles
-from hybrid.sph.model import SPHModel, SPHParameters
-from hybrid.sph.neighbours import Box
-from hybrid.sph.particles import ParticleKind, Particles
+from hybrid.interfaces.packing import PackingParameters
+from hybrid.setup import SPH, Fluid, InitialState, Rectangle, Scene
+from hybrid.sph.model import SPHModel
 
 PACKED_START_DISPLACEMENT = 0.3
 """Random lattice displacement (in dx) a packed start relaxes from."""
@@ -136,32 +135,22 @@ def make_taylor_green(
         raise ValueError(f"perturbation={perturbation} must be in [0, 0.5)")
     if start not in ("lattice", "packed"):
         raise ValueError(f"start={start!r} must be 'lattice' or 'packed'")
-    dx = period / nx
     nu = velocity * period / re
-    params = SPHParameters(
-        dx=dx, c0=mach_factor * velocity, velocity_scale=velocity, nu=nu, shifting=shifting,
-        box=Box(0.0, period, 0.0, period, periodic_x=True, periodic_y=True), **overrides,
-    )
-    exact = TaylorGreenSolution(velocity=velocity, period=period, nu=nu, rho0=params.rho0,
+    exact = TaylorGreenSolution(velocity=velocity, period=period, nu=nu, rho0=overrides.get("rho0", 1.0),
                                 background_pressure=background_pressure)
-    centres = (np.arange(nx) + 0.5) * dx
-    x, y = np.meshgrid(centres, centres, indexing="xy")
-    x = x.ravel()
-    y = y.ravel()
     if start == "packed":
         perturbation = max(perturbation, PACKED_START_DISPLACEMENT)
-    if perturbation > 0:
-        rng = np.random.default_rng(seed)
-        x = x + perturbation * dx * rng.uniform(-1, 1, x.shape)
-        y = y + perturbation * dx * rng.uniform(-1, 1, y.shape)
-    if start == "packed":
-        params.box.wrap(x, y)
-        pack_particles(x, y, np.ones(x.size, dtype=bool), dx, params.h, params.kernel, params.box,
-                       PackingParameters(energy_tolerance=1e-4, max_iterations=2000))
-    state = exact.sample(x, y, 0.0)
-    rho = params.rho0 + state.p / params.c0 ** 2
-    particles = Particles.from_arrays(x=x, y=y, u=state.u, v=state.v, rho=rho, p=state.p,
-                                      m=rho * dx * dx, kind=int(ParticleKind.FLUID))
-    model = SPHModel(particles, params)
+    kernel, h_over_dx = overrides.pop("kernel", "wendland_c2"), overrides.pop("h_over_dx", 2.0)
+    square = Rectangle((0.0, 0.0), (period, period))
+    scene = Scene(domain=square, periodic="xy", name="taylor-green",
+                  fluid=Fluid(nu=nu, velocity_scale=velocity, length_scale=period,
+                              rho0=overrides.pop("rho0", 1.0),
+                              initial=InitialState(velocity=lambda x, y: exact.sample(x, y, 0.0)[1:],
+                                                   pressure=lambda x, y: exact.sample(x, y, 0.0).p)),
+                  regions=[SPH("vortex", square, period / nx, kernel, h_over_dx, c0=mach_factor * velocity,
+                               disorder=perturbation, seed=seed, options={"shifting": shifting, **overrides},
+                               packing=PackingParameters(energy_tolerance=1e-4, max_iterations=2000)
+                               if start == "packed" else None)])
+    model = scene.build().model
     model.exact = exact
     return model

@@ -277,6 +277,8 @@ def build_sph(scene: Scene, region: SPH) -> SPHPart:
         wx, wy = np.concatenate([wx, fx[in_body]]), np.concatenate([wy, fy[in_body]])
         wflag = np.concatenate([wflag, body_slip[in_body]])
         fx, fy = fx[in_fluid], fy[in_fluid]
+        if region.disorder > 0 or region.packing is not None:
+            fx, fy = _disorder_and_pack(scene, region, params, fx, fy, wx, wy)
         p_fluid = sph_pressure(scene, c0, fx, fy)
         p_wall = sph_pressure(scene, c0, wx, wy)
         rho_fluid = rho0 + p_fluid / (c0 * c0)
@@ -295,6 +297,33 @@ def build_sph(scene: Scene, region: SPH) -> SPHPart:
     model = SPHModel(Particles.from_arrays(**arrays), params)
     bands = _bands(scene, region, model, rect, edges, lattice, c0)
     return SPHPart(region, model, bands, rect, edges, lattice)
+
+
+def _disorder_and_pack(scene: Scene, region: SPH, params: SPHParameters, fx: np.ndarray, fy: np.ndarray,
+                       wx: np.ndarray, wy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The fluid lattice displaced at random by up to ``region.disorder`` spacings (kept a
+    tenth of a spacing inside walls, wrapped along periodic axes) and packed with the walls
+    held (:func:`~hybrid.interfaces.packing.pack_particles`)."""
+    from hybrid.interfaces.packing import pack_particles
+
+    dx, box = params.dx, scene.box
+    if region.disorder > 0:
+        rng = np.random.default_rng(region.seed)
+        fx = fx + region.disorder * dx * rng.uniform(-1, 1, fx.size)
+        fy = fy + region.disorder * dx * rng.uniform(-1, 1, fy.size)
+        if "y" not in scene.periodic:
+            fy = np.clip(fy, box.y0 + 0.1 * dx, box.y1 - 0.1 * dx)
+        if "x" not in scene.periodic:
+            fx = np.clip(fx, box.x0 + 0.1 * dx, box.x1 - 0.1 * dx)
+    if region.packing is None:
+        return fx, fy
+    x, y = np.concatenate([fx, wx]), np.concatenate([fy, wy])
+    if params.box.periodic_x or params.box.periodic_y:
+        params.box.wrap(x, y)
+    movable = np.zeros(x.size, bool)
+    movable[: fx.size] = True
+    pack_particles(x, y, movable, dx, params.h, params.kernel, params.box, region.packing)
+    return x[movable], y[movable]
 
 
 def _wall_side_of(scene: Scene, x: np.ndarray, y: np.ndarray) -> np.ndarray:

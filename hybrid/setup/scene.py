@@ -241,7 +241,10 @@ class SPH:
     interface bands (default the kernel radius plus ``band_margin``); ``c0`` (default
     ``10 max(U, sqrt(|g| d))``, d the depth of the region's water and band under the
     surface); ``manage_filling`` of the bands (default: on, unless the interface spans a
-    whole period, where no net flux can pass); ``options`` go to
+    whole period, where no net flux can pass); ``disorder`` displaces the fluid lattice at
+    random (``seed``) by up to that many spacings and ``packing``
+    (:class:`~hybrid.interfaces.packing.PackingParameters`) then relaxes it, walls held;
+    ``options`` go to
     :class:`~hybrid.sph.model.SPHParameters` (``cfl``, ``shifting``, ``delta``, ...)."""
 
     name: str
@@ -254,10 +257,15 @@ class SPH:
     c0: float | None = None
     manage_filling: bool | None = None
     fill_threshold: float = 0.03
+    disorder: float = 0.0
+    packing: Any = None
+    seed: int = 0
     options: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         _check_name("SPH", self.name)
+        if not (math.isfinite(self.disorder) and 0 <= self.disorder < 0.5):
+            raise SceneError(f"SPH region {self.name!r}: disorder={self.disorder!r} must be in [0, 0.5) (spacings)")
         _check_shape("SPH", self.name, self.shape)
         if not (isinstance(self.dx, (int, float)) and math.isfinite(self.dx) and self.dx > 0):
             raise SceneError(f"SPH region {self.name!r}: dx={self.dx!r} must be a finite number > 0")

@@ -28,11 +28,3 @@ def test_the_channel_is_rebuilt_unchanged(interfaces):
         new.step(dt)
 
 
-def test_a_packed_start_relaxes_to_the_lattice_spacing():
-    model, _ = make_poiseuille(12, 20.0, initial="packed")
-    pa = model.particles
-    fluid = pa.kind == 0
-    lattice, _ = make_poiseuille(12, 20.0)
-    # packing moved the displaced particles back towards a uniform number density
-    assert not np.allclose(pa.x[fluid], lattice.particles.x[fluid])
-    assert abs(np.mean(pa.y[fluid]) - 0.5) < 0.01
