@@ -49,7 +49,8 @@ from hybrid.sph.particles import ParticleKind, Particles
 
 CHIMERA_ROWS = 6
 """Coarse cells by which the bulk FV block reaches into a finer one: room for both
-fringes' biquadratic donor stencils (fewer take more Schwarz sweeps a step)."""
+fringes' biquadratic donor stencils; a wider overlap also takes fewer Schwarz sweeps a step
+(validation/RESULTS.md, "Standing wave, SPH coupled with FV", the finer FV block)."""
 
 
 # -- the initial state ------------------------------------------------------------------------
@@ -122,7 +123,7 @@ def sph_depth(scene: Scene, region: SPH) -> float:
 
 
 def sound_speed(scene: Scene, region: SPH) -> float:
-    """``c0``: declared, or ``10 max(U, sqrt(|g| d))`` (weakly compressible to 1 %)."""
+    """``c0``: declared, or ``10 max(U, sqrt(|g| d))`` (Mach number at most 0.1)."""
     if region.c0 is not None:
         return float(region.c0)
     g = math.hypot(*scene.fluid.gravity)

@@ -27,8 +27,10 @@ def hydrostatic_pressure(y: np.ndarray, rho0: float, gravity: float, c0: float,
     """Hydrostatic pressure under a surface at ``y = 0`` with gravity ``g`` (> 0, downwards).
 
     ``"linear"``: ``-rho0 g y``. ``"exact"``: the weakly compressible rest state
-    ``rho0 c0^2 (exp(-g y / c0^2) - 1)``, which differs from the linear one by
-    ``g |y| / (2 c0^2)`` relative and leaves the discrete bulk at rest.
+    ``dp/dy = -rho g`` with ``rho = rho0 + p / c0^2``, i.e. ``rho0 c0^2 (exp(-g y / c0^2) - 1)``,
+    which differs from the linear one by ``g |y| / (2 c0^2)`` (``1/200`` at the bottom for
+    ``c0 = 10 sqrt(g H)``) and leaves the discrete bulk at rest (the linear one accelerates it
+    by ``g (1 - rho0 / rho)``, about ``-g^2 |y| / c0^2``).
     """
     if kind == "linear":
         return -rho0 * gravity * np.asarray(y, float)

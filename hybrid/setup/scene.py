@@ -30,7 +30,8 @@ ScalarField = Callable[[np.ndarray, np.ndarray], np.ndarray]
 MIN_OVERLAP_LENGTHS = 0.13
 """Least distance between an SPH interface and the FV fringe beyond it, in the scene's
 length scale (the wavelength of a wave): the exchange loop across the overlap grows below
-it (see docs/decisions.md, section "SPH-FV overlap")."""
+it (see docs/decisions.md, "The SPH interface and the FV fringe are at least 0.13
+wavelengths apart")."""
 
 
 class SceneError(ValueError):
