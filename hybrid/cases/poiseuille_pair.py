@@ -15,16 +15,15 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 
 from hybrid.cases.poiseuille import channel_viscous_options, make_poiseuille
 from hybrid.cases.poiseuille_exact import PoiseuilleStartup
 from hybrid.coupling.sph_sph import DEFAULT_REFIT_SHIFT, CoupledSPH
 from hybrid.interfaces.bands import Interface, InterfaceBands
 from hybrid.interfaces.geometry import Boundary
-from hybrid.sph.model import SPHModel, SPHParameters
-from hybrid.sph.neighbours import Box
-from hybrid.sph.particles import ParticleKind, Particles
+from hybrid.setup import SPH, Analytic, BoundaryPart, Edge, Fluid, NoSlip, Outflow, Rectangle, Scene, Velocity
+from hybrid.sph.kernels import get_kernel
+from hybrid.sph.model import SPHModel
 
 CHANNEL_LENGTH = 2.0
 SLAB_CENTRE = 1.0
@@ -57,31 +56,29 @@ def slab_range(d_over_dx_outer: int, width: float = SLAB_WIDTH) -> tuple[float, 
 
 
 def make_inner_channel(d_over_dx: int, re: float, x_range: tuple[float, float],
-               continuity_form: str = "renormalised") -> SPHModel:
+                       continuity_form: str = "renormalised", fill_threshold: float = 0.03) -> SPHModel:
     """The inner channel slab: fluid over x_range plus room for the bands and frozen layers
-    on both sides, no-slip walls under all of it, fluid at rest."""
+    on both sides, no-slip walls under all of it, fluid at rest; its bands ("inflow",
+    "outflow") are attached, fed by analytic regions until the coupling feeds them."""
     exact = PoiseuilleStartup.from_reynolds(re, 1.0, 1.0)
     dx = 1.0 / d_over_dx
-    params = SPHParameters(dx=dx, c0=MACH_FACTOR * 1.0, velocity_scale=1.0, nu=exact.nu,
-                           gravity=(exact.body_force, 0.0), box=Box(),
-                           shifting=SHIFTING, continuity_form=continuity_form,
-                           **channel_viscous_options(exact.nu))
-    radius = params.radius
-    margin = int(math.ceil(2 * radius / dx - 1e-9))  # band (width R) and frozen layer (R)
-    columns = int(round((x_range[1] - x_range[0]) / dx))
-    xs = x_range[0] + (np.arange(-margin, columns + margin) + 0.5) * dx
-    ys = (np.arange(d_over_dx) + 0.5) * dx
-    layers = int(math.ceil(radius / dx - 1e-9))
-    wall_ys = np.concatenate([-(np.arange(layers) + 0.5) * dx, 1.0 + (np.arange(layers) + 0.5) * dx])
-    fx, fy = (a.ravel() for a in np.meshgrid(xs, ys))
-    wx, wy = (a.ravel() for a in np.meshgrid(xs, wall_ys))
-    n = fx.size + wx.size
-    kind = np.concatenate([np.full(fx.size, int(ParticleKind.FLUID), np.int8),
-                           np.full(wx.size, int(ParticleKind.WALL), np.int8)])
-    particles = Particles.from_arrays(x=np.concatenate([fx, wx]), y=np.concatenate([fy, wy]),
-                                      rho=np.full(n, params.rho0), m=np.full(n, params.rho0 * dx * dx),
-                                      kind=kind)
-    model = SPHModel(particles, params)
+    radius = get_kernel("wendland_c2").radius(2.0 * dx)
+    margin = int(math.ceil(2 * radius / dx - 1e-9)) * dx  # band (width R) and frozen layer (R)
+    x0, x1 = x_range
+    domain = Rectangle((x0 - margin, 0.0), (x1 + margin, 1.0))
+    scene = Scene(
+        domain=domain, name="poiseuille-inner", fluid=Fluid(nu=exact.nu, body_force=(exact.body_force, 0.0)),
+        boundaries=[BoundaryPart("bottom", Edge(y=0.0), NoSlip()), BoundaryPart("top", Edge(y=1.0), NoSlip()),
+                    BoundaryPart("upstream", Edge(x=x0 - margin), Velocity(lambda x, y, t: (exact.velocity(y, t), 0.0))),
+                    BoundaryPart("downstream", Edge(x=x1 + margin), Outflow())],
+        regions=[SPH("inner", Rectangle((x0, 0.0), (x1, 1.0)), dx, band_width=radius, c0=MACH_FACTOR * 1.0,
+                     fill_threshold=fill_threshold,
+                     options={"shifting": SHIFTING, "continuity_form": continuity_form,
+                              **channel_viscous_options(exact.nu)}),
+                 # zero at t = 0: the bands' values until the coupling hands them the outer domain
+                 Analytic("inflow", Rectangle((x0 - margin, 0.0), (x0, 1.0)), exact),
+                 Analytic("outflow", Rectangle((x1, 0.0), (x1 + margin, 1.0)), exact)])
+    model = scene.build().model
     model.exact = exact
     return model
 
@@ -116,10 +113,9 @@ def make_poiseuille_pair(d_outer: int, d_inner: int, re: float = 20.0, fill_thre
     problem = slab_width_problem(outer.params, d_outer, slab_width)
     if problem:
         raise ValueError(problem)
-    inner = make_inner_channel(d_inner, re, (x0, x1), continuity_form)
+    inner = make_inner_channel(d_inner, re, (x0, x1), continuity_form, fill_threshold)
     exact = outer.exact  # zero at t = 0: the bands' values until the coupling takes over
     outer_band = outer.params.radius
-    inner_band = inner.params.radius
     outer_interfaces = [
         # fluid on the right of the direction of travel: left of x0 walking down, right of x1 up
         Interface(Boundary([(x0, 1.0), (x0, 0.0)]), exact, outer_band, fill_threshold=fill_threshold,
@@ -128,14 +124,6 @@ def make_poiseuille_pair(d_outer: int, d_inner: int, re: float = 20.0, fill_thre
                   seed_region=(x0, x1, 0.0, 1.0), name="slab_right"),
     ]
     outer_bands = InterfaceBands(outer, outer_interfaces)
-    reach = 2 * inner_band + inner.params.dx
-    inner_interfaces = [
-        Interface(Boundary([(x0, 0.0), (x0, 1.0)]), exact, inner_band, fill_threshold=fill_threshold,
-                  seed_region=(x0 - reach, x1 + reach, 0.0, 1.0), name="inflow"),
-        Interface(Boundary([(x1, 1.0), (x1, 0.0)]), exact, inner_band, fill_threshold=fill_threshold,
-                  seed_region=(x0 - reach, x1 + reach, 0.0, 1.0), name="outflow"),
-    ]
-    inner_bands = InterfaceBands(inner, inner_interfaces,
-                                 lattice_origin=(x0 + 0.5 * inner.params.dx, 0.5 * inner.params.dx))
+    inner_bands = next(b for b in inner.boundaries if isinstance(b, InterfaceBands))
     return CoupledSPH(outer, inner, outer_bands, inner_bands, names=("outer", "inner"),
                       mls_order=mls_order, refit_shift=refit_shift)

@@ -28,3 +28,36 @@ def test_the_channel_is_rebuilt_unchanged(interfaces):
         new.step(dt)
 
 
+
+
+def test_the_two_domain_channel_is_rebuilt_unchanged():
+    """The slab inside the periodic channel (Table II's layout), sub-cycled at twice the
+    outer resolution: its particles, bands and the coupled state after two coarse steps."""
+    from _legacy_poiseuille_pair import legacy_make_poiseuille_pair
+    from hybrid.cases.poiseuille_pair import make_poiseuille_pair
+
+    old = legacy_make_poiseuille_pair(10, 20, slab_width=1.0)
+    new = make_poiseuille_pair(10, 20, slab_width=1.0)
+    assert [i.name for i in new.fine_bands.interfaces] == [i.name for i in old.fine_bands.interfaces]
+    assert [r.initial_count for r in new.fine_bands.records] == [r.initial_count for r in old.fine_bands.records]
+    for step in range(3):
+        a, b = old.state_arrays(), new.state_arrays()
+        assert sorted(a) == sorted(b)
+        # the inner lattice's origin differs by round-off, which may reorder particles lying
+        # on cell edges when the storage is sorted: compare each particle set in position order
+        for name in {key.rsplit(".", 1)[0] for key in a if key.endswith(".x")}:
+            order_a = np.lexsort((np.round(a[f"{name}.y"], 9), np.round(a[f"{name}.x"], 9)))
+            order_b = np.lexsort((np.round(b[f"{name}.y"], 9), np.round(b[f"{name}.x"], 9)))
+            n = a[f"{name}.x"].size
+            for key in a:
+                if key.rsplit(".", 1)[0] != name or np.ndim(a[key]) == 0:
+                    continue
+                if np.shape(a[key])[0] == n:
+                    a[key], b[key] = a[key][order_a], b[key][order_b]
+                elif np.ndim(a[key]) == 2 and np.shape(a[key])[1] == n:
+                    a[key], b[key] = a[key][:, order_a], b[key][:, order_b]
+        for key in a:
+            np.testing.assert_allclose(b[key], a[key], rtol=1e-10, atol=1e-12, err_msg=f"{key} step {step}")
+        dt = old.stable_dt()
+        old.step(dt)
+        new.step(dt)
