@@ -460,9 +460,11 @@ def fv_axis_plan(scene: Scene, fv: FV, sph: SPHPart | None, axis: str) -> AxisPl
                          f"interface ({len(crossing)} found)")
     edge = crossing[0]
     n_overlap = overlap_cells(fv, sph.region, scene)
-    if edge.side == hi_side:  # the SPH region's upper side faces an FV region above it
-        raise SceneError(f"FV region {fv.name!r}: an FV region above or right of an SPH region is not "
-                         "derived yet; put the FV below or left of it, or make it span the period")
+    if edge.side == hi_side:  # the FV region lies above (right of) the SPH region: counted from its far side
+        active = int(math.ceil((f_hi - (edge.value - n_overlap * h)) / h - 1e-9))
+        cells = active + int(fv.fringe_rows)
+        return AxisPlan(f_hi - cells * h, cells, cells * h, "fringe", _fv_side(scene, hi_side),
+                        (("below", f_hi - active * h),))
     start = f_lo
     active = int(math.ceil((edge.value + n_overlap * h - start) / h - 1e-9))
     cells = active + int(fv.fringe_rows)
@@ -510,6 +512,9 @@ def build_fv(scene: Scene, fv: FV, sph: SPHPart | None):
             if edge.side == "bottom":
                 levels.update(sph_interface=edge.value, band_bottom=edge.value - sph.region.band,
                               fringe_level=py.fringe_lines[0][1], fv_top=py.start + py.length)
+            elif edge.side == "top":
+                levels.update(sph_interface=edge.value, band_top=edge.value + sph.region.band,
+                              fringe_level=py.fringe_lines[0][1], fv_bottom=py.start)
             else:
                 levels[f"sph_interface_{edge.side}"] = edge.value
         for direction, line in px.fringe_lines:
@@ -527,7 +532,7 @@ def _refined_blocks(scene: Scene, fv: FV, sph: SPHPart, px: AxisPlan, py: AxisPl
     CHIMERA_ROWS coarse cells into the fine block."""
     from hybrid.fv.block import FVBlock
 
-    if not py.fringe_lines or px.fringe_lines:
+    if not py.fringe_lines or px.fringe_lines or py.fringe_lines[0][0] != "above":
         raise SceneError(f"FV region {fv.name!r}: refinement={fv.refinement} is derived for a horizontal "
                          "SPH interface above the FV region only")
     h, r = fv.cell_size, int(fv.refinement)
