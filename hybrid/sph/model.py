@@ -44,220 +44,34 @@ interpolation).
 """
 from __future__ import annotations
 
-import dataclasses
 import logging
 import math
-from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from hybrid.coupling.protocol import GridOutput, ParticleOutput
+from hybrid.sph import gradient_kernels as gk
 from hybrid.sph import rhs_kernels as rk
+from hybrid.sph import shifting_kernels as sk
 from hybrid.sph import update_kernels as uk
 from hybrid.sph.kernels import get_kernel, kernel_value
-from hybrid.sph.neighbours import Box, CellList
+from hybrid.sph.neighbours import CellList
+from hybrid.sph import parameters as sph_parameters
+from hybrid.sph.parameters import (  # noqa: F401 (some names re-exported)
+    CFL_DEFAULT,
+    CFL_MAX_STABLE,
+    GRADIENT_MIN_RCOND,
+    MACH_FACTOR,
+    VORTICITY_ORDERS,
+    SPHParameters,
+    _require,
+)
 from hybrid.sph.particles import ALL_FIELDS, ParticleKind, Particles
 from hybrid.timing import StageTimers
 
 logger = logging.getLogger(__name__)
 
-CFL_MAX_STABLE = 2.5
-"""Largest acoustic CFL (c0 dt / h) accepted; see the module docstring."""
-
-CFL_DEFAULT = 1.5
-"""Default acoustic CFL."""
-
-VISCOUS_DT_FACTOR = 0.125
-ACCELERATION_DT_FACTOR = 0.25
-MACH_FACTOR = 10.0
-
-VORTICITY_ORDERS = (1, 2, 3)
-
-GRADIENT_MIN_RCOND = {2: 1e-3, 3: 1e-5}
-"""Per fit degree: below this reciprocal condition number (1-norm, offsets over h) of its
-5 x 5 (degree 2) or 9 x 9 (degree 3) moment matrix a particle's fitted velocity gradient
-falls back to the next lower degree's. The thresholds sit below what a lattice's interior,
-edges and corners give and far above a thin film or a line of particles, which leaves the
-cubic (or quadratic) undetermined (see docs/decisions.md, "Vorticity and enstrophy from a
-third-order fit")."""
-
-
-def _require(condition: bool, message: str) -> None:
-    if not condition:
-        raise ValueError(message)
-
-
-@dataclass(frozen=True)
-class SPHParameters:
-    """Every parameter of an SPH domain, validated on construction.
-
-    ``velocity_scale`` is the declared maximum flow speed U: ``c0 >= 10 U`` is enforced and
-    U scales the particle shift. ``fixed_dt`` (optional) replaces the adaptive step and
-    must respect the stability limits at U. ``stencil`` picks the cell size of the
-    neighbour search (1: cells of one kernel radius, 2: half a radius); ``sort_interval``
-    how often (in steps) the particle storage is reordered by cell (default 10: in ten steps
-    a particle moves a small fraction of a cell, so the storage stays nearly in cell order;
-    see docs/decisions.md, "Particle storage re-sorted every 10 steps").
-
-    ``viscosity_form``: ``"monaghan"`` (Monaghan-Cleary, default) or ``"morris"``
-    (component-wise Laplacian). Morris's form is isotropic on a lattice (the Monaghan-Cleary
-    viscosity is anisotropic there, ``tests/sph/test_rhs.py``) but misses the free surface's
-    share of the dissipation. Use it for confined flows; keep the default with a free
-    surface (see docs/decisions.md, "Viscous term: Monaghan-Cleary by default, Morris's with
-    bulk viscosity for confined flows").
-
-    ``bulk_viscosity`` (kinematic, zeta >= 0, default 0) adds ``zeta grad(div u)`` through
-    a bulk-viscous pressure ``-rho zeta div u`` (renormalised divergence). It damps the
-    compressive (acoustic) noise of a weakly compressible flow and leaves a
-    divergence-free one alone. The Monaghan-Cleary term carries ``zeta = 2 nu``
-    implicitly (its continuum limit is ``nu lap u + 2 nu grad div u``); Morris's form
-    carries none, so with it ``bulk_viscosity = 2 nu`` restores the same acoustic damping
-    while the shear stays isotropic. The time-step limit uses ``max(nu, zeta / 2)``, the
-    bound the Monaghan-Cleary term runs stably under.
-
-    ``continuity_form``: ``"plain"`` (default, ``-rho_i sum_j (u_j - u_i).grad_i W V_j``) or
-    ``"renormalised"`` (``-rho_i tr(L_i sum_j (u_j - u_i) (x) grad_i W V_j)``, exact for a
-    linear velocity field on any particle arrangement). The plain sum of a shear flow is
-    not zero where the arrangement is tilted the way the shear tilts it: it reads the tilt
-    as compression (``tests/sph/test_rhs.py``). A lattice whose rows slide past each other
-    only wobbles about zero; the disordered particles a channel's interface bands seed and
-    pass on are tilted for good, and the density climbs with the plain form (see
-    docs/decisions.md, "The two-domain channel: renormalised continuity, second-order
-    ghosts, shifting").
-
-    ``vorticity_order`` (1, 2 or 3, default 3): the velocity gradient behind the vorticity
-    and enstrophy of the diagnostics (:meth:`SPHModel.velocity_gradient`); it does not enter
-    the dynamics. The first-order (renormalised) gradient is the kernel-smoothed one: a layer
-    thinner than the kernel loses most of its vorticity in it; near the enstrophy's minima
-    the vorticity lies below the surface in a profile a quadratic cannot follow over the
-    kernel, so the default fit is cubic (``tests/sph/test_velocity_gradient.py``). It costs
-    about one RK4 step's work per call (see docs/decisions.md, "Vorticity and enstrophy from
-    a third-order fit").
-    """
-
-    dx: float
-    c0: float
-    velocity_scale: float
-    nu: float = 0.0
-    h_over_dx: float = 2.0
-    kernel: str = "wendland_c2"
-    rho0: float = 1.0
-    gravity: tuple[float, float] = (0.0, 0.0)
-    delta: float = 0.1
-    cfl: float = CFL_DEFAULT
-    fixed_dt: float | None = None
-    shifting: bool = False
-    shift_coefficient: float = 3.0
-    shift_tensile_r: float = 0.2
-    shift_max_fraction: float = 0.1
-    shift_correction: bool = True
-    viscosity_normalisation: bool = False
-    viscosity_form: str = "monaghan"
-    bulk_viscosity: float = 0.0
-    continuity_form: str = "plain"
-    vorticity_order: int = 3
-    free_surface: bool = False
-    surface_threshold: float = 0.75
-    splash_threshold: float = 0.4
-    delta_surface_taper: tuple[float, float] | None = (0.5, 0.75)
-    box: Box = field(default_factory=Box)
-    stencil: int = 2
-    sort_interval: int = 10
-
-    def __post_init__(self) -> None:
-        _require(math.isfinite(self.dx) and self.dx > 0, f"dx={self.dx} must be a finite number > 0")
-        kernel = get_kernel(self.kernel)
-        lo, hi = kernel.h_over_dx_range
-        _require(lo <= self.h_over_dx <= hi,
-                 f"h_over_dx={self.h_over_dx} is outside [{lo}, {hi}] for kernel {self.kernel!r}")
-        _require(math.isfinite(self.rho0) and self.rho0 > 0, f"rho0={self.rho0} must be > 0")
-        _require(math.isfinite(self.velocity_scale) and self.velocity_scale > 0,
-                 f"velocity_scale={self.velocity_scale} must be > 0")
-        _require(math.isfinite(self.c0) and self.c0 >= MACH_FACTOR * self.velocity_scale,
-                 f"c0={self.c0} must be >= {MACH_FACTOR:g} x velocity_scale = "
-                 f"{MACH_FACTOR * self.velocity_scale:g}")
-        _require(math.isfinite(self.nu) and self.nu >= 0, f"nu={self.nu} must be >= 0")
-        _require(math.isfinite(self.bulk_viscosity) and self.bulk_viscosity >= 0,
-                 f"bulk_viscosity={self.bulk_viscosity} must be a finite number >= 0")
-        _require(len(self.gravity) == 2 and all(math.isfinite(g) for g in self.gravity),
-                 f"gravity={self.gravity} must be two finite numbers")
-        _require(0 <= self.delta <= 1, f"delta={self.delta} must be in [0, 1]")
-        _require(0 < self.cfl <= CFL_MAX_STABLE,
-                 f"cfl={self.cfl} must be in (0, {CFL_MAX_STABLE}] (largest stable CFL)")
-        _require(self.shift_coefficient >= 0, f"shift_coefficient={self.shift_coefficient} must be >= 0")
-        _require(self.shift_tensile_r >= 0, f"shift_tensile_r={self.shift_tensile_r} must be >= 0")
-        _require(0 < self.shift_max_fraction <= 0.5,
-                 f"shift_max_fraction={self.shift_max_fraction} must be in (0, 0.5]")
-        _require(0 <= self.splash_threshold <= self.surface_threshold <= 1,
-                 f"need 0 <= splash_threshold ({self.splash_threshold}) <= surface_threshold "
-                 f"({self.surface_threshold}) <= 1")
-        if self.delta_surface_taper is not None:
-            taper = self.delta_surface_taper
-            _require(len(taper) == 2 and 0 <= taper[0] < taper[1] <= 1,
-                     f"delta_surface_taper={taper!r} must be None or (low, high) with "
-                     "0 <= low < high <= 1")
-        _require(self.viscosity_form in ("monaghan", "morris"),
-                 f"viscosity_form={self.viscosity_form!r} must be 'monaghan' or 'morris'")
-        _require(self.continuity_form in ("plain", "renormalised"),
-                 f"continuity_form={self.continuity_form!r} must be 'plain' or 'renormalised'")
-        _require(self.vorticity_order in VORTICITY_ORDERS,
-                 f"vorticity_order={self.vorticity_order!r} must be one of {VORTICITY_ORDERS}")
-        _require(self.stencil in (1, 2), f"stencil={self.stencil} must be 1 or 2")
-        _require(isinstance(self.sort_interval, int) and self.sort_interval >= 1,
-                 f"sort_interval={self.sort_interval} must be an integer >= 1")
-        _require(isinstance(self.box, Box), f"box={self.box!r} must be a hybrid.sph.neighbours.Box")
-        radius = self.radius
-        minimum = (2 + 1 / self.stencil) * radius
-        if self.box.periodic_x:
-            _require(self.box.length_x >= minimum,
-                     f"box: periodic length_x={self.box.length_x} must be >= {minimum:g} "
-                     f"((2 + 1/stencil) kernel radii)")
-        if self.box.periodic_y:
-            _require(self.box.length_y >= minimum,
-                     f"box: periodic length_y={self.box.length_y} must be >= {minimum:g} "
-                     f"((2 + 1/stencil) kernel radii)")
-        if self.fixed_dt is not None:
-            limit = self.dt_limit(self.velocity_scale, 0.0, CFL_MAX_STABLE)
-            _require(math.isfinite(self.fixed_dt) and 0 < self.fixed_dt <= limit,
-                     f"fixed_dt={self.fixed_dt} must be in (0, {limit:.6g}] (stability limit at "
-                     f"cfl={CFL_MAX_STABLE}, velocity_scale={self.velocity_scale})")
-
-    @property
-    def h(self) -> float:
-        return self.h_over_dx * self.dx
-
-    @property
-    def radius(self) -> float:
-        return get_kernel(self.kernel).radius(self.h)
-
-    @property
-    def kernel_id(self) -> int:
-        return get_kernel(self.kernel).kind
-
-    @property
-    def viscosity_k(self) -> float:
-        """K = 2 (d + 2) nu = 8 nu in 2-D."""
-        return 8.0 * self.nu
-
-    def dt_limit(self, max_speed: float, max_acceleration: float, cfl: float | None = None) -> float:
-        """``min(cfl h / (c0 + U), 0.125 h^2 / nu, 0.25 sqrt(h / a))``."""
-        cfl = self.cfl if cfl is None else cfl
-        h = self.h
-        dt = cfl * h / (self.c0 + max_speed)
-        diffusivity = max(self.nu, 0.5 * self.bulk_viscosity)
-        if diffusivity > 0:
-            dt = min(dt, VISCOUS_DT_FACTOR * h * h / diffusivity)
-        if max_acceleration > 0:
-            dt = min(dt, ACCELERATION_DT_FACTOR * math.sqrt(h / max_acceleration))
-        return dt
-
-    def as_dict(self) -> dict[str, Any]:
-        out = dataclasses.asdict(self)
-        out["gravity"] = list(self.gravity)
-        if self.delta_surface_taper is not None:
-            out["delta_surface_taper"] = list(self.delta_surface_taper)
-        return out
 
 
 class _Work:
@@ -357,6 +171,8 @@ class SPHModel:
         return cells.n_sorted
 
     def _segments(self) -> tuple:
+        """The neighbourhood the pair kernels take: cell of each sorted particle, the
+        cell's neighbour ranges and their image shifts."""
         cells = self._cells
         return (cells.cell_sorted, cells.seg_start, cells.seg_end, cells.seg_shift_x, cells.seg_shift_y)
 
@@ -369,7 +185,7 @@ class SPHModel:
         cells = self._cells
         with self.timers.stage("walls"):
             rk.wall_extrapolation(cells.x_sorted, cells.y_sorted, work.u_s, work.v_s, work.rho_s,
-                                  work.p_s, work.kind_s, work.free_slip_s, *self._segments(), count,
+                                  work.p_s, work.kind_s, work.free_slip_s, self._segments(), count,
                                   p.h, p.kernel_id, p.radius, p.gravity[0], p.gravity[1], p.rho0,
                                   p.c0, work.visc_u_s, work.visc_v_s)
             uk.wall_volumes(work.kind_s, work.m_s, p.rho0, count, work.vol_s)
@@ -403,7 +219,7 @@ class SPHModel:
         if p.delta > 0 or normalise or p.bulk_viscosity > 0 or divergence.shape[0] > 0:
             with self.timers.stage("renormalisation"):
                 rk.renormalisation_pass(cells.x_sorted, cells.y_sorted, work.u_s, work.v_s,
-                                        work.rho_s, work.vol_s, *self._segments(), count, p.h,
+                                        work.rho_s, work.vol_s, self._segments(), count, p.h,
                                         p.kernel_id, p.radius, p.delta > 0, work.l_s,
                                         work.grad_rho_s, lambda_s, moment, p.bulk_viscosity, bulk,
                                         divergence)
@@ -411,7 +227,7 @@ class SPHModel:
             rk.rhs_pass(cells.x_sorted, cells.y_sorted, work.u_s, work.v_s, visc_u, visc_v,
                         work.rho_s, work.p_s, work.vol_s, work.grad_rho_s, moment, bulk,
                         work.kind_s,
-                        *self._segments(), count, p.h, p.kernel_id, p.radius, p.rho0,
+                        self._segments(), count, p.h, p.kernel_id, p.radius, p.rho0,
                         p.delta * p.h * p.c0, lambda_s, *(taper or (0.0, 1.0)), p.viscosity_k,
                         p.viscosity_form == "morris", p.gravity[0], p.gravity[1],
                         work.drho_s, work.du_s, work.dv_s, divergence)
@@ -467,10 +283,11 @@ class SPHModel:
         p = self.params
         if not (math.isfinite(dt) and dt > 0):
             raise ValueError(f"dt={dt} must be a finite number > 0")
-        hard_limit = p.dt_limit(self._fluid_max_speed(), 0.0, CFL_MAX_STABLE)
+        cfl_max = sph_parameters.CFL_MAX_STABLE  # read at call time: a study may lift it
+        hard_limit = p.dt_limit(self._fluid_max_speed(), 0.0, cfl_max)
         if dt > hard_limit * (1 + 1e-9):
             raise ValueError(f"dt={dt} exceeds the stability limit {hard_limit:.6g} "
-                             f"(cfl={CFL_MAX_STABLE}, viscous limit)")
+                             f"(cfl={cfl_max}, viscous limit)")
         pa = self.particles
         if self.step_count % p.sort_interval == 0:
             self._sort_storage()
@@ -522,16 +339,16 @@ class SPHModel:
             lambda_s = np.empty(count)
             grad_s = np.empty((count, 6)) if p.shift_correction else np.empty((1, 6))
             visc_u, visc_v = self._extrapolate_walls(count)
-            rk.shifting_pass(cells.x_sorted, cells.y_sorted, visc_u, visc_v, work.rho_s,
-                             work.vol_s, work.kind_s, *self._segments(), count, p.h, p.kernel_id,
+            sk.shifting_pass(cells.x_sorted, cells.y_sorted, visc_u, visc_v, work.rho_s,
+                             work.vol_s, work.kind_s, self._segments(), count, p.h, p.kernel_id,
                              p.radius, w_dx, p.shift_tensile_r, p.shift_correction,
                              shift_s, normal_s, lambda_s, grad_s)
             if p.free_surface:
                 near_s = np.empty(count, np.int8)
                 surface_normal_s = np.empty((count, 2))
                 with self.timers.stage("free_surface"):
-                    rk.near_surface_pass(cells.x_sorted, cells.y_sorted, lambda_s, normal_s,
-                                         work.kind_s, *self._segments(), count, p.h, p.kernel_id,
+                    sk.near_surface_pass(cells.x_sorted, cells.y_sorted, lambda_s, normal_s,
+                                         work.kind_s, self._segments(), count, p.h, p.kernel_id,
                                          p.radius, p.surface_threshold, near_s, surface_normal_s)
             else:
                 near_s = np.zeros(1, np.int8)
@@ -571,11 +388,11 @@ class SPHModel:
         cells = self._cells
         visc_u, visc_v = self._extrapolate_walls(count)
         grad_s = np.empty((count, 4))
-        rk.velocity_gradient_pass(cells.x_sorted, cells.y_sorted, visc_u, visc_v, self._work.vol_s,
-                                  *self._segments(), count, p.h, p.kernel_id, p.radius, grad_s)
+        gk.velocity_gradient_pass(cells.x_sorted, cells.y_sorted, visc_u, visc_v, self._work.vol_s,
+                                  self._segments(), count, p.h, p.kernel_id, p.radius, grad_s)
         if order > 1:
-            rk.velocity_gradient_fit_pass(cells.x_sorted, cells.y_sorted, visc_u, visc_v,
-                                          self._work.vol_s, *self._segments(), count, p.h,
+            gk.velocity_gradient_fit_pass(cells.x_sorted, cells.y_sorted, visc_u, visc_v,
+                                          self._work.vol_s, self._segments(), count, p.h,
                                           p.kernel_id, p.radius, order, GRADIENT_MIN_RCOND[2],
                                           GRADIENT_MIN_RCOND[3], grad_s)
         grad = np.zeros((pa.n, 4))
