@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from hybrid.coupling.protocol import FieldSample
+from hybrid.protocol import FieldSample
 from hybrid.fv import stencil_kernels as sk
 from hybrid.fv.block_runtime import BlockRuntime
 from hybrid.fv.kinds import CELL_ACTIVE, CELL_EXTERNAL, CELL_FRINGE

@@ -27,7 +27,8 @@ belongs to the interface of its closest boundary (ties to the lowest index): GHO
 |phi| < S_k, FROZEN if S_k <= |phi| < S_k + R, deleted (-1) farther out.
 
 Boundaries whose ends meet must chain head-to-tail; see :func:`check_orientation`.
-An optional :class:`PeriodicBox` makes distances minimum-image along x and/or y.
+An optional :class:`~hybrid.sph.neighbours.Box` makes distances minimum-image along its
+periodic axes.
 """
 from __future__ import annotations
 
@@ -39,9 +40,8 @@ from typing import NamedTuple
 import numpy as np
 
 from hybrid.interfaces import geometry_kernels as gk
-from hybrid.interfaces.boundary import (  # noqa: F401 (Boundary, PeriodicBox: re-exported)
+from hybrid.interfaces.boundary import (  # noqa: F401 (Boundary: re-exported)
     Boundary,
-    PeriodicBox,
     _check_boundary_list,
     _check_box,
     _fmt,
@@ -102,7 +102,7 @@ class BoundarySet:
     def __init__(
         self,
         boundaries: Sequence[Boundary],
-        box: PeriodicBox | None = None,
+        box: Box | None = None,
         fluid_inside: bool | None = None,
     ) -> None:
         boundaries = _check_boundary_list(boundaries)
@@ -270,7 +270,7 @@ class BoundarySet:
         limits: tuple[float, float] | None,
     ) -> np.ndarray:
         name = "xy"[axis]
-        periodic_range = None if self.box is None else (self.box.x_range, self.box.y_range)[axis]
+        periodic_range = None if self.box is None else self.box.periodic_range(axis)
         if periodic_range is not None:
             lo, hi = periodic_range
             cells = (hi - lo) / dx
@@ -333,10 +333,10 @@ class BoundarySet:
 
 
 def _as_boundary_set(
-    boundaries: BoundarySet | Sequence[Boundary], box: PeriodicBox | None, fluid_inside: bool | None
+    boundaries: BoundarySet | Sequence[Boundary], box: Box | None, fluid_inside: bool | None
 ) -> BoundarySet:
     if isinstance(boundaries, BoundarySet):
-        if box is not None and box != boundaries.box:
+        if box is not None and _check_box(box) != boundaries.box:
             raise ValueError(f"box={box!r} differs from the BoundarySet's box={boundaries.box!r}")
         if fluid_inside is not None:
             check_orientation(boundaries.boundaries, boundaries.box, fluid_inside)
@@ -345,7 +345,7 @@ def _as_boundary_set(
 
 
 def signed_distance(
-    x: np.ndarray, y: np.ndarray, boundary: Boundary, box: PeriodicBox | None = None
+    x: np.ndarray, y: np.ndarray, boundary: Boundary, box: Box | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
     """Signed distance of points to one polyline (> 0 on its right) and the index of the
     closest segment. The sign follows the module's convention for this polyline alone (its
@@ -363,7 +363,7 @@ def classify(
     band_widths: float | Sequence[float],
     kernel_radius: float,
     *,
-    box: PeriodicBox | None = None,
+    box: Box | None = None,
     fluid_inside: bool | None = None,
 ) -> Classification:
     """Classify points against all interfaces: (kind, owner, phi); see the module docstring.
@@ -379,7 +379,7 @@ def seed_lattice(
     band_width: float,
     dx: float,
     origin: tuple[float, float] = (0.0, 0.0),
-    box: PeriodicBox | None = None,
+    box: Box | None = None,
     *,
     region: tuple[float, float, float, float] | None = None,
     fluid_inside: bool | None = None,

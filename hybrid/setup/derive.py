@@ -31,7 +31,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from hybrid.coupling.protocol import FieldSample
+from hybrid.protocol import FieldSample
 from hybrid.interfaces.bands import Interface, InterfaceBands
 from hybrid.interfaces.geometry import Boundary
 from hybrid.setup.hydrostatic import hydrostatic_pressure, settled_tank

@@ -57,28 +57,66 @@ def _poiseuille_profile(scene_box: Rectangle, fluid: Mapping[str, Any], centre_s
     return velocity
 
 
-def _taylor_green(scene_box: Rectangle, fluid: Mapping[str, Any], **parameters: Any):
-    from hybrid.fv.exact import TaylorGreenField
+def _viscosity(fluid: Mapping[str, Any]) -> float:
+    if fluid.get("nu") is not None:
+        return float(fluid["nu"])
+    return float(fluid.get("velocity_scale", 1.0)) * float(fluid.get("length_scale", 1.0)) / float(fluid["re"])
 
-    nu = fluid.get("nu") or float(fluid.get("velocity_scale", 1.0)) * float(fluid.get("length_scale", 1.0)) \
-        / float(fluid["re"])
-    return TaylorGreenField(nu=float(nu), rho0=float(fluid.get("rho0", 1.0)), **parameters)
+
+def _taylor_green(scene_box: Rectangle, fluid: Mapping[str, Any], **parameters: Any):
+    """The decaying Taylor-Green vortex over the domain's width
+    (:class:`~hybrid.solutions.taylor_green.TaylorGreenSolution`)."""
+    from hybrid.solutions.taylor_green import TaylorGreenSolution
+
+    parameters.setdefault("velocity", float(fluid.get("velocity_scale", 1.0)))
+    parameters.setdefault("period", scene_box.x1 - scene_box.x0)
+    return TaylorGreenSolution(nu=_viscosity(fluid), rho0=float(fluid.get("rho0", 1.0)),
+                               x0=scene_box.x0, y0=scene_box.y0, **parameters)
+
+
+def _poiseuille_startup(scene_box: Rectangle, fluid: Mapping[str, Any], **parameters: Any):
+    """The start-up channel flow between the domain's walls
+    (:class:`~hybrid.solutions.poiseuille.PoiseuilleStartup`)."""
+    from hybrid.solutions.poiseuille import PoiseuilleStartup
+
+    width = scene_box.y1 - scene_box.y0
+    speed = float(parameters.pop("centre_speed", fluid.get("velocity_scale", 1.0)))
+    return PoiseuilleStartup.from_reynolds(speed * width / _viscosity(fluid), speed, width, **parameters)
 
 
 def _linear(scene_box: Rectangle, fluid: Mapping[str, Any], **parameters: Any):
-    from hybrid.coupling.analytic import LinearField
+    """A field linear in x and y (:class:`~hybrid.solutions.analytic.LinearField`)."""
+    from hybrid.solutions.analytic import LinearField
 
     return LinearField(**parameters)
 
 
+def _standing_wave(scene_box: Rectangle, fluid: Mapping[str, Any], amplitude: float = 0.01):
+    """The standing wave's potential-flow start under a surface at the domain's top, one
+    wavelength the domain's width
+    (:func:`~hybrid.solutions.standing_wave_theory.standing_wave_initial_velocity`)."""
+    from hybrid.solutions.standing_wave_theory import standing_wave_initial_velocity
+
+    gravity = -float((fluid.get("gravity") or (0.0, -1.0))[1])
+    depth, wavelength = scene_box.y1 - scene_box.y0, scene_box.x1 - scene_box.x0
+
+    def velocity(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return standing_wave_initial_velocity(np.asarray(x, float) - scene_box.x0, np.asarray(y, float) - scene_box.y1,
+                                              depth, wavelength, gravity, amplitude)
+
+    return velocity
+
+
 VELOCITY_FIELDS: dict[str, Callable[..., Any]] = {
     "poiseuille": _poiseuille_profile,
-    "taylor_green": lambda box, fluid, **p: _taylor_green(box, fluid, **p).velocity,
+    "taylor_green": lambda box, fluid, **p: (lambda x, y: _taylor_green(box, fluid, **p).sample(x, y, 0.0)[1:]),
+    "standing_wave": _standing_wave,
 }
 """Initial velocity fields by name: each ``(domain, fluid table, **parameters)`` -> ``(x, y) -> (u, v)``."""
 
 SOLUTIONS: dict[str, Callable[..., Any]] = {
     "taylor_green": _taylor_green,
+    "poiseuille_startup": _poiseuille_startup,
     "linear": _linear,
 }
 """Analytic solutions by name: each ``(domain, fluid table, **parameters)`` -> ExternalSolution."""

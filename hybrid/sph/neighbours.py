@@ -47,6 +47,8 @@ class Box:
         ):
             if periodic and (lo is None or hi is None):
                 raise ValueError(f"box: periodic in {axis} needs {axis}_min and {axis}_max")
+            if periodic and not (math.isfinite(lo) and math.isfinite(hi)):
+                raise ValueError(f"box: periodic in {axis} needs finite {axis}_min={lo} and {axis}_max={hi}")
             if lo is not None and hi is not None and not hi > lo:
                 raise ValueError(f"box: {axis}_max={hi} must exceed {axis}_min={lo}")
 
@@ -57,6 +59,17 @@ class Box:
     @property
     def length_y(self) -> float:
         return float(self.y_max - self.y_min) if self.periodic_y else 0.0
+
+    @property
+    def periods(self) -> tuple[float, float]:
+        """(Lx, Ly), 0 along an axis that is not periodic."""
+        return self.length_x, self.length_y
+
+    def periodic_range(self, axis: int) -> tuple[float, float] | None:
+        """(lower, upper) of axis 0 (x) or 1 (y) if it is periodic, else None."""
+        if axis == 0:
+            return (float(self.x_min), float(self.x_max)) if self.periodic_x else None
+        return (float(self.y_min), float(self.y_max)) if self.periodic_y else None
 
     def wrap(self, x: np.ndarray, y: np.ndarray) -> None:
         """Wrap coordinates into the box along periodic axes, in place."""

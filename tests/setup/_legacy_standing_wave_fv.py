@@ -13,8 +13,8 @@ import numpy as np
 from hybrid.cases.standing_wave import (DEFAULT_BAND_FRACTION, SPH_FV_CFL, StandingWaveDomain,
                                         StandingWaveSetup, StandingWaveStart, initial_velocity)
 from hybrid.setup.hydrostatic import check_settling as _check_settling
-from hybrid.cases.standing_wave_reference import standing_wave_initial_velocity
-from hybrid.coupling.protocol import ExternalSolution
+from hybrid.solutions.standing_wave_theory import standing_wave_initial_velocity
+from hybrid.protocol import ExternalSolution
 from hybrid.coupling.sph_fv import CoupledSPHFV
 from hybrid.fv.block import FVBlock
 from hybrid.fv.layout import FVLayout
