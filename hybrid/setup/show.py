@@ -111,20 +111,32 @@ def _draw_interfaces(axes, scene: Scene, region: SPH) -> None:
         a, b = edge.span
         ox, oy = plan.OUTWARD[edge.side]
         name = plan.INTERFACE_NAMES[edge.side]
+        box = scene.box
+        low, high = (box.y0, box.y1) if edge.side in ("bottom", "top") else (box.x0, box.x1)
+        sign = oy if edge.side in ("bottom", "top") else ox
+
+        def strip(inner: float, outer: float) -> tuple[float, float]:
+            """The strip from ``inner`` to ``outer`` beyond the line, cut at the domain."""
+            ends = sorted((edge.value + sign * inner, edge.value + sign * outer))
+            return max(ends[0], low), min(ends[1], high)
+
+        patches = []
+        for (start, end), hatch in ((strip(0.0, band), "///"), (strip(band, band + radius), "..")):
+            if end <= start:
+                continue
+            if edge.side in ("bottom", "top"):
+                patches.append(Patch((a, start), b - a, end - start, hatch=hatch))
+            else:
+                patches.append(Patch((start, a), end - start, b - a, hatch=hatch))
         if edge.side in ("bottom", "top"):
             axes.plot([a, b], [edge.value, edge.value], "k-", lw=2.0)
-            band_patch = Patch((a, min(edge.value, edge.value + oy * band)), b - a, band)
-            frozen = Patch((a, min(edge.value + oy * band, edge.value + oy * (band + radius))), b - a, radius)
             axes.text(a, edge.value, f" interface {name}: {region.name} | {edge.neighbour}", fontsize=7, va="bottom")
         else:
             axes.plot([edge.value, edge.value], [a, b], "k-", lw=2.0)
-            band_patch = Patch((min(edge.value, edge.value + ox * band), a), band, b - a)
-            frozen = Patch((min(edge.value + ox * band, edge.value + ox * (band + radius)), a), radius, b - a)
             axes.text(edge.value, b, f"{name}", fontsize=7, ha="center", va="bottom")
-        band_patch.set(facecolor="none", edgecolor="#4c72b0", hatch="///", lw=0.5, label="SPH band")
-        frozen.set(facecolor="none", edgecolor="#4c72b0", hatch="..", lw=0.5, label="frozen layer")
-        axes.add_patch(band_patch)
-        axes.add_patch(frozen)
+        for patch in patches:
+            patch.set(facecolor="none", edgecolor="#4c72b0", lw=0.5)
+            axes.add_patch(patch)
         neighbour = scene.region(edge.neighbour)
         if isinstance(neighbour, FV):
             _draw_fv_reach(axes, scene, neighbour, region, rect, edges)
