@@ -53,6 +53,15 @@ _PUBLIC = {
     "make_standing_wave_fv": "hybrid.cases.standing_wave_fv",
     "make_poiseuille_pair": "hybrid.cases.poiseuille_pair",
     "StandingWaveReference": "hybrid.solutions.standing_wave",
+    # scenes: declare a case from its geometry
+    **{name: "hybrid.setup" for name in (
+        "Scene", "SceneError", "Fluid", "InitialState", "SPH", "FV", "Analytic", "BoundaryPart",
+        "Edge", "Body", "NoSlip", "FreeSlip", "FreeSurface", "Velocity", "Outflow", "Periodic",
+        "Rectangle", "Polygon", "Disc", "Level", "Union", "Intersection", "Difference")},
+    "load_case": "hybrid.setup.scene_file",
+    "draw_scene": "hybrid.setup.show",
+    "draw_fields": "hybrid.output.fields_figure",
+    "Case": "hybrid.simulation.case",
     # running
     "Simulation": "hybrid.simulation",
     "StageTimers": "hybrid.timing",
