@@ -256,8 +256,10 @@ def check_fv_region(scene: Scene, region: FV) -> None:
     from hybrid.setup.derive import fv_axis_plan
 
     surface = plan.free_surface_level(scene)
-    x0, x1, y0, y1 = region.shape.bounds()
-    if surface is not None and y1 >= surface[0] - plan.TOLERANCE * plan.scale_of(scene):
+    box = scene.box
+    below_surface = np.full(101, box.y1 - 1e-6 * (box.y1 - box.y0))
+    if surface is not None and np.any(region.shape.contains(box.x0 + (np.arange(101) + 0.5) / 101 * (box.x1 - box.x0),
+                                                                below_surface)):
         part = plan.domain_side_parts(scene, "top")[0]
         raise SceneError(f"FV region {region.name!r} reaches the free surface {part.name!r} at y = {surface[0]:g}: "
                          "the FV solver has no free surface; give the water near it to an SPH region")

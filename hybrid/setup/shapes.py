@@ -234,5 +234,25 @@ class Difference(Shape):
             inner = (x > rect.x0) & (x < rect.x1) & (y > rect.y0) & (y < rect.y1)
         return self.base.contains(x, y) & ~inner
 
+    def as_rectangle(self) -> Rectangle | None:
+        """A rectangle less a rectangle across its whole width (or height) at one end is the
+        rectangle that is left; otherwise None."""
+        base, cut = self.base.as_rectangle(), self.removed.as_rectangle()
+        if base is None or cut is None:
+            return None
+        x0, y0, x1, y1 = base.x0, base.y0, base.x1, base.y1
+        if cut.x0 <= x0 and cut.x1 >= x1:
+            if cut.y1 >= y1 and y0 < cut.y0 < y1:
+                return Rectangle((x0, y0), (x1, cut.y0))
+            if cut.y0 <= y0 and y0 < cut.y1 < y1:
+                return Rectangle((x0, cut.y1), (x1, y1))
+        if cut.y0 <= y0 and cut.y1 >= y1:
+            if cut.x1 >= x1 and x0 < cut.x0 < x1:
+                return Rectangle((x0, y0), (cut.x0, y1))
+            if cut.x0 <= x0 and x0 < cut.x1 < x1:
+                return Rectangle((cut.x1, y0), (x1, y1))
+        return None
+
     def bounds(self) -> Bounds:
-        return self.base.bounds()
+        rect = self.as_rectangle()
+        return rect.bounds() if rect is not None else self.base.bounds()

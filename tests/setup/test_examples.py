@@ -28,7 +28,8 @@ def _run(model, steps: int) -> None:
 
 
 def test_every_example_is_tested():
-    tested = {"channel_sph_fv.py", "channel_sph_fv.toml", "cavity_fv.py", "cylinder_channel_sph.py"}
+    tested = {"channel_sph_fv.py", "channel_sph_fv.toml", "cavity_fv.py", "cylinder_channel_sph.py",
+              "standing_wave_sph_fv.toml"}
     assert {p.name for p in EXAMPLES.iterdir() if p.suffix in (".py", ".toml")} == tested
 
 
@@ -89,3 +90,21 @@ def test_the_cylinder_flow_is_symmetric_about_the_channel_axis():
     diagnostics = model.diagnostics()
     assert diagnostics["momentum_x"] > 0
     assert abs(diagnostics["momentum_y"]) < 1e-6 * diagnostics["momentum_x"]
+
+
+def test_the_toml_standing_wave_is_the_built_in_coupled_wave():
+    """The scene file declares what make_standing_wave_fv(25, 500) builds: the same model,
+    step for step, and its energy is the potential start's, rho0 g A^2 lambda / 4."""
+    from hybrid.cases.standing_wave_fv import make_standing_wave_fv
+
+    from_file = load_case(EXAMPLES / "standing_wave_sph_fv.toml").model
+    built_in = make_standing_wave_fv(25, 500.0)
+    assert from_file.diagnostics()["kinetic_energy"] == pytest.approx(0.01 ** 2 / 4, rel=0.02)
+    for _ in range(2):
+        a, b = built_in.state_arrays(), from_file.state_arrays()
+        assert sorted(a) == sorted(b)
+        for key in a:
+            np.testing.assert_allclose(b[key], a[key], rtol=1e-12, atol=1e-14, err_msg=key)
+        dt = built_in.stable_dt()
+        built_in.step(dt)
+        from_file.step(dt)
