@@ -432,14 +432,12 @@ class AxisPlan:
 
 def fv_axis_plan(scene: Scene, fv: FV, sph: SPHPart | None, axis: str) -> AxisPlan:
     """How far the FV block reaches along ``axis`` (see the module docstring)."""
-    rect = rectangle_of(fv) if fv.shape.as_rectangle() is not None else None
     box = scene.box
     h = fv.cell_size
     lo_side, hi_side = ("left", "right") if axis == "x" else ("bottom", "top")
     d_lo, d_hi = (box.x0, box.x1) if axis == "x" else (box.y0, box.y1)
     x0, x1, y0, y1 = fv.shape.bounds()
     f_lo, f_hi = (max(x0, d_lo), min(x1, d_hi)) if axis == "x" else (max(y0, d_lo), min(y1, d_hi))
-    del rect
     crossing = [] if sph is None else [e for e in sph.edges if e.neighbour == fv.name and SIDE_AXIS[e.side] == axis]
     tol = 1e-9 * (d_hi - d_lo)
     spans = f_lo <= d_lo + tol and f_hi >= d_hi - tol
@@ -448,7 +446,7 @@ def fv_axis_plan(scene: Scene, fv: FV, sph: SPHPart | None, axis: str) -> AxisPl
         lines = []
         for edge in crossing:
             n = overlap_cells(fv, sph.region, scene)
-            if edge.side in (lo_side,):  # SPH beyond its lower edge: FV reaches up into it
+            if edge.side == lo_side:  # the SPH region above (right of) the line: the FV reaches up into it
                 k = int(math.ceil((edge.value + n * h - d_lo) / h - 1e-9))
                 lines.append(("above", d_lo + k * h))
             else:

@@ -166,7 +166,6 @@ def region_edges(scene: Scene, region: Region, rect: Rectangle | None = None) ->
         value = side_value(rect, side)
         span = side_span(rect, side)
         normal_axis = "x" if side in ("left", "right") else "y"
-        along_axis = "y" if normal_axis == "x" else "x"
         on_outline = close(value, side_value(box, side), scene)
         if on_outline and normal_axis in scene.periodic and spans_axis(scene, rect, normal_axis):
             edges.append(RegionEdge(side, value, span, periodic=True))
@@ -187,7 +186,6 @@ def region_edges(scene: Scene, region: Region, rect: Rectangle | None = None) ->
         if not neighbours:
             raise SceneError(f"region {region.name!r}: beyond its {side} edge at {normal_axis} = {value:.6g} "
                              "(inside the domain) the fluid belongs to no region; extend a region to it")
-        del along_axis
         edges.append(RegionEdge(side, value, span, neighbour=neighbours.pop()))
     return edges
 

@@ -163,8 +163,8 @@ def _shape(table: Mapping[str, Any], where: str) -> Shape | None:
     return shapes[0] if shapes else None
 
 
-def _boundaries(data: Mapping[str, Any]) -> list[BoundaryPart]:
-    box = None
+def _boundaries(data: Mapping[str, Any]) -> list[tuple[str, Any, Any]]:
+    """(name, place, condition) of each entry of [boundaries]; sides resolved later."""
     parts = []
     for name, entry in data.items():
         where = f"boundaries.{name}"
@@ -187,8 +187,7 @@ def _boundaries(data: Mapping[str, Any]) -> list[BoundaryPart]:
         if table:
             raise SceneError(f"{where}: unknown keys {sorted(table)}")
         parts.append((name, place, condition))
-    del box
-    return parts  # type: ignore[return-value]
+    return parts
 
 
 def _resolve_sides(parts, domain: Rectangle) -> list[BoundaryPart]:
