@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from hybrid.setup import plan
-from hybrid.setup.scene import (FV, MIN_OVERLAP_LENGTHS, SPH, WALL_CONDITIONS, Analytic, Body, Edge,
+from hybrid.setup.scene import (FV, MIN_OVERLAP_LENGTHS, SPH, WALL_CONDITIONS, Body, Edge,
                                 FreeSurface, Outflow, Periodic, Scene, SceneError, Velocity)
 
 SAMPLES_PER_SIDE = 241
