@@ -63,6 +63,11 @@ _PUBLIC = {
     "draw_fields": "hybrid.output.fields_figure",
     "Case": "hybrid.simulation.case",
     # running
+    "Case": "hybrid.simulation.case",
+    "Parameter": "hybrid.simulation.case",
+    "declare_case": "hybrid.simulation.case",
+    "run_case": "hybrid.simulation.run",
+    "get_case": "hybrid.cases.registry",
     "Simulation": "hybrid.simulation",
     "StageTimers": "hybrid.timing",
 }

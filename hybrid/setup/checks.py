@@ -5,8 +5,6 @@ naming the region, the boundary and the number.
 from __future__ import annotations
 
 import math
-import os
-from pathlib import Path
 
 import numpy as np
 
@@ -171,11 +169,6 @@ def check_solver_combination(scene: Scene) -> None:
             if np.any(region.shape.contains(*_points_of(body.where.shape))):
                 raise SceneError(f"FV region {region.name!r} holds the body {body.name!r}: the FV blocks have no "
                                  "immersed walls; give the body to an SPH region")
-        for side in plan.SIDES:
-            condition = plan.side_condition(scene, side)
-            if isinstance(condition, Outflow):
-                raise SceneError(f"FV region {region.name!r}: outflow on the domain's {side} side is not an FV "
-                                 "condition; use a velocity or an interface")
 
 
 def _points_of(shape) -> tuple[np.ndarray, np.ndarray]:
@@ -315,17 +308,3 @@ def check_fv_region(scene: Scene, region: FV) -> None:
                              f"fringe or hole of SPH region {neighbour.region.name!r})")
         if not mask.any():
             raise SceneError(f"FV region {region.name!r}: no cell is fed by SPH region {neighbour.region.name!r}")
-
-
-def check_output_directory(path: str | os.PathLike) -> Path:
-    """The run directory, created; a clear error naming it if it cannot be."""
-    directory = Path(path)
-    try:
-        directory.mkdir(parents=True, exist_ok=True)
-        probe = directory / ".write-test"
-        probe.write_text("")
-        probe.unlink()
-    except OSError as error:
-        raise SceneError(f"the output directory {str(directory)!r} cannot be created or written "
-                         f"({error.strerror or error}); choose another --out") from None
-    return directory

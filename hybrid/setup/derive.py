@@ -40,7 +40,7 @@ from hybrid.setup.plan import (INTERFACE_NAMES, SIDE_AXIS, SIDES, Lattice, Regio
                                free_surface_level, fv_regions, lattice_of,
                                overlap_cells, rectangle_of, region_edges, side_condition,
                                snapped_rectangle, sph_regions)
-from hybrid.setup.scene import (FV, SPH, WALL_CONDITIONS, Analytic, FreeSlip, NoSlip, Scene,
+from hybrid.setup.scene import (FV, SPH, WALL_CONDITIONS, Analytic, FreeSlip, NoSlip, Outflow, Scene,
                                 SceneError, Velocity)
 from hybrid.setup.shapes import Rectangle
 from hybrid.sph.model import MACH_FACTOR, SPHModel, SPHParameters
@@ -413,6 +413,10 @@ def _fv_side(scene: Scene, side: str) -> Any:
         return "free_slip"
     if isinstance(condition, Velocity):
         return condition.velocity
+    if isinstance(condition, Outflow):
+        from hybrid.fv.boundary import Outflow as FVOutflow
+
+        return FVOutflow(condition.pressure)
     return condition.kind
 
 

@@ -100,3 +100,20 @@ def test_wall_layers_cover_the_kernel_radius():
     layers = math.ceil(model.params.radius / 0.1 - 1e-9)
     assert np.count_nonzero(walls) == 2 * layers * 10
     assert pa.y[walls].min() == pytest.approx(-(layers - 0.5) * 0.1)
+
+
+def test_an_fv_duct_takes_a_velocity_inflow_and_an_outflow_side():
+    from hybrid.setup import Outflow, Velocity
+
+    scene = Scene(domain=Rectangle((0.0, 0.0), (2.0, 1.0)), fluid=Fluid(re=20.0), name="duct",
+                  boundaries=[BoundaryPart("bottom", Edge(y=0.0), NoSlip()),
+                              BoundaryPart("top", Edge(y=1.0), NoSlip()),
+                              BoundaryPart("inlet", Edge(x=0.0), Velocity(lambda x, y, t: (4.0 * y * (1.0 - y), 0.0))),
+                              BoundaryPart("outlet", Edge(x=2.0), Outflow())],
+                  regions=[FV("duct", Rectangle((0.0, 0.0), (2.0, 1.0)), 0.1)])
+    model = scene.build().model
+    (block,) = model.blocks
+    assert block.bc["right"].kind == "outflow" and block.bc["left"].kind == "velocity"
+    for _ in range(3):
+        model.step(model.stable_dt())
+    assert model.diagnostics()["max_div"] < 1e-10

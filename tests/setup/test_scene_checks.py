@@ -10,7 +10,6 @@ import hybrid.setup.derive as derive
 from hybrid.setup import (FV, SPH, Body, BoundaryPart, Difference, Disc, Edge, Fluid, FreeSlip,
                           FreeSurface, InitialState, NoSlip, Outflow, Periodic, Rectangle, Scene,
                           SceneError)
-from hybrid.setup.checks import check_output_directory
 
 
 @pytest.fixture(autouse=True)
@@ -212,12 +211,6 @@ def test_declarations_refuse_bad_numbers_by_name():
 def test_an_initial_velocity_of_the_wrong_shape():
     fluid = Fluid(re=20.0, initial=InitialState(velocity=lambda x, y: (x[:2], y)))
     refused(channel(fluid=fluid), "Fluid: the initial velocity returned", "for 3 points")
-
-
-def test_an_output_directory_that_cannot_be_created(tmp_path):
-    assert check_output_directory(tmp_path / "run").is_dir()
-    with pytest.raises(SceneError, match=r"the output directory '/proc/x' cannot be created"):
-        check_output_directory("/proc/x")
 
 
 def test_the_scene_dataclasses_are_frozen():
