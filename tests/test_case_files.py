@@ -236,7 +236,9 @@ def test_show_draws_the_scene_of_a_case(fake_setup, tmp_path, capsys):
 
 
 def test_scene_files_and_show_without_the_setup_layer(tmp_path, capsys, monkeypatch):
-    monkeypatch.setitem(sys.modules, "hybrid.setup", None)  # as if not installed
+    # as if not installed (its modules too: an earlier test may have imported them)
+    for name in ("hybrid.setup", "hybrid.setup.scene_file", "hybrid.setup.show"):
+        monkeypatch.setitem(sys.modules, name, None)
     scene = tmp_path / "tank.toml"
     scene.write_text("")
     assert main(["run", str(scene), "--out", str(tmp_path / "run")]) == 1
