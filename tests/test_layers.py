@@ -128,12 +128,13 @@ def _layer_violations() -> list[str]:
 
 
 def _readme_layout() -> dict[str, int]:
-    """The ``hybrid/`` rows of README's layout table: path -> layer."""
+    """The ``hybrid/`` entries of README's layout table (one or more a row): path -> layer."""
     text = (ROOT / "README.md").read_text()
     section = text.split("\n## Layout\n", 1)[1].split("\n## ", 1)[0]
     rows = {}
-    for match in re.finditer(r"^\|\s*(\d+)\s*\|\s*`(hybrid/[^`]*)`\s*\|", section, re.MULTILINE):
-        rows[match.group(2)] = int(match.group(1))
+    for match in re.finditer(r"^\|\s*(\d+)\s*\|([^|]*)\|", section, re.MULTILINE):
+        for path in re.findall(r"`(hybrid/[^`]*)`", match.group(2)):
+            rows[path] = int(match.group(1))
     return rows
 
 

@@ -108,3 +108,10 @@ def test_the_toml_standing_wave_is_the_built_in_coupled_wave():
         dt = built_in.stable_dt()
         built_in.step(dt)
         from_file.step(dt)
+
+
+def test_readme_shows_the_channel_example_verbatim():
+    readme = (EXAMPLES.parent / "README.md").read_text()
+    section = readme[readme.index("## Your own case"):]
+    block = section[section.index("```python\n") + len("```python\n"):section.index("```\n", section.index("```python\n") + 10)]
+    assert block == (EXAMPLES / "channel_sph_fv.py").read_text()
