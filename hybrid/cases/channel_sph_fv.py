@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from hybrid.cases.poiseuille import channel_lattice, channel_viscous_options
+from hybrid.cases.poiseuille import channel_viscous_options
 from hybrid.solutions.poiseuille import PoiseuilleStartup
 from hybrid.coupling.sph_fv import CoupledSPHFV
 from hybrid.fv.block import FVBlock
@@ -32,6 +32,22 @@ from hybrid.interfaces.geometry import Boundary
 from hybrid.sph.model import MACH_FACTOR, SPHModel, SPHParameters
 from hybrid.sph.neighbours import Box
 from hybrid.sph.particles import ParticleKind, Particles
+
+
+def _channel_lattice(x_lo: float, x_hi: float, per_width: int, wall_layers: int,
+                     width: float = 1.0) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Fluid and wall particle positions of a channel ``[x_lo, x_hi] x [0, width]`` on the
+    lattice of spacing ``width / per_width`` (cell centres), with ``wall_layers`` rows of
+    wall particles beyond each wall: ``(fluid x, fluid y, wall x, wall y)``."""
+    dx = width / per_width
+    nx = int(round((x_hi - x_lo) / dx))
+    xs = x_lo + (np.arange(nx) + 0.5) * dx
+    ys = (np.arange(per_width) + 0.5) * dx
+    wall_ys = np.concatenate([-(np.arange(wall_layers) + 0.5) * dx,
+                              width + (np.arange(wall_layers) + 0.5) * dx])
+    fx, fy = (a.ravel() for a in np.meshgrid(xs, ys))
+    wx, wy = (a.ravel() for a in np.meshgrid(xs, wall_ys))
+    return fx, fy, wx, wy
 
 
 def _integer_at_least(name: str, value: Any, low: int) -> int:
@@ -101,7 +117,7 @@ def make_channel_sph_fv(
     params = SPHParameters(dx=dx, c0=MACH_FACTOR * u0, velocity_scale=u0, nu=exact.nu,
                            gravity=(exact.body_force, 0.0), box=Box(), **options)
     wall_layers = int(math.ceil(radius / dx - 1e-9))
-    fx, fy, wx, wy = channel_lattice(x_lo, x_hi, n_sph, wall_layers, width)
+    fx, fy, wx, wy = _channel_lattice(x_lo, x_hi, n_sph, wall_layers, width)
     n_fluid, n_wall = fx.size, wx.size
     kind = np.concatenate([np.full(n_fluid, int(ParticleKind.FLUID), np.int8),
                            np.full(n_wall, int(ParticleKind.WALL), np.int8)])

@@ -147,7 +147,9 @@ class CoupledSPHFV:
     cells fed by the SPH (see :meth:`FVLayout.set_external_fringe`). ``sph_region(x, y) ->
     bool array`` is True where the SPH domain, and False where the FV layout, counts in the
     combined kinetic energy and enstrophy (the SPH side of its interface lines);
-    ``split_level`` is the shortcut for ``y >= split_level`` (give one of the two).
+    ``split_level`` is the shortcut for ``y >= split_level``. Given both, ``sph_region``
+    picks the SPH particles and ``split_level`` the FV cells' share (exact for a horizontal
+    split).
     ``fv_velocity(x, y)`` and ``fv_pressure(x, y)`` give the FV initial state (see
     :meth:`FVLayout.set_initial`). ``time_coupling`` is one of :data:`TIME_COUPLINGS` (see
     the module docstring). ``mls_order`` (1 or 2) is the order of the MLS fit of the SPH
@@ -174,8 +176,8 @@ class CoupledSPHFV:
             mls_order = FLOW_THROUGH_MLS_ORDER if self.flow_through else PERIODIC_FLUX_MLS_ORDER
         if coupling_iterations is None:
             coupling_iterations = FLOW_THROUGH_ITERATIONS if self.flow_through else 1
-        if (split_level is None) == (sph_region is None):
-            raise ValueError("give one of split_level (the SPH above a level) and sph_region "
+        if split_level is None and sph_region is None:
+            raise ValueError("give split_level (the SPH above a level) or sph_region "
                              "(a callable (x, y) -> bool, True on the SPH side)")
         if split_level is not None and not math.isfinite(split_level):
             raise ValueError(f"split_level={split_level} must be finite")

@@ -63,9 +63,9 @@ def test_the_diagnostics_split_the_solvers_by_region():
     assert energy[1][1] < 0.99 * 16.0 / 30.0
 
 
-def test_give_either_a_split_level_or_a_region():
+def test_a_split_level_or_a_region_is_needed_and_bad_orders_refused():
     with pytest.raises(ValueError, match="split_level"):
-        make_channel_sph_fv(16, split_level=0.5)
+        make_channel_sph_fv(16, sph_region=None)
     with pytest.raises(ValueError, match="mls_order=3"):
         make_channel_sph_fv(16, mls_order=3)
 
