@@ -51,7 +51,7 @@ from hybrid.cases.standing_wave import SPH_FV_CFL, StandingWaveSetup, initial_ve
 from hybrid.coupling.sph_fv import CoupledSPHFV
 from hybrid.setup import (FV, SPH, BoundaryPart, Edge, FreeSlip, FreeSurface, Fluid, InitialState,
                           Rectangle, Scene)
-from hybrid.setup.derive import CHIMERA_ROWS  # noqa: F401  (re-exported: the chimera overlap)
+from hybrid.setup.fv_part import CHIMERA_ROWS  # noqa: F401  (re-exported: the chimera overlap)
 from hybrid.setup.scene import MIN_OVERLAP_LENGTHS as MIN_OVERLAP_WAVELENGTHS  # noqa: F401
 from hybrid.sph.kernels import get_kernel
 

@@ -246,7 +246,7 @@ def check_fv_cells(scene: Scene, region: FV) -> None:
 
 
 def check_fv_region(scene: Scene, region: FV) -> None:
-    from hybrid.setup.derive import fv_axis_plan
+    from hybrid.setup.fv_part import fv_axis_plan
 
     surface = plan.free_surface_level(scene)
     box = scene.box
@@ -259,7 +259,7 @@ def check_fv_region(scene: Scene, region: FV) -> None:
     sphs = plan.sph_regions(scene)
     neighbour = None
     if sphs:
-        from hybrid.setup.derive import SPHPart
+        from hybrid.setup.sph_part import SPHPart
 
         sph = sphs[0]
         snapped = plan.snapped_rectangle(scene, sph)
@@ -293,15 +293,15 @@ def check_fv_region(scene: Scene, region: FV) -> None:
             raise SceneError(f"FV region {region.name!r}: SPH region {neighbour.region.name!r} is too narrow for the "
                              f"overlaps on both sides (fringe lines at x = {lines[0][1]:.4g} and {lines[1][1]:.4g})")
         from hybrid.fv.block import FVBlock
-        from hybrid.setup.derive import _fringe_mask
+        from hybrid.setup.fv_part import fringe_mask
 
         sides = {"left": px.low_side, "right": px.high_side, "bottom": py.low_side, "top": py.high_side}
         if region.refinement > 1:
-            from hybrid.setup.derive import _refined_blocks
+            from hybrid.setup.fv_part import refined_blocks
 
-            _refined_blocks(scene, region, neighbour, px, py, sides)
+            refined_blocks(scene, region, neighbour, px, py, sides)
         block = FVBlock(region.name, (px.start, py.start), (px.length, py.length), (px.cells, py.cells), sides)
-        mask = _fringe_mask(block, neighbour, px.fringe_lines, py.fringe_lines)
+        mask = fringe_mask(block, neighbour, px.fringe_lines, py.fringe_lines)
         computed = int(np.count_nonzero(~mask[1:-1, 1:-1]))
         if computed == 0:
             raise SceneError(f"FV region {region.name!r}: no computed cell is left (all {px.cells * py.cells} are "

@@ -143,7 +143,8 @@ def _draw_interfaces(axes, scene: Scene, region: SPH) -> None:
 
 
 def _draw_fv_reach(axes, scene: Scene, fv: FV, sph: SPH, rect, edges) -> None:
-    from hybrid.setup.derive import SPHPart, fv_axis_plan
+    from hybrid.setup.fv_part import fv_axis_plan
+    from hybrid.setup.sph_part import SPHPart
 
     part = SPHPart(sph, None, None, rect, edges, plan.lattice_of(scene, sph.dx))  # type: ignore[arg-type]
     try:

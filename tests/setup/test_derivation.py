@@ -11,7 +11,7 @@ import pytest
 from hybrid.fv.topology import CELL_ACTIVE, CELL_EXTERNAL
 from hybrid.setup import (FV, SPH, BoundaryPart, Difference, Edge, Fluid, InitialState, NoSlip,
                           Rectangle, Scene)
-from hybrid.setup.derive import sound_speed
+from hybrid.setup.sph_part import sound_speed
 from hybrid.sph.particles import ParticleKind
 
 
