@@ -12,9 +12,8 @@ from typing import Callable
 
 import numpy as np
 
-from hybrid.fv.block import FVBlock
-from hybrid.fv.boundary import PrescribedVelocity
 from hybrid.fv.layout import FVLayout
+from hybrid.setup import FV, BoundaryPart, Edge, Fluid, NoSlip, Rectangle, Scene, Velocity
 
 logger = logging.getLogger(__name__)
 
@@ -44,16 +43,31 @@ GHIA_EXTREMA = {
 }
 
 
-def cavity_layout(n: int, reynolds: float, cfl: float = 0.5, **options) -> FVLayout:
-    """Unit cavity of ``n x n`` cells, lid u = 1 on top, nu = 1 / Re."""
-    if reynolds <= 0:
+def lid_velocity(x: np.ndarray, y: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray]:
+    """The lid's velocity: 1 along x."""
+    return np.ones_like(x), np.zeros_like(x)
+
+
+def cavity_scene(n: int, reynolds: float, cfl: float = 0.5, **options) -> Scene:
+    """The unit cavity as a scene: one FV region of ``n x n`` cells, no-slip walls and the
+    lid (u = 1) on top as a prescribed-velocity part, nu = 1 / Re, at rest."""
+    if not (isinstance(n, (int, np.integer)) and n > 0):
+        raise ValueError(f"n = {n} must be a positive integer")
+    if not reynolds > 0:
         raise ValueError(f"reynolds = {reynolds} must be > 0")
-    lid = PrescribedVelocity(lambda x, y, t: (np.ones_like(x), np.zeros_like(x)))
-    block = FVBlock("cavity", (0.0, 0.0), (1.0, 1.0), (n, n),
-                    {"left": "no_slip", "right": "no_slip", "bottom": "no_slip", "top": lid})
-    layout = FVLayout([block], nu=1.0 / reynolds, cfl=cfl, **options)
-    layout.set_initial()
-    return layout
+    box = Rectangle((0.0, 0.0), (1.0, 1.0))
+    return Scene(domain=box, name="cavity", fluid=Fluid(nu=1.0 / reynolds),
+                 boundaries=[BoundaryPart("bottom", Edge(y=0.0), NoSlip()),
+                             BoundaryPart("left", Edge(x=0.0), NoSlip()),
+                             BoundaryPart("right", Edge(x=1.0), NoSlip()),
+                             BoundaryPart("lid", Edge(y=1.0), Velocity(lid_velocity))],
+                 regions=[FV("cavity", box, 1.0 / n, cfl=cfl, options=options)])
+
+
+def cavity_layout(n: int, reynolds: float, cfl: float = 0.5, **options) -> FVLayout:
+    """Unit cavity of ``n x n`` cells, lid u = 1 on top, nu = 1 / Re: the FV layout derived
+    from :func:`cavity_scene` (``options`` go to :class:`~hybrid.fv.layout.FVLayout`)."""
+    return cavity_scene(n, reynolds, cfl, **options).build().model
 
 
 @dataclass

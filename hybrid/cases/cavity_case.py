@@ -26,13 +26,13 @@ from hybrid.simulation.case import Case, Parameter
     stop_time=20.0, max_stop_time=1e5, time_unit="L/U",
     requires=("hybrid.cases.cavity",))
 def cavity_case(resolution: int = 32, re: float = 100.0) -> Case:
-    from hybrid.cases.cavity import cavity_layout
+    from hybrid.cases.cavity import cavity_scene
 
     if resolution % 2:
         raise ValueError(f"parameter 'resolution' = {resolution} must be even (the "
                          "centreline profiles are read on faces)")
-    return Case(name="cavity", model=cavity_layout(resolution, re),
-                report=functools.partial(report_cavity, re=re))
+    return cavity_scene(resolution, re).build(name="cavity",
+                                              report=functools.partial(report_cavity, re=re))
 
 
 def report_cavity(run_dir: Path, history: Mapping[str, np.ndarray], model: Any,
