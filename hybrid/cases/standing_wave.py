@@ -209,6 +209,38 @@ def snap_to_lattice(level: float, lambda_over_dx: int, wavelength: float = 1.0,
     return -depth + min(max(j, 1), ny - 1) * dy
 
 
+def _water_region(name: str, lambda_over_dx: int, y_range: tuple[float, float], setup: StandingWaveSetup,
+                  c0: float, band_width: float | None, manage_filling: bool | None, fill_threshold: float,
+                  shifting: bool, overrides: dict[str, Any]) -> SPH:
+    """An SPH region of the standing wave over the (lattice) rows ``y_range``; its band
+    ``band_width``, by default ``max(0.1 lambda, R)``."""
+    overrides = dict(overrides)
+    dx = setup.wavelength / lambda_over_dx
+    kernel, h_over_dx = overrides.pop("kernel", "wendland_c2"), overrides.pop("h_over_dx", 2.0)
+    radius = get_kernel(kernel).radius(float(h_over_dx) * dx)
+    band = max(DEFAULT_BAND_FRACTION * setup.wavelength, radius) if band_width is None else float(band_width)
+    if not (math.isfinite(band) and band >= radius * (1 - 1e-12)):
+        raise ValueError(f"band_width={band_width!r} must be >= the kernel radius {radius:.6g}")
+    return SPH(name, Rectangle((0.0, y_range[0]), (setup.wavelength, y_range[1])), dx, kernel, h_over_dx,
+               band_width=band, c0=c0, manage_filling=manage_filling, fill_threshold=fill_threshold,
+               options={"shifting": shifting, **overrides})
+
+
+def _wave_scene(setup: StandingWaveSetup, regions: list[Any], hydrostatic: str, settle_time: float,
+                settle_damping: float, coupling: dict[str, Any] | None = None) -> Scene:
+    """The periodic tank of one wavelength with its free-slip bottom and free surface, the
+    potential-flow start on the settled hydrostatic state."""
+    start = InitialState(velocity=lambda x, y: initial_velocity(setup, x, y), hydrostatic=hydrostatic,
+                         settle_time=settle_time, settle_damping=settle_damping)
+    depth, wavelength = setup.depth, setup.wavelength
+    return Scene(domain=Rectangle((0.0, -depth), (wavelength, 0.0)), periodic="x", regions=regions,
+                 fluid=Fluid(rho0=setup.rho0, nu=setup.nu, velocity_scale=setup.velocity_scale,
+                             length_scale=wavelength, gravity=(0.0, -setup.gravity), initial=start),
+                 boundaries=[BoundaryPart("bottom", Edge(y=-depth), FreeSlip()),
+                             BoundaryPart("surface", Edge(y=0.0), FreeSurface())], name="standing-wave",
+                 coupling=dict(coupling or {}))
+
+
 def make_standing_wave(
     lambda_over_dx: int,
     re: float = 1500.0,
@@ -260,26 +292,14 @@ def make_standing_wave(
     if not y_hi - y_lo >= dy * (1 - 1e-9):
         raise ValueError(f"y_range={y_range!r} holds no row of particles at lambda/dx={lambda_over_dx} "
                          f"(row spacing {dy:.6g})")
-    kernel, h_over_dx = overrides.pop("kernel", "wendland_c2"), overrides.pop("h_over_dx", 2.0)
-    radius = get_kernel(kernel).radius(float(h_over_dx) * dx)
-    band = max(DEFAULT_BAND_FRACTION * wavelength, radius) if band_width is None else float(band_width)
-    if not (math.isfinite(band) and band >= radius * (1 - 1e-12)):
-        raise ValueError(f"band_width={band_width!r} must be >= the kernel radius {radius:.6g}")
+    regions: list[Any] = [_water_region("water", int(lambda_over_dx), (y_lo, y_hi), setup, c0, band_width,
+                                        manage_filling, fill_threshold, shifting, overrides)]
     source = StandingWaveStart(setup, c0, hydrostatic) if interface_source is None else interface_source
-    regions: list[Any] = [SPH("water", Rectangle((0.0, y_lo), (wavelength, y_hi)), dx, kernel, h_over_dx,
-                              band_width=band, c0=c0, manage_filling=manage_filling,
-                              fill_threshold=fill_threshold, options={"shifting": shifting, **overrides})]
     if not holds_bottom:
         regions.append(Analytic("lower", Rectangle((0.0, -depth), (wavelength, y_lo)), source))
     if not holds_surface:
         regions.append(Analytic("upper", Rectangle((0.0, y_hi), (wavelength, 0.0)), source))
-    start = InitialState(velocity=lambda x, y: initial_velocity(setup, x, y), hydrostatic=hydrostatic,
-                         settle_time=settle_time, settle_damping=settle_damping)
-    scene = Scene(domain=Rectangle((0.0, -depth), (wavelength, 0.0)), periodic="x", regions=regions,
-                  fluid=Fluid(rho0=rho0, nu=setup.nu, velocity_scale=setup.velocity_scale,
-                              length_scale=wavelength, gravity=(0.0, -gravity), initial=start),
-                  boundaries=[BoundaryPart("bottom", Edge(y=-depth), FreeSlip()),
-                              BoundaryPart("surface", Edge(y=0.0), FreeSurface())], name="standing-wave")
+    scene = _wave_scene(setup, regions, hydrostatic, settle_time, settle_damping)
     model = scene.build().model
     bands = next((b for b in model.boundaries if isinstance(b, InterfaceBands)), None)
     model.standing_wave = setup
@@ -311,39 +331,51 @@ def make_standing_wave_pair(
     manage_filling: bool = False,
     band_width: float | None = None,
     max_substeps: int = 256,
-    **options: Any,
+    wavelength: float = 1.0,
+    depth: float = 0.5,
+    gravity: float = 1.0,
+    amplitude: float = 0.01,
+    rho0: float = 1.0,
+    c0: float | None = None,
+    fill_threshold: float = 0.03,
+    shifting: bool = False,
+    hydrostatic: str = "exact",
+    settle_time: float = 2.0,
+    settle_damping: float = 5.0,
+    **overrides: Any,
 ) -> StandingWavePair:
-    """An upper domain (free surface) over ``(interface_level, 0)`` and a lower domain (free-
-    slip bottom) over ``(-H, interface_level)``, coupled both ways through one periodic
-    interface line each (:class:`~hybrid.coupling.sph_sph.CoupledSPH`).
+    """An upper SPH region (free surface) over ``(interface_level, 0)`` and a lower one (free-
+    slip bottom) over ``(-H, interface_level)`` in one scene, derived as two SPH regions
+    coupled both ways across their shared side (:class:`~hybrid.coupling.sph_sph.CoupledSPH`).
 
-    Each band (width ``band_width``, default ``max(0.1 lambda, R)`` of its own domain) lies in
-    the other domain's fluid. The coarser domain (larger lattice spacing; the upper one if
+    Each band (width ``band_width``, default ``max(0.1 lambda, R)`` of its own region) lies in
+    the other region's fluid. The coarser region (larger lattice spacing; the upper one if
     equal) is the coupled model's coarse domain and the other sub-cycles. The interface
-    level is moved to a lattice line of the coarser domain, which must also be one of the
-    finer's. ``options`` go to :func:`make_standing_wave` for both domains.
+    level is moved to a lattice line of the coarser region, which must also be one of the
+    finer's. The other options are :func:`make_standing_wave`'s, for both regions.
     """
-    from hybrid.coupling.sph_sph import CoupledSPH
-
-    wavelength = options.get("wavelength", 1.0)
-    depth = options.get("depth", 0.5)
+    for label, value in (("upper_lambda_over_dx", upper_lambda_over_dx),
+                         ("lower_lambda_over_dx", lower_lambda_over_dx)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 8:
+            raise ValueError(f"{label}={value!r} must be an integer >= 8")
+    setup = StandingWaveSetup(float(re), wavelength, depth, gravity, amplitude, rho0)
+    c0 = setup.default_sound_speed if c0 is None else float(c0)
     coarse_resolution = min(int(upper_lambda_over_dx), int(lower_lambda_over_dx))
     level = snap_to_lattice(float(interface_level), coarse_resolution, wavelength, depth)
-    upper = make_standing_wave(upper_lambda_over_dx, re, (level, 0.0), manage_filling=manage_filling,
-                               band_width=band_width, **options)
-    lower = make_standing_wave(lower_lambda_over_dx, re, (-depth, level), manage_filling=manage_filling,
-                               band_width=band_width, **options)
-    for name, domain, key in (("upper", upper, "lower"), ("lower", lower, "upper")):
-        if not math.isclose(domain.interface_levels[key], level, rel_tol=0, abs_tol=1e-9 * depth):
-            raise ValueError(
-                f"the {name} domain's lattice has no line at the interface level {level:.9g} "
-                f"(nearest {domain.interface_levels[key]:.9g}); choose resolutions whose lattices "
-                "share it (e.g. one a multiple of the other, both with a whole number of rows)")
-    names = ("upper", "lower")
-    coarse, fine = upper, lower
-    if lower_lambda_over_dx < upper_lambda_over_dx:
-        coarse, fine = lower, upper
-        names = ("lower", "upper")
-    coupled = CoupledSPH(coarse.model, fine.model, coarse.bands, fine.bands, names=names,
-                         max_substeps=max_substeps)
-    return StandingWavePair(coupled=coupled, upper=upper, lower=lower, interface_level=level)
+    common = (setup, c0, band_width, manage_filling, fill_threshold, shifting, overrides)
+    regions = [_water_region("upper", int(upper_lambda_over_dx), (level, 0.0), *common),
+               _water_region("lower", int(lower_lambda_over_dx), (-depth, level), *common)]
+    scene = _wave_scene(setup, regions, hydrostatic, settle_time, settle_damping,
+                        coupling={"max_substeps": max_substeps})
+    coupled = scene.build().model
+    domains = {}
+    for name, model, bands in ((coupled.names[0], coupled.coarse, coupled.coarse_bands),
+                               (coupled.names[1], coupled.fine, coupled.fine_bands)):
+        model.standing_wave = setup
+        upper = name == "upper"
+        resolution = upper_lambda_over_dx if upper else lower_lambda_over_dx
+        domains[name] = StandingWaveDomain(
+            model=model, bands=bands, setup=setup, y_range=(level, 0.0) if upper else (-depth, level),
+            interface_levels={"lower" if upper else "upper": level}, holds_surface=upper,
+            holds_bottom=not upper, dy=lattice_spacing(int(resolution), wavelength, depth)[1])
+    return StandingWavePair(coupled=coupled, upper=domains["upper"], lower=domains["lower"], interface_level=level)

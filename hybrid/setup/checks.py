@@ -158,9 +158,12 @@ def check_overlap_and_coverage(scene: Scene) -> None:
 
 def check_solver_combination(scene: Scene) -> None:
     sphs, fvs, analytic = plan.sph_regions(scene), plan.fv_regions(scene), plan.analytic_regions(scene)
-    if len(sphs) > 1 or len(fvs) > 1:
+    if len(sphs) == 2 and not fvs:
+        check_sph_pair(scene, *sphs)
+    elif len(sphs) > 1 or len(fvs) > 1:
         raise SceneError(f"scene {scene.name!r} has {len(sphs)} SPH and {len(fvs)} FV regions; the derivation "
-                         "couples at most one SPH region with one FV region (and analytic regions)")
+                         "couples at most one SPH region with one FV region, or two SPH regions (and analytic "
+                         "regions)")
     if analytic and not sphs:
         raise SceneError(f"Analytic region {analytic[0].name!r} borders no SPH region; analytic fields feed SPH bands")
     for region in fvs:
@@ -169,6 +172,28 @@ def check_solver_combination(scene: Scene) -> None:
             if np.any(region.shape.contains(*_points_of(body.where.shape))):
                 raise SceneError(f"FV region {region.name!r} holds the body {body.name!r}: the FV blocks have no "
                                  "immersed walls; give the body to an SPH region")
+
+
+def check_sph_pair(scene: Scene, first: SPH, second: SPH) -> None:
+    """Two SPH regions meet along sides that the lattices of both their spacings share (the
+    interface is one line for both)."""
+    shared = []
+    for region, other in ((first, second), (second, first)):
+        edges = plan.region_edges(scene, region, plan.snapped_rectangle(scene, region))
+        shared.append({e.side: e.value for e in edges if e.neighbour == other.name})
+    if not shared[0]:
+        raise SceneError(f"SPH regions {first.name!r} and {second.name!r} share no side; two SPH regions are "
+                         "coupled across the sides they share")
+    for side, value in shared[0].items():
+        opposite = plan.OPPOSITE[side]
+        other = shared[1].get(opposite)
+        if other is None or not plan.close(value, other, scene):
+            axis = plan.SIDE_AXIS[side]
+            raise SceneError(f"SPH regions {first.name!r} (dx={first.dx:g}) and {second.name!r} (dx={second.dx:g}): "
+                             f"their lattices put the shared interface at {axis} = {value:.9g} and "
+                             f"{axis} = {other if other is not None else float('nan'):.9g}; choose spacings whose "
+                             "lattices share the line (e.g. one a multiple of the other, both a whole number "
+                             "of rows)")
 
 
 def _points_of(shape) -> tuple[np.ndarray, np.ndarray]:

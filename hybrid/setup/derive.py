@@ -20,7 +20,8 @@ What is derived, so that a user does not (see docs/decisions.md, section "Scenes
   SPH region cuts a hole in it: the cells past the fringe are external and unused); an
   optional finer block over the band, overlap and fringe;
 * the coupled model, its time coupling (the SPH sub-cycles inside each FV step) and the
-  region test that splits the diagnostics between the solvers.
+  region test that splits the diagnostics between the solvers; for two SPH regions the
+  coupling of their shared sides, the finer region sub-cycling inside the coarser's step.
 """
 from __future__ import annotations
 
@@ -85,13 +86,35 @@ def _neighbour_of(sph: SPHPart, interface_name: str) -> str:
     raise SceneError(f"SPH region {sph.region.name!r} has no interface {interface_name!r}")
 
 
+def couple_sph_sph(scene: Scene, first: SPHPart, second: SPHPart):
+    """Two SPH regions coupled both ways (:class:`~hybrid.coupling.sph_sph.CoupledSPH`): each
+    region's bands across the sides they share read the other through an
+    ``SPHDomainSolution`` (the bands towards analytic regions keep their fields); the
+    coarser region (larger spacing; the first declared if equal) sets the step and the
+    finer one sub-cycles inside it; ``scene.coupling`` gives the coupling's options."""
+    from hybrid.coupling.sph_sph import CoupledSPH
+
+    coarse, fine = (second, first) if second.region.dx > first.region.dx else (first, second)
+
+    def towards(part: SPHPart, other: SPHPart) -> list[int]:
+        # the bands hold one interface per interface edge, in the edges' order
+        shared = [edge.neighbour for edge in part.edges if edge.is_interface]
+        return [k for k, neighbour in enumerate(shared) if neighbour == other.region.name]
+
+    return CoupledSPH(coarse.model, fine.model, coarse.bands, fine.bands,
+                      coarse_interfaces=towards(coarse, fine), fine_interfaces=towards(fine, coarse),
+                      names=(coarse.region.name, fine.region.name), **dict(scene.coupling))
+
+
 def derive_model(scene: Scene):
     """The model of a checked scene: one SPH region (alone, or with analytic neighbours),
-    one FV region, or one SPH and one FV region coupled."""
+    one FV region, one SPH and one FV region coupled, or two SPH regions coupled."""
     sphs, fvs = sph_regions(scene), fv_regions(scene)
+    if len(sphs) == 2 and not fvs:
+        return couple_sph_sph(scene, build_sph(scene, sphs[0]), build_sph(scene, sphs[1]))
     if len(sphs) > 1 or len(fvs) > 1:
         raise SceneError(f"scene {scene.name!r}: {len(sphs)} SPH and {len(fvs)} FV regions; the derivation "
-                         "couples at most one SPH and one FV region")
+                         "couples at most one SPH and one FV region, or two SPH regions")
     sph = build_sph(scene, sphs[0]) if sphs else None
     if not fvs:
         return sph.model

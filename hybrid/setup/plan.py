@@ -18,6 +18,7 @@ from hybrid.setup.shapes import Rectangle
 SIDES = ("bottom", "top", "left", "right")
 SIDE_AXIS = {"bottom": "y", "top": "y", "left": "x", "right": "x"}
 OUTWARD = {"bottom": (0.0, -1.0), "top": (0.0, 1.0), "left": (-1.0, 0.0), "right": (1.0, 0.0)}
+OPPOSITE = {"bottom": "top", "top": "bottom", "left": "right", "right": "left"}
 INTERFACE_NAMES = {"bottom": "lower", "top": "upper", "left": "left", "right": "right"}
 TOLERANCE = 1e-9
 

@@ -360,12 +360,18 @@ Region = SPH | FV | Analytic
 AXES = ("x", "y")
 
 
+SPH_PAIR_OPTIONS = ("max_substeps", "extrapolate_fine", "mls_order", "refit_shift")
+"""The options of two coupled SPH regions a scene may set (``Scene.coupling``)."""
+
+
 @dataclass(frozen=True)
 class Scene:
     """A whole case: the fluid ``domain`` (a rectangle, or a rectangle cut by a level), the
     axes it is ``periodic`` along ("", "x", "y" or "xy"), its named ``boundaries``, the
     ``fluid`` and the ``regions``; ``time_coupling`` of an SPH-FV pair
-    (:data:`hybrid.coupling.sph_fv.TIME_COUPLINGS`)."""
+    (:data:`hybrid.coupling.sph_fv.TIME_COUPLINGS`); ``coupling``: the options of the
+    coupling of two SPH regions (:data:`SPH_PAIR_OPTIONS`, given to
+    :class:`~hybrid.coupling.sph_sph.CoupledSPH`)."""
 
     domain: Shape
     fluid: Fluid
@@ -374,6 +380,7 @@ class Scene:
     periodic: str = ""
     time_coupling: str = "extrapolated"
     name: str = "scene"
+    coupling: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "regions", tuple(self.regions))
@@ -390,6 +397,9 @@ class Scene:
         for k, region in enumerate(self.regions):
             if not isinstance(region, (SPH, FV, Analytic)):
                 raise SceneError(f"Scene: regions[{k}]={region!r} must be an SPH, FV or Analytic region")
+        unknown = sorted(set(self.coupling) - set(SPH_PAIR_OPTIONS))
+        if unknown:
+            raise SceneError(f"Scene: coupling has unknown options {unknown}; allowed {list(SPH_PAIR_OPTIONS)}")
 
     @property
     def box(self) -> Rectangle:

@@ -8,6 +8,7 @@ import pytest
 
 import hybrid.cases.standing_wave as sw
 from _legacy_standing_wave_fv import legacy_make_standing_wave
+from _legacy_standing_wave_pair import legacy_make_standing_wave_pair
 
 CASES = [
     dict(lambda_over_dx=25),
@@ -48,13 +49,31 @@ def test_one_standing_wave_domain_is_rebuilt_unchanged(options):
     _same(old.model, new.model)
 
 
-def test_the_two_domain_pair_is_rebuilt_unchanged(monkeypatch):
-    new = sw.make_standing_wave_pair(20, 40, 1500.0, -0.25, manage_filling=True)
-    with monkeypatch.context() as patch:
-        patch.setattr(sw, "make_standing_wave", legacy_make_standing_wave)
-        old = sw.make_standing_wave_pair(20, 40, 1500.0, -0.25, manage_filling=True)
+PAIRS = [dict(upper=20, lower=40, manage_filling=True),
+         dict(upper=40, lower=20, interface_level=-0.3, amplitude=0.02, cfl=1.0, settle_time=0.5),
+         dict(upper=24, lower=24, kernel="wendland_c4", h_over_dx=2.5, hydrostatic="linear", settle_time=0.5)]
+
+
+@pytest.mark.parametrize("options", PAIRS, ids=["fine-below-seeding", "fine-above", "equal-c4"])
+def test_the_two_domain_pair_is_rebuilt_unchanged(options):
+    options = dict(options)
+    upper, lower = options.pop("upper"), options.pop("lower")
+    old = legacy_make_standing_wave_pair(upper, lower, 1500.0, **options)
+    new = sw.make_standing_wave_pair(upper, lower, 1500.0, **options)
+    assert new.coupled.names == old.coupled.names
+    assert new.interface_level == old.interface_level
+    for name in ("upper", "lower"):
+        a, b = getattr(old, name), getattr(new, name)
+        assert b.model.params == a.model.params
+        assert (b.y_range, b.interface_levels, b.holds_surface, b.holds_bottom, b.dy) == \
+            (a.y_range, a.interface_levels, a.holds_surface, a.holds_bottom, a.dy)
+        assert [i.name for i in b.bands.interfaces] == [i.name for i in a.bands.interfaces]
+        assert [r.initial_count for r in b.bands.records] == [r.initial_count for r in a.bands.records]
+    assert new.coupled.parameters() == old.coupled.parameters()
+    for _ in range(2):
+        _same(old.coupled, new.coupled)
+        dt = old.coupled.stable_dt()
+        old.coupled.step(dt)
+        new.coupled.step(dt)
     _same(old.coupled, new.coupled)
-    dt = old.coupled.stable_dt()
-    old.coupled.step(dt)
-    new.coupled.step(dt)
-    _same(old.coupled, new.coupled)
+    assert new.coupled.last_substeps == old.coupled.last_substeps
