@@ -16,14 +16,13 @@ from __future__ import annotations
 import math
 
 
-from hybrid.cases.poiseuille import channel_viscous_options, make_poiseuille
+import numpy as np
+
+from hybrid.cases.poiseuille import channel_viscous_options
 from hybrid.solutions.poiseuille import PoiseuilleStartup
 from hybrid.coupling.sph_sph import DEFAULT_REFIT_SHIFT, CoupledSPH
-from hybrid.interfaces.bands import Interface, InterfaceBands
-from hybrid.interfaces.geometry import Boundary
-from hybrid.setup import SPH, Analytic, BoundaryPart, Edge, Fluid, NoSlip, Outflow, Rectangle, Scene, Velocity
+from hybrid.setup import SPH, BoundaryPart, Edge, Fluid, NoSlip, Rectangle, Scene
 from hybrid.sph.kernels import get_kernel
-from hybrid.sph.model import SPHModel
 
 CHANNEL_LENGTH = 2.0
 SLAB_CENTRE = 1.0
@@ -55,34 +54,6 @@ def slab_range(d_over_dx_outer: int, width: float = SLAB_WIDTH) -> tuple[float, 
     return tuple(round(x / dx) * dx for x in (SLAB_CENTRE - 0.5 * width, SLAB_CENTRE + 0.5 * width))
 
 
-def make_inner_channel(d_over_dx: int, re: float, x_range: tuple[float, float],
-                       continuity_form: str = "renormalised", fill_threshold: float = 0.03) -> SPHModel:
-    """The inner channel slab: fluid over x_range plus room for the bands and frozen layers
-    on both sides, no-slip walls under all of it, fluid at rest; its bands ("inflow",
-    "outflow") are attached, fed by analytic regions until the coupling feeds them."""
-    exact = PoiseuilleStartup.from_reynolds(re, 1.0, 1.0)
-    dx = 1.0 / d_over_dx
-    radius = get_kernel("wendland_c2").radius(2.0 * dx)
-    margin = int(math.ceil(2 * radius / dx - 1e-9)) * dx  # band (width R) and frozen layer (R)
-    x0, x1 = x_range
-    domain = Rectangle((x0 - margin, 0.0), (x1 + margin, 1.0))
-    scene = Scene(
-        domain=domain, name="poiseuille-inner", fluid=Fluid(nu=exact.nu, body_force=(exact.body_force, 0.0)),
-        boundaries=[BoundaryPart("bottom", Edge(y=0.0), NoSlip()), BoundaryPart("top", Edge(y=1.0), NoSlip()),
-                    BoundaryPart("upstream", Edge(x=x0 - margin), Velocity(lambda x, y, t: (exact.velocity(y, t), 0.0))),
-                    BoundaryPart("downstream", Edge(x=x1 + margin), Outflow())],
-        regions=[SPH("inner", Rectangle((x0, 0.0), (x1, 1.0)), dx, band_width=radius, c0=MACH_FACTOR * 1.0,
-                     fill_threshold=fill_threshold,
-                     options={"shifting": SHIFTING, "continuity_form": continuity_form,
-                              **channel_viscous_options(exact.nu)}),
-                 # zero at t = 0: the bands' values until the coupling hands them the outer domain
-                 Analytic("inflow", Rectangle((x0 - margin, 0.0), (x0, 1.0)), exact),
-                 Analytic("outflow", Rectangle((x1, 0.0), (x1 + margin, 1.0)), exact)])
-    model = scene.build().model
-    model.exact = exact
-    return model
-
-
 def slab_width_problem(outer_params, d_outer: int, slab_width: float) -> str | None:
     """Why a slab of ``slab_width`` does not fit the outer domain of ``outer_params`` (None if
     it does): the outer domain's two bands (a kernel radius each) lie inside the slab, with
@@ -101,29 +72,36 @@ def make_poiseuille_pair(d_outer: int, d_inner: int, re: float = 20.0, fill_thre
                          refit_shift: float = DEFAULT_REFIT_SHIFT) -> CoupledSPH:
     """The channel at d/dx = ``d_outer`` with the slab at d/dx = ``d_inner`` inside, both at
     rest (module docstring), as a :class:`~hybrid.coupling.sph_sph.CoupledSPH` named
-    ``("outer", "inner")``. Table II's rows: (25, 25), (50, 50), (50, 100), (50, 200).
+    ``("outer", "inner")``: one scene of two SPH regions, the outer the periodic channel less
+    the slab, the inner the slab. Table II's rows: (25, 25), (50, 50), (50, 100), (50, 200).
 
     ``fill_threshold``: the bands' count threshold for seeding and packing; ``mls_order``,
     ``continuity_form``: see :data:`MLS_ORDER` and :data:`CONTINUITY_FORM` for why these
     defaults; ``refit_shift``: :class:`~hybrid.coupling.sph_sph.CoupledSPH`'s. A slab too narrow for the outer bands raises ``ValueError`` (see
     :func:`slab_width_problem`).
     """
+    for label, value in (("d_outer", d_outer), ("d_inner", d_inner)):
+        if not (isinstance(value, (int, np.integer)) and not isinstance(value, bool) and value >= 8):
+            raise ValueError(f"{label}={value!r} must be an integer >= 8")
+    if not (math.isfinite(re) and re > 0):
+        raise ValueError(f"re={re} must be > 0")
     x0, x1 = slab_range(d_outer, slab_width)
-    outer, _ = make_poiseuille(d_outer, re, shifting=SHIFTING, continuity_form=continuity_form)
-    problem = slab_width_problem(outer.params, d_outer, slab_width)
+    exact = PoiseuilleStartup.from_reynolds(re, 1.0, 1.0)
+    channel, slab = Rectangle((0.0, 0.0), (CHANNEL_LENGTH, 1.0)), Rectangle((x0, 0.0), (x1, 1.0))
+    options = {**channel_viscous_options(exact.nu), "shifting": SHIFTING, "continuity_form": continuity_form}
+    regions = []
+    for name, shape, resolution in (("outer", channel - slab, d_outer), ("inner", slab, d_inner)):
+        dx = 1.0 / resolution
+        radius = get_kernel("wendland_c2").radius(2.0 * dx)
+        regions.append(SPH(name, shape, dx, band_width=radius, c0=MACH_FACTOR * 1.0,
+                           fill_threshold=fill_threshold, options=options))
+    problem = slab_width_problem(regions[0], d_outer, slab_width)
     if problem:
         raise ValueError(problem)
-    inner = make_inner_channel(d_inner, re, (x0, x1), continuity_form, fill_threshold)
-    exact = outer.exact  # zero at t = 0: the bands' values until the coupling takes over
-    outer_band = outer.params.radius
-    outer_interfaces = [
-        # fluid on the right of the direction of travel: left of x0 walking down, right of x1 up
-        Interface(Boundary([(x0, 1.0), (x0, 0.0)]), exact, outer_band, fill_threshold=fill_threshold,
-                  seed_region=(x0, x1, 0.0, 1.0), name="slab_left"),
-        Interface(Boundary([(x1, 0.0), (x1, 1.0)]), exact, outer_band, fill_threshold=fill_threshold,
-                  seed_region=(x0, x1, 0.0, 1.0), name="slab_right"),
-    ]
-    outer_bands = InterfaceBands(outer, outer_interfaces)
-    inner_bands = next(b for b in inner.boundaries if isinstance(b, InterfaceBands))
-    return CoupledSPH(outer, inner, outer_bands, inner_bands, names=("outer", "inner"),
-                      mls_order=mls_order, refit_shift=refit_shift)
+    scene = Scene(domain=channel, periodic="x", name="poiseuille-pair", regions=regions,
+                  boundaries=[BoundaryPart("bottom", Edge(y=0.0), NoSlip()), BoundaryPart("top", Edge(y=1.0), NoSlip())],
+                  fluid=Fluid(nu=exact.nu, velocity_scale=1.0, length_scale=1.0, body_force=(exact.body_force, 0.0)),
+                  coupling={"mls_order": mls_order, "refit_shift": refit_shift})
+    coupled = scene.build().model
+    coupled.coarse.exact = coupled.fine.exact = exact
+    return coupled

@@ -13,7 +13,7 @@ import numpy as np
 
 from hybrid.setup.scene import (FV, MIN_OVERLAP_LENGTHS, SPH, Analytic, Body, Condition,
                                 Edge, FreeSurface, Periodic, Region, Scene, SceneError)
-from hybrid.setup.shapes import Rectangle
+from hybrid.setup.shapes import Difference, Rectangle
 
 SIDES = ("bottom", "top", "left", "right")
 SIDE_AXIS = {"bottom": "y", "top": "y", "left": "x", "right": "x"}
@@ -109,17 +109,38 @@ class RegionEdge:
     condition: Condition | None = None
     neighbour: str | None = None
     periodic: bool = False
+    hole: Rectangle | None = None
+    """For a side of a hole in the region: the hole (the side's ``side`` is the one it plays
+    for the region's water, e.g. the hole's left side bounds the water on its right)."""
 
     @property
     def is_interface(self) -> bool:
         return self.neighbour is not None
 
 
+def hole_of(region: Region) -> Rectangle | None:
+    """The gap a region's shape cuts across it: a rectangle less a rectangle that spans it
+    across one axis (the other region of a periodic strip), else None."""
+    shape = region.shape
+    if not (isinstance(shape, Difference) and shape.as_rectangle() is None):
+        return None
+    base, cut = shape.base.as_rectangle(), shape.removed.as_rectangle()
+    if base is None or cut is None:
+        return None
+    across_y = cut.y0 <= base.y0 and cut.y1 >= base.y1 and base.x0 < cut.x0 < cut.x1 < base.x1
+    across_x = cut.x0 <= base.x0 and cut.x1 >= base.x1 and base.y0 < cut.y0 < cut.y1 < base.y1
+    return cut if across_x or across_y else None
+
+
 def rectangle_of(region: Region) -> Rectangle:
-    rect = region.shape.as_rectangle()
+    """The region's rectangle (for a region with a hole, :func:`hole_of`, the rectangle the
+    hole is cut from)."""
+    hole = hole_of(region)
+    rect = region.shape.base.as_rectangle() if hole is not None else region.shape.as_rectangle()
     if rect is None:
         raise SceneError(f"{type(region).__name__} region {region.name!r}: its shape is not a rectangle; "
-                         "the derivation of SPH regions works on rectangles")
+                         "the derivation of SPH regions works on rectangles (or a rectangle less a "
+                         "rectangle across it)")
     return rect
 
 
@@ -188,6 +209,31 @@ def region_edges(scene: Scene, region: Region, rect: Rectangle | None = None) ->
             raise SceneError(f"region {region.name!r}: beyond its {side} edge at {normal_axis} = {value:.6g} "
                              "(inside the domain) the fluid belongs to no region; extend a region to it")
         edges.append(RegionEdge(side, value, span, neighbour=neighbours.pop()))
+    return edges + hole_edges(scene, region)
+
+
+def hole_edges(scene: Scene, region: Region) -> list[RegionEdge]:
+    """The two sides of a region's hole (:func:`hole_of`), moved to its lattice lines, each an
+    interface to the region beyond it; named by the side they play for the region's water."""
+    hole = hole_of(region)
+    if hole is None:
+        return []
+    lattice = lattice_of(scene, region.dx) if isinstance(region, SPH) else None
+    vertical = hole.y0 <= rectangle_of(region).y0
+    pairs = (("right", hole.x0, "x"), ("left", hole.x1, "x")) if vertical else \
+        (("top", hole.y0, "y"), ("bottom", hole.y1, "y"))
+    edges = []
+    for side, value, axis in pairs:
+        snapped = lattice.snap(value, axis) if lattice is not None else value
+        span = side_span(rectangle_of(region), side)
+        along = 0.5 * (span[0] + span[1])
+        inward = 1e-6 * scale_of(scene) * (1.0 if side in ("right", "top") else -1.0)
+        point = (value + inward, along) if axis == "x" else (along, value + inward)
+        neighbours = region_at(scene, *point, exclude=region.name)
+        if len(neighbours) != 1:
+            raise SceneError(f"region {region.name!r}: its hole's side at {axis} = {value:.6g} borders "
+                             f"{len(neighbours)} regions {neighbours}; the hole must be one other region")
+        edges.append(RegionEdge(side, snapped, span, neighbour=neighbours[0], hole=hole))
     return edges
 
 

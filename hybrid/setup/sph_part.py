@@ -13,6 +13,7 @@ from hybrid.interfaces.bands import Interface, InterfaceBands
 from hybrid.interfaces.geometry import Boundary
 from hybrid.setup.hydrostatic import settled_tank
 from hybrid.setup.plan import bodies as plan_bodies
+from hybrid.setup.plan import OPPOSITE as plan_opposite
 from hybrid.setup.plan import INTERFACE_NAMES, SIDE_AXIS, SIDES, Lattice, RegionEdge, free_surface_level, lattice_of, rectangle_of, region_edges, side_condition, snapped_rectangle
 from hybrid.setup.scene import SPH, WALL_CONDITIONS, Analytic, FreeSlip, Scene
 from hybrid.setup.shapes import Rectangle
@@ -133,7 +134,8 @@ def sph_parameters(scene: Scene, region: SPH, rect: Rectangle, c0: float, **chan
 
 
 def _keep_range(rect: Rectangle, edges: list[RegionEdge], reach: float) -> tuple[tuple[float, float], tuple[float, float]]:
-    margin = {e.side: (reach if e.is_interface else math.inf) for e in edges}
+    # a hole's water is left to the bands' classification (ghosts, frozen, deleted)
+    margin = {e.side: (reach if e.is_interface else math.inf) for e in edges if e.hole is None}
     return ((rect.x0 - margin["left"], rect.x1 + margin["right"]),
             (rect.y0 - margin["bottom"], rect.y1 + margin["top"]))
 
@@ -283,9 +285,14 @@ def _bands(scene: Scene, region: SPH, model: SPHModel, rect: Rectangle, edges: l
             manage = not spans_period(scene, edge)
         # named after the analytic region that feeds it, else after the SPH region's side
         name = neighbour.name if isinstance(neighbour, Analytic) else INTERFACE_NAMES[edge.side]
+        seeds = seed_region
+        if edge.hole is not None:
+            # the band lies in the hole: its seeds and packing stay there
+            name = f"hole_{INTERFACE_NAMES[plan_opposite[edge.side]]}"
+            seeds = (edge.hole.x0, edge.hole.x1, edge.hole.y0, edge.hole.y1)
         made.append(Interface(interface_boundary(edge), source, region.band,
                               fill_threshold=region.fill_threshold, manage_filling=manage,
-                              seed_region=seed_region, name=name))
+                              seed_region=seeds, name=name))
     return InterfaceBands(model, made, lattice_origin=(lattice.x0 + 0.5 * lattice.dx,
                                                        lattice.y0 + 0.5 * lattice.dy))
 

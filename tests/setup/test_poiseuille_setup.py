@@ -30,16 +30,26 @@ def test_the_channel_is_rebuilt_unchanged(interfaces):
 
 
 
-def test_the_two_domain_channel_is_rebuilt_unchanged():
+@pytest.mark.parametrize("d_outer, d_inner, options", [(10, 20, {"slab_width": 1.0}),
+                                                       (16, 16, {"slab_width": 0.75, "mls_order": 1})],
+                         ids=["sub-cycled", "equal-narrow-mls1"])
+def test_the_two_domain_channel_is_rebuilt_unchanged(d_outer, d_inner, options):
     """The slab inside the periodic channel (Table II's layout), sub-cycled at twice the
     outer resolution: its particles, bands and the coupled state after two coarse steps."""
     from _legacy_poiseuille_pair import legacy_make_poiseuille_pair
     from hybrid.cases.poiseuille_pair import make_poiseuille_pair
 
-    old = legacy_make_poiseuille_pair(10, 20, slab_width=1.0)
-    new = make_poiseuille_pair(10, 20, slab_width=1.0)
-    assert [i.name for i in new.fine_bands.interfaces] == [i.name for i in old.fine_bands.interfaces]
-    assert [r.initial_count for r in new.fine_bands.records] == [r.initial_count for r in old.fine_bands.records]
+    old = legacy_make_poiseuille_pair(d_outer, d_inner, **options)
+    new = make_poiseuille_pair(d_outer, d_inner, **options)
+    assert new.names == old.names
+    for bands in ("coarse_bands", "fine_bands"):
+        a, b = getattr(old, bands), getattr(new, bands)
+        assert [(i.band_width, i.fill_threshold, i.manage_filling) for i in b.interfaces] == \
+            [(i.band_width, i.fill_threshold, i.manage_filling) for i in a.interfaces]
+        for i, j in zip(a.interfaces, b.interfaces):
+            np.testing.assert_allclose(j.boundary.vertices, i.boundary.vertices, rtol=0, atol=1e-12)
+        assert [r.initial_count for r in b.records] == [r.initial_count for r in a.records]
+    assert new.coarse.params == old.coarse.params and new.fine.params == old.fine.params
     for step in range(3):
         a, b = old.state_arrays(), new.state_arrays()
         assert sorted(a) == sorted(b)
