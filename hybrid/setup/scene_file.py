@@ -7,6 +7,7 @@ Layout (``examples/channel_sph_fv.toml`` is a complete one)::
     periodic = "x"              # "", "x", "y" or "xy"
     stop_time = 2.0             # optional default stop time
     time_coupling = "extrapolated"
+    [coupling] mls_order, max_substeps, ... (two SPH regions: CoupledSPH's options)
     [domain]   rectangle = [[x0, y0], [x1, y1]]
     [fluid]    rho0, nu or re, velocity_scale, length_scale, gravity, body_force
     [fluid.initial]  velocity = "<field name>" (table with `name` and its parameters, or
@@ -295,8 +296,8 @@ def load_scene(path: str | Path, overrides: Mapping[str, str] | None = None) -> 
         raise SceneError(f"scene file {str(path)!r} is not valid TOML: {error}") from None
     data = apply_overrides(data, overrides)
     table = dict(data)
-    unknown = set(table) - {"name", "periodic", "stop_time", "time_coupling", "domain", "fluid", "boundaries",
-                            "regions"}
+    unknown = set(table) - {"name", "periodic", "stop_time", "time_coupling", "coupling", "domain", "fluid",
+                            "boundaries", "regions"}
     if unknown:
         raise SceneError(f"scene file {str(path)!r}: unknown top-level keys {sorted(unknown)}")
     domain = _shape(table.get("domain", {}), "domain")
@@ -307,7 +308,8 @@ def load_scene(path: str | Path, overrides: Mapping[str, str] | None = None) -> 
     regions = _regions(table.get("regions", {}), domain, table.get("fluid", {}))
     scene = Scene(domain=domain, fluid=fluid, regions=tuple(regions), boundaries=tuple(parts),
                   periodic=str(table.get("periodic", "")), name=str(table.get("name", path.stem)),
-                  time_coupling=str(table.get("time_coupling", "extrapolated")))
+                  time_coupling=str(table.get("time_coupling", "extrapolated")),
+                  coupling=dict(table.get("coupling", {})))
     return scene, data
 
 

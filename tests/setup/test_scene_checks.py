@@ -217,3 +217,33 @@ def test_the_scene_dataclasses_are_frozen():
     scene = wave()
     with pytest.raises(dataclasses.FrozenInstanceError):
         scene.name = "other"  # type: ignore[misc]
+
+
+def _two_sph_wave(upper_dx: float, lower_dx: float, level: float = -0.25, **scene):
+    return wave(sph=SPH("upper", Rectangle((0.0, level), (1.0, 0.0)), upper_dx, band_margin=0.02),
+                fv=SPH("lower", Rectangle((0.0, -0.5), (1.0, level)), lower_dx, band_margin=0.02), **scene)
+
+
+def test_two_sph_regions_whose_lattices_miss_each_other():
+    # 1/20 puts a line at -0.25, 1/30 (rows of 1/30) puts the nearest at -0.2333 or -0.2667
+    refused(_two_sph_wave(1 / 20, 1 / 30), "SPH regions 'upper' (dx=0.05) and 'lower' (dx=0.0333333): their "
+                                           "lattices put the shared interface at y = -0.25 and y = -0.2")
+
+
+def test_three_sph_regions_are_not_derived():
+    scene = _two_sph_wave(1 / 20, 1 / 40)
+    third = SPH("middle", Rectangle((0.0, -0.5), (1.0, -0.4)), 1 / 40)
+    lower = SPH("lower", Rectangle((0.0, -0.4), (1.0, -0.25)), 1 / 40, band_margin=0.02)
+    refused(dataclasses.replace(scene, regions=[scene.regions[0], lower, third]),
+            "scene 'wave' has 3 SPH and 0 FV regions")
+
+
+def test_unknown_coupling_options():
+    with pytest.raises(SceneError, match=r"Scene: coupling has unknown options \['mls'\]"):
+        _two_sph_wave(1 / 20, 1 / 40, coupling={"mls": 2})
+
+
+def test_a_hole_that_does_not_cut_across_the_region():
+    domain, box = Rectangle((0.0, 0.0), (3.0, 1.0)), Rectangle((1.0, 0.2), (2.0, 0.8))
+    refused(channel(regions=[SPH("outer", domain - box, 0.05), SPH("inner", box, 0.025)]),
+            "SPH region 'outer': its shape is not a rectangle", "or a rectangle less a rectangle across it")

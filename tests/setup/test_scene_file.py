@@ -55,3 +55,39 @@ def test_an_unreadable_or_invalid_file_is_refused(tmp_path):
         load_scene(tmp_path / "missing.toml")
     with pytest.raises(SceneError, match=r"is not valid TOML"):
         load_scene(_file(tmp_path, "name = "))
+
+
+TWO_SPH = """
+name = "shelf"
+periodic = "x"
+[coupling]
+mls_order = 2
+max_substeps = 8
+[domain]
+rectangle = [[0.0, 0.0], [1.0, 1.0]]
+[fluid]
+nu = 0.01
+[boundaries]
+bottom = "free-slip"
+top = "free-slip"
+[regions.coarse]
+solver = "sph"
+rectangle = [[0.0, 0.5], [1.0, 1.0]]
+dx = 0.05
+[regions.fine]
+solver = "sph"
+rectangle = [[0.0, 0.0], [1.0, 0.5]]
+dx = 0.025
+"""
+
+
+def test_two_sph_regions_in_a_file_are_coupled_with_its_options(tmp_path):
+    model = load_case(_file(tmp_path, TWO_SPH)).model
+    assert model.names == ("coarse", "fine")
+    assert (model.mls_order, model.max_substeps) == (2, 8)
+    # each band reads the other region, at the shared line y = 0.5
+    assert [i.source for i in model.coarse_bands.interfaces] == [model.fine_solution]
+    assert [i.source for i in model.fine_bands.interfaces] == [model.coarse_solution]
+    np.testing.assert_allclose(model.coarse_bands.interfaces[0].boundary.vertices[:, 1], 0.5)
+    model.step(model.stable_dt())
+    assert model.last_substeps >= 2  # the finer region sub-cycles
