@@ -24,8 +24,7 @@ import numpy as np
 
 from hybrid.cases.taylor_green import make_taylor_green
 from hybrid.coupling.mls import mls_interpolate
-from hybrid.interfaces.bands import Interface, InterfaceBands
-from hybrid.interfaces.geometry import Boundary
+from hybrid.interfaces.bands import InterfaceBands
 from hybrid.output.tables import write_results, write_table
 from hybrid.simulation import TimeInterval, run_sampled
 from hybrid.sph.neighbours import CellList
@@ -51,15 +50,8 @@ def build_pair(nx: int, re: float, band_over_radius: float, start: str = "packed
                    viscosity_normalisation=viscosity_normalisation,
                    viscosity_form="morris" if viscosity_normalisation else "monaghan")
     periodic = make_taylor_green(nx, re, **options)
-    bounded = make_taylor_green(nx, re, **options)
-    exact = periodic.exact
-    width = band_over_radius * bounded.params.radius
-    interfaces = [
-        Interface(Boundary([PENTAGON[k], PENTAGON[(k + 1) % 5]]), exact, width, name=f"edge{k}")
-        for k in range(5)
-    ]
-    bounded.exact = exact
-    bands = InterfaceBands(bounded, interfaces, fluid_inside=True)
+    bounded = make_taylor_green(nx, re, polygon=PENTAGON, band_over_radius=band_over_radius, **options)
+    bands = next(b for b in bounded.boundaries if isinstance(b, InterfaceBands))
     return periodic, bounded, bands
 
 

@@ -18,11 +18,14 @@ order above one (see docs/decisions.md, "What limits the Taylor-Green SPH error"
 from __future__ import annotations
 
 import math
+from typing import Sequence
 
 import numpy as np
 
 from hybrid.interfaces.packing import PackingParameters
-from hybrid.setup import SPH, Fluid, InitialState, Rectangle, Scene
+
+from hybrid.setup import SPH, Analytic, Fluid, InitialState, Polygon, Rectangle, Scene
+from hybrid.sph.kernels import get_kernel
 from hybrid.solutions.taylor_green import TaylorGreenSolution
 from hybrid.sph.model import SPHModel
 
@@ -41,6 +44,8 @@ def make_taylor_green(
     seed: int = 0,
     background_pressure: float = 0.0,
     start: str = "lattice",
+    polygon: Sequence[tuple[float, float]] | None = None,
+    band_over_radius: float = 1.0,
     **overrides,
 ) -> SPHModel:
     """A periodic Taylor-Green SPH model with ``nx x nx`` particles on a lattice.
@@ -56,6 +61,11 @@ def make_taylor_green(
     ``perturbation`` displaces the lattice randomly by up to that fraction of dx;
     ``background_pressure`` is added to the exact pressure (and so to the density).
     ``overrides`` go to :class:`SPHParameters` (e.g. ``cfl``, ``kernel``, ``delta``).
+
+    ``polygon``: the SPH region is the polygon through these vertices instead (the pentagon
+    of paper section IV), the rest of the square an analytic region carrying the exact
+    vortex; the particles are those of the periodic square, cut by bands of
+    ``band_over_radius`` kernel radii along each edge (:mod:`hybrid.setup.sph_polygon`).
     """
     if not (isinstance(nx, (int, np.integer)) and nx > 0):
         raise ValueError(f"nx={nx} must be a positive integer")
@@ -73,16 +83,24 @@ def make_taylor_green(
     if start == "packed":
         perturbation = max(perturbation, PACKED_START_DISPLACEMENT)
     kernel, h_over_dx = overrides.pop("kernel", "wendland_c2"), overrides.pop("h_over_dx", 2.0)
+    if not (math.isfinite(band_over_radius) and band_over_radius >= 1.0):
+        raise ValueError(f"band_over_radius={band_over_radius} must be a finite number >= 1")
     square = Rectangle((0.0, 0.0), (period, period))
+    shape = square if polygon is None else Polygon(tuple(tuple(map(float, p)) for p in polygon))
+    band = None
+    if polygon is not None:
+        band = band_over_radius * get_kernel(kernel).radius(float(h_over_dx) * period / nx)
     scene = Scene(domain=square, periodic="xy", name="taylor-green",
                   fluid=Fluid(nu=nu, velocity_scale=velocity, length_scale=period,
                               rho0=overrides.pop("rho0", 1.0),
                               initial=InitialState(velocity=lambda x, y: exact.sample(x, y, 0.0)[1:],
                                                    pressure=lambda x, y: exact.sample(x, y, 0.0).p)),
-                  regions=[SPH("vortex", square, period / nx, kernel, h_over_dx, c0=mach_factor * velocity,
+                  regions=[SPH("vortex", shape, period / nx, kernel, h_over_dx, c0=mach_factor * velocity,
+                               band_width=band,
                                disorder=perturbation, seed=seed, options={"shifting": shifting, **overrides},
                                packing=PackingParameters(energy_tolerance=1e-4, max_iterations=2000)
-                               if start == "packed" else None)])
+                               if start == "packed" else None)]
+                  + ([] if polygon is None else [Analytic("exact", square - shape, exact)]))
     model = scene.build().model
     model.exact = exact
     return model

@@ -9,7 +9,7 @@ import math
 import numpy as np
 
 from hybrid.setup import plan
-from hybrid.setup.scene import (FV, MIN_OVERLAP_LENGTHS, SPH, WALL_CONDITIONS, Body, Edge,
+from hybrid.setup.scene import (FV, MIN_OVERLAP_LENGTHS, SPH, WALL_CONDITIONS, Analytic, Body, Edge,
                                 FreeSurface, Outflow, Periodic, Scene, SceneError, Velocity)
 
 SAMPLES_PER_SIDE = 241
@@ -28,7 +28,10 @@ def check_scene(scene: Scene) -> None:
     for region in plan.fv_regions(scene):
         check_fv_cells(scene, region)
     for region in plan.sph_regions(scene):
-        check_sph_region(scene, region)
+        if plan.polygon_of(region) is not None:
+            check_sph_polygon(scene, region)
+        else:
+            check_sph_region(scene, region)
     for region in plan.fv_regions(scene):
         check_fv_region(scene, region)
 
@@ -212,6 +215,20 @@ def _periods(scene: Scene, spacing: float, what: str) -> None:
         if abs(count - round(count)) > 1e-6 * max(1.0, count):
             raise SceneError(f"{what}={spacing:g} does not divide the period {length:g} along {axis} "
                              f"({count:.4g} spacings); inconsistent periodicity")
+
+
+def check_sph_polygon(scene: Scene, region: SPH) -> None:
+    """A polygon SPH region: its band at least a kernel radius, an analytic region across
+    every edge (the bands of polygon edges are fed by known fields)."""
+    _periods(scene, region.dx, f"SPH region {region.name!r}: dx")
+    if region.band < region.radius * (1 - 1e-12):
+        raise SceneError(f"SPH region {region.name!r}: band_width={region.band:g} is below the kernel radius "
+                         f"{region.radius:g}")
+    for k, name in enumerate(plan.polygon_neighbours(scene, region)):
+        if not isinstance(scene.region(name), Analytic):
+            raise SceneError(f"SPH region {region.name!r}: across its edge {k} lies {type(scene.region(name)).__name__} "
+                             f"region {name!r}; the edges of a polygon SPH region are derived as interfaces to "
+                             "Analytic regions only")
 
 
 def check_sph_region(scene: Scene, region: SPH) -> None:

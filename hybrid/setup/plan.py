@@ -13,7 +13,7 @@ import numpy as np
 
 from hybrid.setup.scene import (FV, MIN_OVERLAP_LENGTHS, SPH, Analytic, Body, Condition,
                                 Edge, FreeSurface, Periodic, Region, Scene, SceneError)
-from hybrid.setup.shapes import Difference, Rectangle
+from hybrid.setup.shapes import Difference, Polygon, Rectangle
 
 SIDES = ("bottom", "top", "left", "right")
 SIDE_AXIS = {"bottom": "y", "top": "y", "left": "x", "right": "x"}
@@ -116,6 +116,35 @@ class RegionEdge:
     @property
     def is_interface(self) -> bool:
         return self.neighbour is not None
+
+
+def polygon_of(region: Region) -> np.ndarray | None:
+    """The vertices of a polygon region, clockwise (its water on the right of each edge walked
+    from vertex k to k + 1), or None for any other shape."""
+    if not isinstance(region.shape, Polygon):
+        return None
+    points = np.array(region.shape.vertices, dtype=float)
+    x, y = points[:, 0], points[:, 1]
+    signed_area = 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
+    return points[::-1].copy() if signed_area > 0 else points
+
+
+def polygon_neighbours(scene: Scene, region: Region) -> list[str]:
+    """The region across each edge of a polygon region (probed outside its midpoint)."""
+    points = polygon_of(region)
+    step = 1e-6 * scale_of(scene)
+    names = []
+    for k in range(len(points)):
+        a, b = points[k], points[(k + 1) % len(points)]
+        tangent = (b - a) / np.hypot(*(b - a))
+        outward = np.array([-tangent[1], tangent[0]])  # left of the walk: outside a clockwise outline
+        mid = 0.5 * (a + b) + step * outward
+        found = region_at(scene, float(mid[0]), float(mid[1]), region.name)
+        if len(found) != 1:
+            raise SceneError(f"SPH region {region.name!r}: beyond its edge {k} ({a[0]:.4g}, {a[1]:.4g}) - "
+                             f"({b[0]:.4g}, {b[1]:.4g}) lie {len(found)} regions {found}; one region per edge")
+        names.append(found[0])
+    return names
 
 
 def hole_of(region: Region) -> Rectangle | None:

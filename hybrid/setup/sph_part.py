@@ -14,6 +14,7 @@ from hybrid.interfaces.geometry import Boundary
 from hybrid.setup.hydrostatic import settled_tank
 from hybrid.setup.plan import bodies as plan_bodies
 from hybrid.setup.plan import OPPOSITE as plan_opposite
+from hybrid.setup.plan import polygon_of
 from hybrid.setup.plan import INTERFACE_NAMES, SIDE_AXIS, SIDES, Lattice, RegionEdge, free_surface_level, lattice_of, rectangle_of, region_edges, side_condition, snapped_rectangle
 from hybrid.setup.scene import SPH, WALL_CONDITIONS, Analytic, FreeSlip, Scene
 from hybrid.setup.shapes import Rectangle
@@ -27,8 +28,12 @@ from hybrid.setup.initial import InitialField, surface_height, initial_velocity,
 def sph_depth(scene: Scene, region: SPH) -> float:
     """The depth of the region's water and band under the free surface (the domain's top
     without one), from the declared shape, at most the domain's depth."""
-    rect = rectangle_of(region)
     box = scene.box
+    if polygon_of(region) is not None:
+        x0, x1, y0, y1 = region.shape.bounds()
+        rect = Rectangle((x0, y0), (x1, y1))
+    else:
+        rect = rectangle_of(region)
     bottom = rect.y0 if abs(rect.y0 - box.y0) <= 1e-9 * (box.y1 - box.y0) else rect.y0 - region.band
     return min(box.y1 - box.y0, surface_height(scene) - bottom)
 
@@ -142,6 +147,10 @@ def _keep_range(rect: Rectangle, edges: list[RegionEdge], reach: float) -> tuple
 
 def build_sph(scene: Scene, region: SPH) -> SPHPart:
     """The particles of one SPH region at the declared initial state (module docstring)."""
+    if polygon_of(region) is not None:
+        from hybrid.setup.sph_polygon import build_sph_polygon
+
+        return build_sph_polygon(scene, region)
     rect = snapped_rectangle(scene, region)
     edges = region_edges(scene, region, rect)
     lattice = lattice_of(scene, region.dx)

@@ -247,3 +247,26 @@ def test_a_hole_that_does_not_cut_across_the_region():
     domain, box = Rectangle((0.0, 0.0), (3.0, 1.0)), Rectangle((1.0, 0.2), (2.0, 0.8))
     refused(channel(regions=[SPH("outer", domain - box, 0.05), SPH("inner", box, 0.025)]),
             "SPH region 'outer': its shape is not a rectangle", "or a rectangle less a rectangle across it")
+
+
+def _pentagon_scene(outside, band=0.05):
+    from hybrid.setup import Analytic, Polygon
+    from hybrid.solutions.taylor_green import TaylorGreenSolution
+
+    square = Rectangle((0.0, 0.0), (1.0, 1.0))
+    pentagon = Polygon(((0.2, 0.2), (0.1, 0.6), (0.5, 0.9), (0.9, 0.6), (0.8, 0.2)))
+    other = outside(square - pentagon, TaylorGreenSolution())
+    return Scene(domain=square, periodic="xy", name="vortex", fluid=Fluid(nu=0.01),
+                 regions=[SPH("vortex", pentagon, 1 / 20, band_width=band), other])
+
+
+def test_a_polygon_sph_region_with_a_band_below_the_kernel_radius():
+    from hybrid.setup import Analytic
+
+    refused(_pentagon_scene(lambda shape, exact: Analytic("exact", shape, exact)),
+            "SPH region 'vortex': band_width=0.05 is below the kernel radius 0.2")
+
+
+def test_a_polygon_sph_region_next_to_an_fv_region():
+    refused(_pentagon_scene(lambda shape, exact: FV("fv", shape, 0.05), band=0.25),
+            "SPH region 'vortex': across its edge 0 lies FV region 'fv'", "to Analytic regions only")
