@@ -10,6 +10,9 @@ lie inside the slab and carry the inner field, the inner's bands (width R_inner)
 outside it and carry the outer field (:class:`hybrid.coupling.sph_sph.CoupledSPH`; the
 inner domain sub-cycles). The flow crosses the lines, so removal, seeding and packing are
 on in every band. ``validation/poiseuille_two_domains.py`` runs Table II with it.
+
+The pair is one scene of two SPH regions (the outer one the channel less the slab), from
+which :mod:`hybrid.setup.derive` derives the bands, their feeds and the sub-cycling.
 """
 from __future__ import annotations
 
