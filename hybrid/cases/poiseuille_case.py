@@ -59,7 +59,7 @@ def poiseuille_pair_case(resolution: int = 25, inner_resolution: int = 0, re: fl
 
     model = make_poiseuille_pair(resolution, inner_resolution or resolution, re,
                                  slab_width=slab_width)
-    return Case(name="poiseuille-pair", model=model, report=report_poiseuille_pair)
+    return Case(name="poiseuille-pair", model=model, scene=model.scene, report=report_poiseuille_pair)
 
 
 def report_poiseuille_pair(run_dir: Path, history: Mapping[str, np.ndarray],

@@ -107,4 +107,5 @@ def make_poiseuille_pair(d_outer: int, d_inner: int, re: float = 20.0, fill_thre
                   coupling={"mls_order": mls_order, "refit_shift": refit_shift})
     coupled = scene.build().model
     coupled.coarse.exact = coupled.fine.exact = exact
+    coupled.scene = scene  # what `hybrid show` draws
     return coupled

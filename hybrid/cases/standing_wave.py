@@ -316,6 +316,8 @@ class StandingWavePair:
     upper: StandingWaveDomain
     lower: StandingWaveDomain
     interface_level: float
+    scene: Any = None
+    """The scene the pair was derived from (None when built by hand)."""
 
     def kinetic_energy(self) -> float:
         """Fluid kinetic energy of both domains (their fluid particles do not overlap)."""
@@ -378,4 +380,5 @@ def make_standing_wave_pair(
             model=model, bands=bands, setup=setup, y_range=(level, 0.0) if upper else (-depth, level),
             interface_levels={"lower" if upper else "upper": level}, holds_surface=upper,
             holds_bottom=not upper, dy=lattice_spacing(int(resolution), wavelength, depth)[1])
-    return StandingWavePair(coupled=coupled, upper=domains["upper"], lower=domains["lower"], interface_level=level)
+    return StandingWavePair(coupled=coupled, upper=domains["upper"], lower=domains["lower"], interface_level=level,
+                            scene=scene)

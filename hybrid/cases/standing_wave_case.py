@@ -120,7 +120,7 @@ def standing_wave_pair_case(resolution: int = 25, lower_resolution: int = 0,
                                    interface_level, manage_filling=seeding,
                                    h_over_dx=h_over_dx, kernel=kernel)
     pair.coupled.setup = pair.upper.setup
-    return Case(name="standing-wave-pair", model=pair.coupled, report=report_standing_wave)
+    return Case(name="standing-wave-pair", model=pair.coupled, scene=pair.scene, report=report_standing_wave)
 
 
 def report_standing_wave(run_dir: Path, history: Mapping[str, np.ndarray],
