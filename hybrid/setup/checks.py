@@ -254,6 +254,9 @@ def check_sph_region(scene: Scene, region: SPH) -> None:
                              "SPH inflow or outflow is an interface to an Analytic region carrying that flow")
         if not edge.is_interface:
             continue
+        if edge.hole is not None and isinstance(scene.region(edge.neighbour), FV):
+            raise SceneError(f"SPH region {region.name!r}: its hole holds FV region {edge.neighbour!r}; the sides "
+                             "of a hole are derived as interfaces to SPH or Analytic regions only")
         name = plan.INTERFACE_NAMES[edge.side]
         normal = "x" if edge.side in ("left", "right") else "y"
         thickness = (snapped.x1 - snapped.x0) if normal == "x" else (snapped.y1 - snapped.y0)

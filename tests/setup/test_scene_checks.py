@@ -270,3 +270,9 @@ def test_a_polygon_sph_region_with_a_band_below_the_kernel_radius():
 def test_a_polygon_sph_region_next_to_an_fv_region():
     refused(_pentagon_scene(lambda shape, exact: FV("fv", shape, 0.05), band=0.25),
             "SPH region 'vortex': across its edge 0 lies FV region 'fv'", "to Analytic regions only")
+
+
+def test_an_fv_region_in_the_hole_of_an_sph_region():
+    domain, slab = Rectangle((0.0, 0.0), (3.0, 1.0)), Rectangle((1.0, 0.0), (2.0, 1.0))
+    refused(channel(regions=[SPH("outer", domain - slab, 0.05), FV("fv", slab, 0.05)]),
+            "SPH region 'outer': its hole holds FV region 'fv'")
