@@ -9,7 +9,7 @@ import math
 import numpy as np
 
 from hybrid.setup import plan
-from hybrid.setup.scene import (FV, MIN_OVERLAP_LENGTHS, SPH, WALL_CONDITIONS, Body, Edge,
+from hybrid.setup.scene import (FV, MIN_OVERLAP_LENGTHS, SPH, WALL_CONDITIONS, Analytic, Body, Edge,
                                 FreeSurface, Outflow, Periodic, Scene, SceneError, Velocity)
 
 SAMPLES_PER_SIDE = 241
@@ -28,7 +28,10 @@ def check_scene(scene: Scene) -> None:
     for region in plan.fv_regions(scene):
         check_fv_cells(scene, region)
     for region in plan.sph_regions(scene):
-        check_sph_region(scene, region)
+        if plan.polygon_of(region) is not None:
+            check_sph_polygon(scene, region)
+        else:
+            check_sph_region(scene, region)
     for region in plan.fv_regions(scene):
         check_fv_region(scene, region)
 
@@ -158,9 +161,12 @@ def check_overlap_and_coverage(scene: Scene) -> None:
 
 def check_solver_combination(scene: Scene) -> None:
     sphs, fvs, analytic = plan.sph_regions(scene), plan.fv_regions(scene), plan.analytic_regions(scene)
-    if len(sphs) > 1 or len(fvs) > 1:
+    if len(sphs) == 2 and not fvs:
+        check_sph_pair(scene, *sphs)
+    elif len(sphs) > 1 or len(fvs) > 1:
         raise SceneError(f"scene {scene.name!r} has {len(sphs)} SPH and {len(fvs)} FV regions; the derivation "
-                         "couples at most one SPH region with one FV region (and analytic regions)")
+                         "couples at most one SPH region with one FV region, or two SPH regions (and analytic "
+                         "regions)")
     if analytic and not sphs:
         raise SceneError(f"Analytic region {analytic[0].name!r} borders no SPH region; analytic fields feed SPH bands")
     for region in fvs:
@@ -169,6 +175,28 @@ def check_solver_combination(scene: Scene) -> None:
             if np.any(region.shape.contains(*_points_of(body.where.shape))):
                 raise SceneError(f"FV region {region.name!r} holds the body {body.name!r}: the FV blocks have no "
                                  "immersed walls; give the body to an SPH region")
+
+
+def check_sph_pair(scene: Scene, first: SPH, second: SPH) -> None:
+    """Two SPH regions meet along sides that the lattices of both their spacings share (the
+    interface is one line for both)."""
+    shared = []
+    for region, other in ((first, second), (second, first)):
+        edges = plan.region_edges(scene, region, plan.snapped_rectangle(scene, region))
+        shared.append({e.side: e.value for e in edges if e.neighbour == other.name})
+    if not shared[0]:
+        raise SceneError(f"SPH regions {first.name!r} and {second.name!r} share no side; two SPH regions are "
+                         "coupled across the sides they share")
+    for side, value in shared[0].items():
+        opposite = plan.OPPOSITE[side]
+        other = shared[1].get(opposite)
+        if other is None or not plan.close(value, other, scene):
+            axis = plan.SIDE_AXIS[side]
+            raise SceneError(f"SPH regions {first.name!r} (dx={first.dx:g}) and {second.name!r} (dx={second.dx:g}): "
+                             f"their lattices put the shared interface at {axis} = {value:.9g} and "
+                             f"{axis} = {other if other is not None else float('nan'):.9g}; choose spacings whose "
+                             "lattices share the line (e.g. one a multiple of the other, both a whole number "
+                             "of rows)")
 
 
 def _points_of(shape) -> tuple[np.ndarray, np.ndarray]:
@@ -187,6 +215,20 @@ def _periods(scene: Scene, spacing: float, what: str) -> None:
         if abs(count - round(count)) > 1e-6 * max(1.0, count):
             raise SceneError(f"{what}={spacing:g} does not divide the period {length:g} along {axis} "
                              f"({count:.4g} spacings); inconsistent periodicity")
+
+
+def check_sph_polygon(scene: Scene, region: SPH) -> None:
+    """A polygon SPH region: its band at least a kernel radius, an analytic region across
+    every edge (the bands of polygon edges are fed by known fields)."""
+    _periods(scene, region.dx, f"SPH region {region.name!r}: dx")
+    if region.band < region.radius * (1 - 1e-12):
+        raise SceneError(f"SPH region {region.name!r}: band_width={region.band:g} is below the kernel radius "
+                         f"{region.radius:g}")
+    for k, name in enumerate(plan.polygon_neighbours(scene, region)):
+        if not isinstance(scene.region(name), Analytic):
+            raise SceneError(f"SPH region {region.name!r}: across its edge {k} lies {type(scene.region(name)).__name__} "
+                             f"region {name!r}; the edges of a polygon SPH region are derived as interfaces to "
+                             "Analytic regions only")
 
 
 def check_sph_region(scene: Scene, region: SPH) -> None:
@@ -212,6 +254,9 @@ def check_sph_region(scene: Scene, region: SPH) -> None:
                              "SPH inflow or outflow is an interface to an Analytic region carrying that flow")
         if not edge.is_interface:
             continue
+        if edge.hole is not None and isinstance(scene.region(edge.neighbour), FV):
+            raise SceneError(f"SPH region {region.name!r}: its hole holds FV region {edge.neighbour!r}; the sides "
+                             "of a hole are derived as interfaces to SPH or Analytic regions only")
         name = plan.INTERFACE_NAMES[edge.side]
         normal = "x" if edge.side in ("left", "right") else "y"
         thickness = (snapped.x1 - snapped.x0) if normal == "x" else (snapped.y1 - snapped.y0)
