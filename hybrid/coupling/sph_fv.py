@@ -3,16 +3,20 @@
 The FV layout covers the bulk; the SPH domain covers the part with the free surface; they
 overlap. The SPH domain's interface band lies inside the FV region and takes p, u, v from
 the FV field by bilinear interpolation (grid to particle); the FV layout's external fringe
-cells lie inside the SPH fluid and take p, u, v from the SPH particles by first-order MLS
-(particle to cell), after which the FV layout corrects the fringe fluxes so that its
+cells lie inside the SPH fluid and take p, u, v from the SPH particles by MLS of order
+``mls_order`` (particle to cell), after which the FV layout corrects the fringe fluxes so that its
 Poisson problem stays compatible. Pressures are total pressures on both sides (gravity as
 a body force, the hydrostatic part included); each side sees the other's pressure mapped
 to its own equation of state (:mod:`hybrid.coupling.pressure`, ``match_pressure``), so a
 column at rest is at rest on both sides of the overlap.
 
-Order of operations in one coupled step [t^n, t^{n+1}], dt = dt_FV (``time_coupling``):
+Order of operations in one coupled step [t^n, t^{n+1}], dt = dt_FV (``time_coupling``).
+The default follows the flux the SPH bands declare (``Interface.manage_filling``): a
+periodic flux (the standing wave) takes ``"extrapolated"`` with one exchange per step, a
+flux through the interface ``"step-pressure"`` iterated within the step
+(``coupling_iterations``); see docs/decisions.md, "SPH-FV time coupling".
 
-``"extrapolated"`` (the default):
+``"extrapolated"``:
 
 1. **SPH sub-cycles** from t^n to t^{n+1} in k = ceil(dt / dt_SPH) equal steps. At every
    RK4 stage its ghosts take u, v from the FV field extrapolated linearly in time from its
@@ -23,6 +27,16 @@ Order of operations in one coupled step [t^n, t^{n+1}], dt = dt_FV (``time_coupl
 2. **Capture** the SPH state at t^{n+1}.
 3. **FV step** from t^n to t^{n+1} with its fringe at the SPH state at t^{n+1}, as the
    paper's scheme has it.
+
+``"step-pressure"``: as ``"extrapolated"``, but the ghosts' pressure is the one of the FV
+step the SPH sub-cycles lie in, the half-step pressure that accelerates the FV field over
+that step (:meth:`FVLayout.sample` with ``step_pressure``), not the FV pressure
+extrapolated to an integer time level. With ``coupling_iterations`` > 1 the exchange is
+repeated from t^n (the SPH against the FV iterate at t^{n+1}, interpolated in time, then
+the FV step against the new SPH state) and relaxed by Aitken's rule until the FV iterate
+settles (:meth:`CoupledSPHFV._iterated_step`): the two solvers then share the pressure that
+moves them both, which the flow through the interface needs (its FV region's whole
+inertia answers every change of the fringe's flow rate: the added-mass loop below).
 
 ``"predictor-corrector"`` (the scheme before it, kept for comparison): an FV predictor step
 with the fringe held at the SPH state of t^n, the SPH sub-cycles against the predicted field
@@ -46,7 +60,10 @@ falls with the distance d between the SPH interface and the FV fringe (for the w
 as a potential field decays, roughly exp(-k d)); the layout keeps that overlap at least
 ``MIN_OVERLAP_WAVELENGTHS`` wavelengths (:mod:`hybrid.cases.standing_wave_fv`; see
 docs/decisions.md, "The SPH interface and the FV fringe are at least 0.13 wavelengths
-apart").
+apart"). With a flux through the interface the loop runs through the flow rate of the
+whole FV region, its gain the ratio of the FV region's inertia to the SPH's, which no
+overlap lowers: the iterated step-pressure exchange is for that loop (docs/decisions.md,
+"SPH-FV time coupling").
 
 The FV time step is limited by its convective CFL only (capped by ``max_dt``), so one FV
 step spans many SPH steps at fine SPH resolution.
@@ -54,27 +71,71 @@ step spans many SPH steps at fine SPH resolution.
 from __future__ import annotations
 
 import math
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from hybrid.coupling.pressure import AsIncompressible, AsWeaklyCompressible
-from hybrid.protocol import GridOutput, ParticleOutput
+from hybrid.coupling.pressure import AsIncompressible, AsWeaklyCompressible, weakly_compressible_pressure
+from hybrid.protocol import GridOutput, ParticleOutput, Watched
 from hybrid.coupling.sph_domain import SPHDomainSolution
 from hybrid.sph.particles import ParticleKind
 from hybrid.timing import StageTimers
 
-TIME_COUPLINGS = ("extrapolated", "predictor-corrector", "lagged")
+TIME_COUPLINGS = ("extrapolated", "step-pressure", "predictor-corrector", "lagged")
+AHEAD_COUPLINGS = ("extrapolated", "step-pressure")
+"""The schemes whose SPH runs ahead of the FV, against its extrapolated velocity."""
+
+PERIODIC_FLUX_COUPLING = "extrapolated"
+PERIODIC_FLUX_MLS_ORDER = 1
+FLOW_THROUGH_COUPLING = "step-pressure"
+FLOW_THROUGH_MLS_ORDER = 2
+FLOW_THROUGH_ITERATIONS = 10
+"""The defaults by the flux the bands declare (``Interface.manage_filling``): a periodic
+flux (the standing wave) takes the extrapolated scheme with a first-order fringe fit and
+one exchange per step, a flux through the interface the step-pressure scheme, iterated
+(at most ``FLOW_THROUGH_ITERATIONS`` passes), with a second-order fit (exact on a parabola). The measurements that decided: docs/decisions.md, "SPH-FV time
+coupling"."""
+
+DEFAULT_COUPLING_TOLERANCE = 1e-3
+"""The iterated exchange stops when the FV velocities, and the pressure over rho0 U, change
+by less than this times the largest speed U between passes."""
+
+INITIAL_RELAXATION = 0.5
+"""Aitken's rule's first factor (later steps start from the previous step's)."""
+
+MIN_RELAXATION = 0.05
+"""Smallest under-relaxation factor Aitken's rule may choose in the iterated exchange."""
+
+SHARE_POINTS = 4
+"""Sub-points per cell side with which the diagnostics split an FV cell cut by ``sph_region``."""
+
+
+def _exchange_vector(state: dict[str, np.ndarray], pressure_scale: float) -> np.ndarray:
+    """An FV state's velocities and pressure over ``pressure_scale`` (rho0 times a speed),
+    one vector: the iterated exchange's residual. The pressure enters because the loop
+    lives in it: a small change of the fringe velocity moves the FV pressure by the whole
+    FV region's inertia."""
+    parts = []
+    for key, value in sorted(state.items()):
+        if key.endswith(".u") or key.endswith(".v"):
+            parts.append(value.ravel())
+        elif key.endswith(".p"):
+            parts.append(value.ravel() / pressure_scale)
+    return np.concatenate(parts)
 
 
 class _GhostView:
-    """The FV field as the ghosts see it in the extrapolated scheme: u, v at t (extrapolated
-    ahead of the FV time), p at the FV's current time at the latest."""
+    """The FV field as the ghosts see it: u, v at t (extrapolated ahead of the FV time), p
+    at the FV's current time at the latest (``"extrapolated"``) or the pressure of the FV's
+    last step, the one that accelerated its field over that step (``"step-pressure"``)."""
 
-    def __init__(self, fv) -> None:
+    def __init__(self, fv, step_pressure: bool = False) -> None:
         self.fv = fv
+        self.step_pressure = bool(step_pressure)
 
     def sample(self, x: np.ndarray, y: np.ndarray, t: float):
+        if self.step_pressure:
+            return self.fv.sample(x, y, t, step_pressure=True)
         return self.fv.sample(x, y, t, pressure_time=min(float(t), self.fv.time))
 
 
@@ -83,40 +144,84 @@ class CoupledSPHFV:
 
     ``sph_bands`` are the SPH domain's interface bands; ``interfaces`` selects which of
     them the FV field feeds (default all). ``fringe_block`` / ``fringe_region`` mark the FV
-    cells fed by the SPH (see :meth:`FVLayout.set_external_fringe`). ``split_level`` is the
-    height below which the FV layout, and above which the SPH domain, counts in the
-    combined kinetic energy and enstrophy (the SPH interface line). ``fv_velocity(x, y)``
-    and ``fv_pressure(x, y)`` give the FV initial state (see :meth:`FVLayout.set_initial`).
-    ``time_coupling`` is one of :data:`TIME_COUPLINGS` (see the module docstring).
+    cells fed by the SPH (see :meth:`FVLayout.set_external_fringe`). ``sph_region(x, y) ->
+    bool array`` is True where the SPH domain, and False where the FV layout, counts in the
+    combined kinetic energy and enstrophy (the SPH side of its interface lines);
+    ``split_level`` is the shortcut for ``y >= split_level``. Given both, ``sph_region``
+    picks the SPH particles and ``split_level`` the FV cells' share (exact for a horizontal
+    split).
+    ``fv_velocity(x, y)`` and ``fv_pressure(x, y)`` give the FV initial state (see
+    :meth:`FVLayout.set_initial`). ``time_coupling`` is one of :data:`TIME_COUPLINGS` (see
+    the module docstring). ``mls_order`` (1 or 2) is the order of the MLS fit of the SPH
+    field on the FV fringe (:class:`~hybrid.coupling.sph_domain.SPHDomainSolution`).
     """
 
     def __init__(self, sph, sph_bands, fv, fringe_block: int | str, fringe_region: Any,
-                 split_level: float, interfaces: Sequence[int] | None = None,
+                 split_level: float | None = None, interfaces: Sequence[int] | None = None,
                  fv_velocity: Any = None, fv_pressure: Any = None,
-                 time_coupling: str = "extrapolated", match_pressure: bool = True) -> None:
+                 time_coupling: str | None = None, match_pressure: bool = True,
+                 sph_region: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
+                 mls_order: int | None = None, coupling_iterations: int | None = None,
+                 coupling_tolerance: float = DEFAULT_COUPLING_TOLERANCE) -> None:
         if sph_bands is None:
             raise ValueError("sph_bands: the SPH domain needs an interface band fed by the FV layout")
-        if not math.isfinite(split_level):
+        # flux through a band (it seeds and removes ghosts) or a periodic one: the scheme
+        # follows (docs/decisions.md, "SPH-FV time coupling")
+        fed = range(len(sph_bands.interfaces)) if interfaces is None else interfaces
+        self.flow_through = any(sph_bands.interfaces[k].manage_filling for k in fed
+                                if 0 <= k < len(sph_bands.interfaces))
+        if time_coupling is None:
+            time_coupling = FLOW_THROUGH_COUPLING if self.flow_through else PERIODIC_FLUX_COUPLING
+        if mls_order is None:
+            mls_order = FLOW_THROUGH_MLS_ORDER if self.flow_through else PERIODIC_FLUX_MLS_ORDER
+        if coupling_iterations is None:
+            coupling_iterations = FLOW_THROUGH_ITERATIONS if self.flow_through else 1
+        if split_level is None and sph_region is None:
+            raise ValueError("give split_level (the SPH above a level) or sph_region "
+                             "(a callable (x, y) -> bool, True on the SPH side)")
+        if split_level is not None and not math.isfinite(split_level):
             raise ValueError(f"split_level={split_level} must be finite")
+        if sph_region is not None and not callable(sph_region):
+            raise ValueError(f"sph_region={sph_region!r} must be a callable (x, y) -> bool array")
         if time_coupling not in TIME_COUPLINGS:
             raise ValueError(f"time_coupling={time_coupling!r} must be one of {TIME_COUPLINGS}")
+        if mls_order not in (1, 2):
+            raise ValueError(f"mls_order={mls_order!r} must be 1 or 2")
+        if isinstance(coupling_iterations, bool) or int(coupling_iterations) != coupling_iterations \
+                or not 1 <= coupling_iterations <= 100:
+            raise ValueError(f"coupling_iterations={coupling_iterations!r} must be an integer in [1, 100]")
+        if not (math.isfinite(coupling_tolerance) and 0 < coupling_tolerance < 1):
+            raise ValueError(f"coupling_tolerance={coupling_tolerance!r} must be in (0, 1)")
+        self.iterations = int(coupling_iterations)
+        self.coupling_tolerance = float(coupling_tolerance)
+        self.relaxation = INITIAL_RELAXATION
+        self.last_iterations = 1
+        self.iterations_total = 0
         self.sph = sph
         self.sph_bands = sph_bands
         self.fv = fv
-        self.split_level = float(split_level)
+        self.split_level = None if split_level is None else float(split_level)
+        if sph_region is None:
+            level = self.split_level
+
+            def sph_region(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+                return np.asarray(y) >= level
+        self.sph_region = sph_region
         self.time_coupling = time_coupling
+        self.mls_order = int(mls_order)
         self.timers = StageTimers()
         self.step_count = 0
         self.sph_substeps = 0
         indices = range(len(sph_bands.interfaces)) if interfaces is None else interfaces
-        ghost_view = _GhostView(fv) if time_coupling == "extrapolated" else fv
+        ghost_view = (_GhostView(fv, step_pressure=time_coupling == "step-pressure")
+                      if time_coupling in AHEAD_COUPLINGS else fv)
         for k in indices:
             if not 0 <= k < len(sph_bands.interfaces):
                 raise ValueError(f"interfaces: index {k} is not in [0, {len(sph_bands.interfaces) - 1}]")
             sph_bands.interfaces[k].source = (AsWeaklyCompressible(ghost_view, sph.params.rho0, sph.params.c0)
                                               if match_pressure else ghost_view)
         self.match_pressure = bool(match_pressure)
-        self.fringe_source = SPHDomainSolution(sph, capture_now=True)
+        self.fringe_source = SPHDomainSolution(sph, capture_now=True, mls_order=self.mls_order)
         fringe_view = (AsIncompressible(self.fringe_source, sph.params.rho0, sph.params.c0)
                        if match_pressure else self.fringe_source)
         fv.set_external_fringe(fringe_block, fringe_region, fringe_view)
@@ -134,13 +239,22 @@ class CoupledSPHFV:
 
     # -- stepping -------------------------------------------------------------------------
     def stable_dt(self) -> float:
-        """The FV step, shortened to a whole number of stable SPH steps (at least one): the
-        SPH then sub-cycles at its own stable step instead of ``ceil`` rounding every FV step
-        up to one more, shorter SPH step."""
-        dt_fv = self.fv.stable_dt()
+        """The FV step, shortened to what the FV accepts to be sampled ahead of its time
+        (the extrapolated scheme's ghosts read it up to the end of the step,
+        :meth:`FVLayout.extrapolation_horizon`) and then to a whole number of stable SPH
+        steps (at least one): the SPH then sub-cycles at its own stable step instead of
+        ``ceil`` rounding every FV step up to one more, shorter SPH step."""
+        dt_fv = min(self.fv.stable_dt(), self._extrapolation_limit())
         dt_sph = self.sph.stable_dt()
         whole = math.floor(dt_fv / dt_sph * (1.0 + 1e-9))
         return dt_fv if whole < 1 else whole * dt_sph
+
+    def _extrapolation_limit(self) -> float:
+        """The longest step whose end the FV field may be sampled at (inf when the scheme
+        steps the FV first and never extrapolates it)."""
+        if self.time_coupling not in AHEAD_COUPLINGS:
+            return math.inf
+        return self.fv.extrapolation_horizon() - self.fv.time
 
     def substeps_for(self, dt: float) -> int:
         return max(1, int(math.ceil(dt / self.sph.stable_dt() * (1.0 - 1e-12))))
@@ -148,15 +262,36 @@ class CoupledSPHFV:
     def step(self, dt: float) -> None:
         if not (math.isfinite(dt) and dt > 0):
             raise ValueError(f"dt={dt} must be a finite number > 0")
+        limit = self._extrapolation_limit()
+        if dt > limit * (1.0 + 1e-9):
+            raise ValueError(f"dt={dt:.6g} is longer than the {limit:.6g} ahead of its time the FV "
+                             "field may be extrapolated to (stable_dt() respects it)")
         t_old, fv_steps = self.fv.time, self.fv.step_count
         t_new = t_old + dt
-        saved = None
-        if self.time_coupling != "extrapolated":
-            with self.timers.stage("fv"):
-                if self.time_coupling == "predictor-corrector":
-                    saved = {k: v.copy() for k, v in self.fv.state_arrays().items()}
-                self.fv.step(dt)
         substeps = self.substeps_for(dt)
+        if self.iterations > 1:
+            self._iterated_step(dt, substeps)
+        else:
+            saved = None
+            if self.time_coupling not in AHEAD_COUPLINGS:
+                with self.timers.stage("fv"):
+                    if self.time_coupling == "predictor-corrector":
+                        saved = self.fv_state()
+                    self.fv.step(dt)
+            self._sph_substeps(t_new, substeps)
+            if self.time_coupling != "lagged":
+                with self.timers.stage("fv"):
+                    if saved is not None:
+                        self.fv.load_state(saved, t_old, fv_steps)
+                    self.fv.step(dt)
+        self.sph_substeps += substeps
+        self.step_count += 1
+
+    def fv_state(self) -> dict[str, np.ndarray]:
+        return {k: np.array(v, copy=True) for k, v in self.fv.state_arrays().items()}
+
+    def _sph_substeps(self, t_new: float, substeps: int) -> None:
+        """The SPH from its time to t_new in ``substeps`` equal steps, then captured."""
         with self.timers.stage("sph"):
             for i in range(substeps):
                 # land exactly on the FV time
@@ -165,26 +300,84 @@ class CoupledSPHFV:
         self.sph.time = t_new
         with self.timers.stage("exchange"):
             self.fringe_source.capture()
-        if self.time_coupling != "lagged":
+
+    def _iterated_step(self, dt: float, substeps: int) -> None:
+        """The exchange iterated within the step, under-relaxed (Aitken's rule, as
+        partitioned fluid-structure codes do for added mass; Kuettler & Wall, Comput. Mech.
+        43 (2008)): see docs/decisions.md, "SPH-FV time coupling".
+
+        Pass k: the SPH from t^n to t^{n+1} against the FV field (pass 0: extrapolated from
+        t^{n-1}, t^n; later: interpolated between t^n and the relaxed FV iterate at
+        t^{n+1}, pressure included), then the FV step from t^n with its fringe at the new
+        SPH state. The FV iterate is relaxed, ``x <- x + w (F(x) - x)``, until the largest
+        change of its velocities, and of its pressure over rho0 times the largest speed,
+        falls below ``coupling_tolerance`` times the largest speed."""
+        t_old, fv_steps = self.fv.time, self.fv.step_count
+        t_new = t_old + dt
+        sph_start = {k: np.array(v, copy=True) for k, v in self.sph.state_arrays().items()}
+        sph_time, sph_steps = self.sph.time, self.sph.step_count
+        fv_start = self.fv_state()
+        current = None
+        residual = None
+        omega = self.relaxation
+        for k in range(self.iterations):
+            if k > 0:
+                self.sph.load_state({n: v.copy() for n, v in sph_start.items()}, sph_time, sph_steps)
+            self._sph_substeps(t_new, substeps)
             with self.timers.stage("fv"):
-                if saved is not None:
-                    self.fv.load_state(saved, t_old, fv_steps)
+                self.fv.load_state({n: v.copy() for n, v in fv_start.items()}, t_old, fv_steps)
                 self.fv.step(dt)
-        self.sph_substeps += substeps
-        self.step_count += 1
+                if current is None:
+                    current = self.fv_state()
+                    self.last_iterations = 1
+                    continue
+                new = self.fv_state()
+                speed = max(self.fv.diagnostics()["max_speed"], 1e-300)
+                scale = self.fv.rho0 * speed
+                new_residual = _exchange_vector(new, scale) - _exchange_vector(current, scale)
+                if residual is not None:
+                    change = new_residual - residual
+                    denominator = float(change @ change)
+                    if denominator > 0:
+                        omega = float(np.clip(-omega * float(residual @ change) / denominator,
+                                              MIN_RELAXATION, 1.0))
+                residual = new_residual
+                current = {n: current[n] + omega * (new[n] - current[n])
+                           if np.issubdtype(current[n].dtype, np.floating) else new[n] for n in new}
+                self.fv.load_state({n: v.copy() for n, v in current.items()}, t_new, fv_steps + 1)
+                self.last_iterations = k + 1
+                if float(np.max(np.abs(new_residual))) <= self.coupling_tolerance * speed:
+                    break
+        # the next step starts from the relaxation this one needed (its loop is the same)
+        self.relaxation = omega
+        self.iterations_total += self.last_iterations
 
     # -- diagnostics ----------------------------------------------------------------------
-    def _fv_below_split(self) -> tuple[float, float]:
-        """FV kinetic energy and enstrophy of the cells below the split level."""
+    def _fv_share(self, record: GridOutput) -> np.ndarray:
+        """The share of each cell of an FV grid on the FV side (outside ``sph_region``):
+        exact for the ``split_level`` shortcut, else from a 4 x 4 sub-grid of points."""
+        xc, yc = record.x_centres, record.y_centres
+        dx, dy = float(xc[1] - xc[0]), float(yc[1] - yc[0])
+        if self.split_level is not None:
+            below = np.clip((self.split_level - (yc - 0.5 * dy)) / dy, 0.0, 1.0)
+            return np.broadcast_to(below[:, None], (yc.size, xc.size))
+        offsets = (np.arange(SHARE_POINTS) + 0.5) / SHARE_POINTS - 0.5
+        share = np.zeros((yc.size, xc.size))
+        for oy in offsets:
+            for ox in offsets:
+                xx, yy = np.meshgrid(xc + ox * dx, yc + oy * dy)
+                share += ~np.asarray(self.sph_region(xx, yy), dtype=bool)
+        return share / SHARE_POINTS ** 2
+
+    def _fv_part(self) -> tuple[float, float]:
+        """FV kinetic energy and enstrophy of the cells on the FV side."""
         energy = 0.0
         enstrophy = 0.0
         rho0 = self.fv.rho0
         for name, record in self.fv.output_fields().items():
-            yc = record.y_centres
-            dy = float(yc[1] - yc[0])
+            dy = float(record.y_centres[1] - record.y_centres[0])
             dx = float(record.x_centres[1] - record.x_centres[0])
-            # share of each cell row below the split level
-            weight = np.clip((self.split_level - (yc - 0.5 * dy)) / dy, 0.0, 1.0)[:, None]
+            weight = self._fv_share(record)
             # active cells not under a finer block (not fringe, not external, not twice)
             counted = self.fv.counted_cells(name)
             u, v, w = record.fields["u"], record.fields["v"], record.fields["vorticity"]
@@ -192,25 +385,55 @@ class CoupledSPHFV:
             enstrophy += float(np.nansum(np.where(counted, weight * w * w, 0.0))) * dx * dy
         return energy, enstrophy
 
-    def _sph_above_split(self) -> tuple[float, float]:
+    def _sph_fluid_in_region(self) -> np.ndarray:
         pa = self.sph.particles
-        fluid = (pa.kind == ParticleKind.FLUID) & (pa.y >= self.split_level)
+        return (pa.kind == ParticleKind.FLUID) & np.asarray(self.sph_region(pa.x, pa.y), dtype=bool)
+
+    def _sph_part(self) -> tuple[float, float]:
+        pa = self.sph.particles
+        fluid = self._sph_fluid_in_region()
         omega = self.sph.vorticity()[fluid]
         energy = 0.5 * float(np.sum(pa.m[fluid] * (pa.u[fluid] ** 2 + pa.v[fluid] ** 2)))
         enstrophy = float(np.sum(pa.m[fluid] / pa.rho[fluid] * omega * omega))
         return energy, enstrophy
 
     def diagnostics(self) -> dict[str, float]:
-        fv_energy, fv_enstrophy = self._fv_below_split()
-        sph_energy, sph_enstrophy = self._sph_above_split()
+        fv_energy, fv_enstrophy = self._fv_part()
+        sph_energy, sph_enstrophy = self._sph_part()
         out = {"time": self.time, "kinetic_energy": fv_energy + sph_energy,
                "enstrophy": fv_enstrophy + sph_enstrophy,
                "kinetic_energy_fv": fv_energy, "kinetic_energy_sph": sph_energy,
                "enstrophy_fv": fv_enstrophy, "enstrophy_sph": sph_enstrophy,
-               "sph_substeps": float(self.sph_substeps)}
+               "sph_substeps": float(self.sph_substeps),
+               "coupling_iterations": float(self.last_iterations),
+               "coupling_relaxation": float(self.relaxation)}
         sph = self.sph.diagnostics()
         out["max_speed"] = sph["max_speed"]
         out["mass_sph"] = sph["mass"]
+        return out
+
+    def watch(self) -> dict[str, Watched]:
+        """The SPH domain's and the FV layout's watched quantities, and the FV pressure as
+        the SPH would see it, ``|p| / (rho0 c0^2)`` mapped (:mod:`hybrid.coupling.pressure`),
+        within the SPH's density bound: the pressure the loop between the two can drive."""
+        out = {f"sph.{k}": w.prefixed("sph") for k, w in self.sph.watch().items()}
+        out.update({f"fv.{k}": w.prefixed("fv") for k, w in self.fv.watch().items()})
+        params = self.sph.params
+        worst = None
+        for name, record in self.fv.output_fields().items():
+            counted = self.fv.counted_cells(name)
+            p = weakly_compressible_pressure(record.fields["p"], params.rho0, params.c0) \
+                if self.match_pressure else record.fields["p"]
+            values = np.where(counted, np.abs(p), 0.0) / (params.rho0 * params.c0 ** 2)
+            j, i = np.unravel_index(int(np.argmax(values)), values.shape)
+            if worst is None or values[j, i] > worst[0]:
+                worst = (float(values[j, i]), name, j, i, record)
+        value, name, j, i, record = worst
+        out["fv.pressure_as_density"] = Watched(
+            value, None, float(self.sph.density_variation_bound),
+            "|p|/(rho0 c0^2) of the FV pressure in the SPH's weakly compressible range",
+            f"fv: cell (row {j}, column {i}) of block {name!r}",
+            (float(record.x_centres[i]), float(record.y_centres[j])))
         return out
 
     def stage_seconds(self) -> dict[str, float]:
@@ -240,6 +463,7 @@ class CoupledSPHFV:
         arrays["coupling.counters"] = np.array([self.sph_substeps, self.sph.step_count,
                                                 self.fv.step_count], dtype=np.int64)
         arrays["coupling.sph_time"] = np.array([self.sph.time])
+        arrays["coupling.relaxation"] = np.array([self.relaxation, float(self.iterations_total)])
         return arrays
 
     def load_state(self, arrays: dict[str, np.ndarray], time: float, step_count: int) -> None:
@@ -251,11 +475,16 @@ class CoupledSPHFV:
         self.fringe_source.import_levels({k[len("coupling."):]: v for k, v in arrays.items()
                                           if k.startswith("coupling.level")})
         self.sph_substeps = int(counters[0])
+        relaxation = arrays.get("coupling.relaxation")
+        if relaxation is not None:
+            self.relaxation = float(relaxation[0])
+            self.iterations_total = int(relaxation[1])
         self.step_count = int(step_count)
 
     def parameters(self) -> dict[str, Any]:
         return {"model": "sph-fv", "split_level": self.split_level, "time_coupling": self.time_coupling,
-                "match_pressure": self.match_pressure,
+                "match_pressure": self.match_pressure, "mls_order": self.mls_order,
+                "coupling_iterations": self.iterations, "coupling_tolerance": self.coupling_tolerance,
                 "sph": self.sph.parameters(), "fv": self.fv.parameters()}
 
     def output_fields(self) -> dict[str, ParticleOutput | GridOutput]:

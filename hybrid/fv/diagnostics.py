@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from hybrid.protocol import GridOutput, ParticleOutput
+from hybrid.protocol import GridOutput, ParticleOutput, Watched
 from hybrid.fv import stencil_kernels as sk
 from hybrid.fv.block_runtime import BlockRuntime
 from hybrid.fv.kinds import CELL_ACTIVE
@@ -94,6 +94,34 @@ def flow_diagnostics(runtime: list[BlockRuntime], rho0: float) -> dict[str, floa
         max_speed = max(max_speed, float(speed[rt.topo.cells.status == CELL_ACTIVE].max()))
     return {"kinetic_energy": kinetic, "enstrophy": enstrophy, "max_div": max_div,
             "max_speed": max_speed}
+
+
+RELATIVE_DIVERGENCE_BOUND = 1e-4
+"""Largest ``h max|div u| / max|u|`` over the active cells that
+:meth:`~hybrid.fv.layout.FVLayout.watch` lets a run reach: the projection leaves the
+divergence at the Poisson solve's tolerance, far below it; above it the field is no longer
+the incompressible one the solver stands for (a failed solve, an incompatible fringe).
+See docs/decisions.md, "Weakly compressible watch"."""
+
+
+def divergence_watch(runtime: list[BlockRuntime]) -> Watched:
+    """The relative divergence ``h max|div u| / max|u|`` of the active cells and where its
+    largest value sits."""
+    worst = None
+    speed = 0.0
+    for rt in runtime:
+        fields = centre_fields(rt)
+        active = rt.topo.cells.status == CELL_ACTIVE
+        speed = max(speed, float(np.sqrt(fields["u"] ** 2 + fields["v"] ** 2)[active].max()))
+        div = np.where(active, np.abs(fields["divergence"]), 0.0) * min(rt.block.dx, rt.block.dy)
+        j, i = np.unravel_index(int(np.argmax(div)), div.shape)
+        if worst is None or div[j, i] > worst[0]:
+            worst = (float(div[j, i]), rt, j, i)
+    value, rt, j, i = worst
+    return Watched(value / max(speed, 1e-300), None, RELATIVE_DIVERGENCE_BOUND,
+                   "h max|div u| / max|u| of the active cells at the projection's tolerance",
+                   f"cell (row {j - 1}, column {i - 1}) of block {rt.block.name!r}",
+                   (float(rt.topo.cells.x[j, i]), float(rt.topo.cells.y[j, i])))
 
 
 def side_flux(rt: BlockRuntime, side: str) -> float:

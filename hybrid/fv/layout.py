@@ -41,14 +41,14 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from hybrid.protocol import ExternalSolution, FieldSample, GridOutput, ParticleOutput
+from hybrid.protocol import ExternalSolution, FieldSample, GridOutput, ParticleOutput, Watched
 from hybrid.fv.block import FVBlock
 from hybrid.fv.block_runtime import BlockRuntime, assemble_block, fill_boundaries
 from hybrid.fv.chimera import ChimeraCoupling
-from hybrid.fv.diagnostics import (composite_mean, counted_cells, flow_diagnostics, output_grids,
-                                   side_flux)
+from hybrid.fv.diagnostics import (composite_mean, counted_cells, divergence_watch, flow_diagnostics,
+                                   output_grids, side_flux)
 from hybrid.fv.external import ExternalFringes, region_mask
-from hybrid.fv.sampling import EXTRAPOLATION_STEPS, sample_blocks, time_weight
+from hybrid.fv.sampling import EXTRAPOLATION_STEPS, extrapolation_horizon, sample_blocks, time_weight
 from hybrid.fv.solvers import AMG_METHODS
 from hybrid.fv.stencils import INTERPOLATIONS
 from hybrid.fv.stepping import (advance_levels, explicit_terms, flux_stats, max_speeds,
@@ -369,7 +369,7 @@ class FVLayout:
 
     # -- sampling (ExternalSolution) ------------------------------------------------------
     def sample(self, x: np.ndarray, y: np.ndarray, t: float,
-               pressure_time: float | None = None) -> FieldSample:
+               pressure_time: float | None = None, step_pressure: bool = False) -> FieldSample:
         """p, u, v at points by bilinear interpolation, linear in time between steps.
 
         Each value comes from the finest block whose own solution covers the bilinear
@@ -379,6 +379,9 @@ class FVLayout:
         ``EXTRAPOLATION_STEPS`` times the longer of the last step and ``max_dt`` (linear
         extrapolation); before the first step the current state is returned.
         ``pressure_time`` (default ``t``) is the time of the pressure, within the same range.
+        ``step_pressure``: instead the pressure of the step that ended at the current time
+        (it lives at the half step and is what accelerated the field over that step; by
+        default it is extrapolated to the integer time levels), not interpolated in time.
         """
         self._require_initialised()
         x = np.asarray(x, dtype=float)
@@ -390,10 +393,15 @@ class FVLayout:
         velocity_theta = self._time_weight(t)
         pressure_theta = velocity_theta if pressure_time is None else self._time_weight(float(pressure_time))
         return sample_blocks(self._runtime, self._chimera.finest_first, x, y, shape,
-                             velocity_theta, pressure_theta)
+                             velocity_theta, pressure_theta, step_pressure)
 
     def _time_weight(self, t: float) -> float:
         return time_weight(t, self.time, self.time_old, self.max_dt)
+
+    def extrapolation_horizon(self) -> float:
+        """The latest time :meth:`sample` accepts (``EXTRAPOLATION_STEPS`` times the longer of
+        the last step and ``max_dt`` ahead; any time before the first step)."""
+        return extrapolation_horizon(self.time, self.time_old, self.max_dt)
 
     # -- diagnostics and output -----------------------------------------------------------
     def diagnostics(self) -> dict[str, float]:
@@ -412,6 +420,12 @@ class FVLayout:
         out["time"] = self.time
         out.update({k: float(v) for k, v in self.last_stats.items()})
         return out
+
+    def watch(self) -> dict[str, Watched]:
+        """What an incompressible solver can lose: its relative divergence
+        (:func:`~hybrid.fv.diagnostics.divergence_watch`)."""
+        self._require_initialised()
+        return {"relative_divergence": divergence_watch(self._runtime)}
 
     def state_arrays(self) -> dict[str, np.ndarray]:
         """Every array needed to restart bit for bit."""

@@ -19,15 +19,22 @@ against the extrapolated field, and that step may be longer than the last one (a
 landing on an output time takes a short step, then a full one)."""
 
 
+def extrapolation_horizon(time: float, time_old: float | None, max_dt: float | None) -> float:
+    """The latest time a layout may be sampled at: ``EXTRAPOLATION_STEPS`` times the longer
+    of its last step and ``max_dt`` ahead (any time before its first step)."""
+    if time_old is None:
+        return float("inf")
+    return time + EXTRAPOLATION_STEPS * max(time - time_old, max_dt or 0.0)
+
+
 def time_weight(t: float, time: float, time_old: float | None, max_dt: float | None) -> float:
     """Weight theta of the current level in ``theta now + (1 - theta) old`` at time t."""
     if time_old is None:
         return 1.0
-    span = time - time_old
-    theta = (t - time_old) / span
-    ahead = EXTRAPOLATION_STEPS * max(span, max_dt or 0.0)
-    if theta < -1e-9 or t > time + ahead * (1.0 + 1e-9):
-        raise ValueError(f"t = {t} outside [{time_old}, {time + ahead}] (previous step "
+    theta = (t - time_old) / (time - time_old)
+    horizon = extrapolation_horizon(time, time_old, max_dt)
+    if theta < -1e-9 or t > time + (horizon - time) * (1.0 + 1e-9):
+        raise ValueError(f"t = {t} outside [{time_old}, {horizon}] (previous step "
                          f"to {EXTRAPOLATION_STEPS} times the longer of the last step and max_dt ahead)")
     return theta
 
@@ -41,18 +48,22 @@ def usable_mask(rt: BlockRuntime, comp: str) -> np.ndarray:
     return fs.kind != 0
 
 
-def time_arrays(rt: BlockRuntime, comp: str) -> tuple[np.ndarray, np.ndarray | None]:
-    """The current and previous arrays of u, v or the integer-level pressure."""
+def time_arrays(rt: BlockRuntime, comp: str,
+                step_pressure: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
+    """The current and previous arrays of u, v or the integer-level pressure (with
+    ``step_pressure`` the half-step pressure of the last step alone)."""
     if comp == "u":
         return rt.u, rt.u_old
     if comp == "v":
         return rt.v, rt.v_old
+    if step_pressure:
+        return rt.p, None
     return rt.p_level, rt.p_level_old
 
 
 def sample_blocks(runtime: list[BlockRuntime], finest_first: list[int], x: np.ndarray,
                   y: np.ndarray, shape: tuple[int, ...], velocity_theta: float,
-                  pressure_theta: float) -> FieldSample:
+                  pressure_theta: float, step_pressure: bool = False) -> FieldSample:
     """p, u, v of shape ``shape`` at the flat points (x, y), with the time weights of the
     velocity and the pressure (see :meth:`~hybrid.fv.layout.FVLayout.sample`)."""
     out = {}
@@ -72,7 +83,7 @@ def sample_blocks(runtime: list[BlockRuntime], finest_first: list[int], x: np.nd
             bx, by = wrapped[k]
             a, b = rt.block.index_offsets(comp)
             owned = rt.topo.cells.owned if comp == "p" else rt.topo.faces[comp].owned
-            now, old = time_arrays(rt, comp)
+            now, old = time_arrays(rt, comp, step_pressure)
             use_old = old is not None and theta != 1.0
             sk.sample_owned_bilinear(bx, by, rows, a - rt.block.x0 / rt.block.dx,
                                      b - rt.block.y0 / rt.block.dy, 1.0 / rt.block.dx,
@@ -96,7 +107,7 @@ def sample_blocks(runtime: list[BlockRuntime], finest_first: list[int], x: np.nd
             weights = weights / np.where(total > 0, total, 1.0)[:, None]
             if not ok.any():
                 continue
-            now, old = time_arrays(rt, comp)
+            now, old = time_arrays(rt, comp, step_pressure)
             sel = rows[ok]
             vals = np.empty(sel.size)
             sk.gather_weighted(now.ravel(), flat[ok], weights[ok], vals)
