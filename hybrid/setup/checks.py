@@ -51,8 +51,9 @@ def check_names(scene: Scene) -> None:
             seen.add(name)
     from hybrid.coupling.sph_fv import TIME_COUPLINGS
 
-    if scene.time_coupling not in TIME_COUPLINGS:
-        raise SceneError(f"Scene: time_coupling={scene.time_coupling!r} must be one of {TIME_COUPLINGS}")
+    if scene.time_coupling is not None and scene.time_coupling not in TIME_COUPLINGS:
+        raise SceneError(f"Scene: time_coupling={scene.time_coupling!r} must be one of {TIME_COUPLINGS} "
+                         "or None (chosen by the coupling)")
 
 
 def check_boundaries(scene: Scene) -> None:

@@ -25,7 +25,6 @@ What is derived, so that a user does not (see docs/decisions.md, section "Scenes
 """
 from __future__ import annotations
 
-import inspect
 from typing import Any, Callable
 
 import numpy as np
@@ -52,29 +51,16 @@ def couple_sph_fv(scene: Scene, sph: SPHPart, layout, fv_part: FVPart):
     from hybrid.coupling.sph_fv import CoupledSPHFV
 
     interfaces = [e for e in sph.edges if e.neighbour == fv_part.region.name]
-    accepted = inspect.signature(CoupledSPHFV).parameters
-    region_test = _region_test(sph.rect)
     horizontal_below = len(interfaces) == 1 and interfaces[0].side == "bottom"
     kwargs: dict[str, Any] = dict(fv_velocity=scene.fluid.initial.velocity,
                                   fv_pressure=incompressible_pressure(scene),
-                                  time_coupling=scene.time_coupling)
-    if "sph_region" in accepted:
-        kwargs["sph_region"] = region_test
-        kwargs["split_level"] = interfaces[0].value if horizontal_below else None
-        cls = CoupledSPHFV
-    elif horizontal_below:
-        kwargs["split_level"] = interfaces[0].value
-        cls = CoupledSPHFV
-    else:
-        from hybrid.setup.region_split import RegionSplitSPHFV
-
-        kwargs["split_level"] = sph.rect.y0
-        kwargs["sph_region"] = region_test
-        cls = RegionSplitSPHFV
+                                  time_coupling=scene.time_coupling, sph_region=_region_test(sph.rect),
+                                  # the FV cells' share is exact for a horizontal split
+                                  split_level=interfaces[0].value if horizontal_below else None)
     band_indices = [k for k, i in enumerate(sph.bands.interfaces)
                     if not isinstance(scene.region(_neighbour_of(sph, i.name)), Analytic)]
-    coupled = cls(sph.model, sph.bands, layout, fv_part.fringe_block, fv_part.fringe_mask,
-                  interfaces=band_indices, **kwargs)
+    coupled = CoupledSPHFV(sph.model, sph.bands, layout, fv_part.fringe_block, fv_part.fringe_mask,
+                           interfaces=band_indices, **kwargs)
     coupled.layout_levels = fv_part.levels
     return coupled
 

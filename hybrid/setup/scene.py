@@ -369,7 +369,8 @@ class Scene:
     """A whole case: the fluid ``domain`` (a rectangle, or a rectangle cut by a level), the
     axes it is ``periodic`` along ("", "x", "y" or "xy"), its named ``boundaries``, the
     ``fluid`` and the ``regions``; ``time_coupling`` of an SPH-FV pair
-    (:data:`hybrid.coupling.sph_fv.TIME_COUPLINGS`); ``coupling``: the options of the
+    (:data:`hybrid.coupling.sph_fv.TIME_COUPLINGS`, or None: the coupling chooses it from
+    whether flow crosses the interface, see docs/decisions.md, "SPH-FV time coupling"); ``coupling``: the options of the
     coupling of two SPH regions (:data:`SPH_PAIR_OPTIONS`, given to
     :class:`~hybrid.coupling.sph_sph.CoupledSPH`)."""
 
@@ -378,7 +379,7 @@ class Scene:
     regions: tuple[Region, ...]
     boundaries: tuple[BoundaryPart, ...] = ()
     periodic: str = ""
-    time_coupling: str = "extrapolated"
+    time_coupling: str | None = None
     name: str = "scene"
     coupling: Mapping[str, Any] = field(default_factory=dict)
 

@@ -6,7 +6,7 @@ Layout (``examples/channel_sph_fv.toml`` is a complete one)::
     name = "channel"            # the case's name
     periodic = "x"              # "", "x", "y" or "xy"
     stop_time = 2.0             # optional default stop time
-    time_coupling = "extrapolated"
+    time_coupling = "extrapolated"  # optional; absent: chosen by the coupling
     [coupling] mls_order, max_substeps, ... (two SPH regions: CoupledSPH's options)
     [domain]   rectangle = [[x0, y0], [x1, y1]]
     [fluid]    rho0, nu or re, velocity_scale, length_scale, gravity, body_force
@@ -308,7 +308,7 @@ def load_scene(path: str | Path, overrides: Mapping[str, str] | None = None) -> 
     regions = _regions(table.get("regions", {}), domain, table.get("fluid", {}))
     scene = Scene(domain=domain, fluid=fluid, regions=tuple(regions), boundaries=tuple(parts),
                   periodic=str(table.get("periodic", "")), name=str(table.get("name", path.stem)),
-                  time_coupling=str(table.get("time_coupling", "extrapolated")),
+                  time_coupling=(None if table.get("time_coupling") is None else str(table["time_coupling"])),
                   coupling=dict(table.get("coupling", {})))
     return scene, data
 
