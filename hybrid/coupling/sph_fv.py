@@ -23,7 +23,8 @@ flux through the interface ``"step-pressure"`` iterated within the step
    states at t^{n-1} and t^n (:meth:`FVLayout.sample`; the first step holds the initial
    state) and move with that velocity; their pressure is the FV's at t^n, held through
    the step. Extrapolating the pressure as well raises the gain of the loop described
-   below (see docs/decisions.md, "The SPH-FV time coupling extrapolates the FV velocity").
+   below (see docs/decisions.md, "The SPH-FV time coupling extrapolates the FV velocity
+   where the flux is periodic").
 2. **Capture** the SPH state at t^{n+1}.
 3. **FV step** from t^n to t^{n+1} with its fringe at the SPH state at t^{n+1}, as the
    paper's scheme has it.
@@ -47,7 +48,7 @@ of an incompressible solver is the answer to that acceleration, so the ghosts' w
 pressure swings from its value at t^n to about -1.25 times it at t^{n+1}: on average they
 carry almost none of it. That error damps the wave and, by luck, also a coupling
 instability (below); the figures: docs/decisions.md, "The SPH-FV time coupling
-extrapolates the FV velocity". The extrapolated scheme gives the ghosts the FV velocity to second
+extrapolates the FV velocity where the flux is periodic". The extrapolated scheme gives the ghosts the FV velocity to second
 order in time and the FV pressure of t^n (half an FV step behind on average), and takes one
 FV step per coupled step instead of two.
 
