@@ -49,6 +49,7 @@ from hybrid.interfaces.boundary import (  # noqa: F401 (Boundary: re-exported)
     check_orientation,
 )
 from hybrid.sph.kinds import DELETED, FLUID, FROZEN, GHOST
+from hybrid.sph.neighbours import Box
 
 logger = logging.getLogger(__name__)
 
