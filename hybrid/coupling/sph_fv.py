@@ -411,6 +411,7 @@ class CoupledSPHFV:
         sph = self.sph.diagnostics()
         out["max_speed"] = sph["max_speed"]
         out["mass_sph"] = sph["mass"]
+        out.update({k: v for k, v in sph.items() if k.startswith("force_")})  # the SPH wall bodies
         return out
 
     def watch(self) -> dict[str, Watched]:

@@ -116,6 +116,11 @@ def _bodies_split(scene: Scene, x: np.ndarray, y: np.ndarray, depth: float) -> t
         slip[inside & near] = int(isinstance(part.condition, FreeSlip))
     return fluid, wall & ~fluid, slip
 
+def _inside_box(shape, rect: Rectangle) -> bool:
+    x0, x1, y0, y1 = shape.bounds()
+    return rect.x0 <= x0 and x1 <= rect.x1 and rect.y0 <= y0 and y1 <= rect.y1
+
+
 @dataclass
 class SPHPart:
     """An SPH region as derived: its model, bands, snapped rectangle and edges."""
@@ -216,7 +221,10 @@ def build_sph(scene: Scene, region: SPH) -> SPHPart:
     u, v = initial_velocity(scene, arrays["x"][moving], arrays["y"][moving])
     arrays["u"][moving] = u
     arrays["v"][moving] = v
-    model = SPHModel(Particles.from_arrays(**arrays), params)
+    # every wall body is a force group: its wall particles are the lattice points inside it
+    body_groups = {part.name: part.where.shape.contains for part in plan_bodies(scene)
+                   if _inside_box(part.where.shape, rect)}
+    model = SPHModel(Particles.from_arrays(**arrays), params, bodies=body_groups or None)
     bands = _bands(scene, region, model, rect, edges, lattice, c0)
     return SPHPart(region, model, bands, rect, edges, lattice)
 

@@ -1,0 +1,113 @@
+"""Schäfer-Turek 2D-1 (Re = 20): a cylinder in a channel, SPH around the cylinder, FV over
+the channel (issue 21; see docs/decisions.md, section "Cylinder in a channel").
+
+Geometry (Schäfer and Turek 1996, "Benchmark computations of laminar flow around a
+cylinder"): the channel ``[0, 2.2] x [0, 0.41]``, a cylinder of diameter ``D = 0.1`` at
+``(0.2, 0.2)``, ``rho = 1``, ``nu = 1e-3``; inflow ``u = 4 Um y (H - y) / H^2`` at x = 0,
+outflow ("do nothing", p = 0) at x = 2.2, no-slip walls and cylinder. The coefficients use
+the mean inflow speed ``U = 2 Um / 3``: ``Cd = 2 F_D / (rho U^2 D)``, ``Cl = 2 F_L / (rho U^2
+D)``, ``Delta p = p(0.15, 0.2) - p(0.25, 0.2)``.
+
+The layout is declared as a scene: one SPH region, a box around the cylinder (the cylinder
+a wall body inside it, its force a diagnostic ``force_x_cylinder``), and one FV region, the
+channel less the box; the setup layer derives the four interfaces (their bands fed by the
+FV), the FV hole fed by the SPH, and the coupling.
+"""
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+CHANNEL_LENGTH, CHANNEL_HEIGHT = 2.2, 0.41
+DIAMETER, CENTRE = 0.1, (0.2, 0.2)
+NU, RHO = 1e-3, 1.0
+DEFAULT_BOX = (0.08, 0.06, 0.50, 0.35)
+"""The SPH box ``(x0, y0, x1, y1)``: 1.2 D upstream of the cylinder's front, 2.5 D behind
+its back, clear of the walls by room for the FV overlap and fringe."""
+REFERENCE_2D1 = {"cd": 5.5795, "cl": 0.010619, "dp": 0.11752}
+"""The high-precision 2D-1 values (Schäfer and Turek 1996, and later refinements)."""
+PRESSURE_PROBES = ((0.15, 0.2), (0.25, 0.2))
+
+
+def mean_speed(um: float) -> float:
+    """The mean inflow speed ``2 Um / 3`` of the parabolic profile."""
+    return 2.0 * um / 3.0
+
+
+def inflow_profile(um: float, ramp_time: float = 0.0):
+    """``(x, y, t) -> (u, v)``: the parabolic inflow of centre speed ``um``, raised from
+    rest as ``sin^2(pi t / (2 T))`` over ``ramp_time`` T (0: at once)."""
+    def velocity(x, y, t=0.0):
+        y = np.asarray(y, dtype=float)
+        factor = 1.0 if t >= ramp_time else math.sin(0.5 * math.pi * t / ramp_time) ** 2
+        return factor * 4.0 * um * y * (CHANNEL_HEIGHT - y) / CHANNEL_HEIGHT ** 2 + 0.0 * np.asarray(x, float), 0.0 * y
+    return velocity
+
+
+def cylinder_scene(d_over_dx: int = 20, um: float = 0.3, box: tuple[float, float, float, float] = DEFAULT_BOX,
+                   fv_cells_per_particle: int = 1, cfl: float = 0.2, ramp_time: float = 1.0,
+                   time_coupling: str | None = None, fv_max_dt: float | None = None):
+    """The coupled scene: particles of spacing ``D / d_over_dx`` in ``box``, FV cells of
+    ``fv_cells_per_particle`` particle spacings elsewhere, started from rest with the inflow
+    raised over ``ramp_time`` (an impulsive start sends a pressure shock through the weakly
+    compressible SPH)."""
+    from hybrid.setup import FV, SPH, Body, BoundaryPart, Difference, Disc, Edge, Fluid, InitialState, NoSlip, Rectangle, Scene
+    from hybrid.setup.scene import Outflow, Velocity
+
+    if not (isinstance(d_over_dx, int) and 8 <= d_over_dx <= 200):
+        raise ValueError(f"d_over_dx={d_over_dx!r} must be an integer in [8, 200]")
+    if not (math.isfinite(um) and 0 < um <= 3.0):
+        raise ValueError(f"um={um!r} must be in (0, 3]")
+    x0, y0, x1, y1 = (float(v) for v in box)
+    cx, cy = CENTRE
+    r = 0.5 * DIAMETER
+    if not (0 < x0 < cx - r and cx + r < x1 < CHANNEL_LENGTH and 0 < y0 < cy - r and cy + r < y1 < CHANNEL_HEIGHT):
+        raise ValueError(f"box={box!r} must hold the cylinder and lie strictly inside the channel")
+    dx = DIAMETER / d_over_dx
+    profile = inflow_profile(um, ramp_time)
+    domain, sph_box = Rectangle((0.0, 0.0), (CHANNEL_LENGTH, CHANNEL_HEIGHT)), Rectangle((x0, y0), (x1, y1))
+    return Scene(
+        domain=domain, name="cylinder-channel", time_coupling=time_coupling,
+        # velocity_scale sets c0 = 10 U: the largest speed, by the cylinder, is about 1.5 Um
+        fluid=Fluid(rho0=RHO, nu=NU, velocity_scale=1.5 * um, length_scale=DIAMETER,
+                    initial=InitialState(velocity=None, pressure=lambda x, y: 0.0 * x)),
+        boundaries=[BoundaryPart("bottom", Edge(y=0.0), NoSlip()),
+                    BoundaryPart("top", Edge(y=CHANNEL_HEIGHT), NoSlip()),
+                    BoundaryPart("inflow", Edge(x=0.0), Velocity(profile)),
+                    BoundaryPart("outflow", Edge(x=CHANNEL_LENGTH), Outflow()),
+                    BoundaryPart("cylinder", Body(Disc(CENTRE, r)), NoSlip())],
+        regions=[SPH("sph", sph_box, dx, options={"shifting": True, "viscosity_form": "morris", "cfl": cfl,
+                                                  "continuity_form": "renormalised"}),
+                 FV("fv", Difference(domain, sph_box), dx * fv_cells_per_particle, max_dt=fv_max_dt)])
+
+
+def make_cylinder_channel(d_over_dx: int = 20, um: float = 0.3, box: tuple[float, float, float, float] = DEFAULT_BOX,
+                          fv_cells_per_particle: int = 1, cfl: float = 0.2, ramp_time: float = 1.0,
+                          time_coupling: str | None = None, fv_max_dt: float | None = None, stop_time: float | None = 8.0):
+    """The 2D-1 case (:func:`cylinder_scene`) built: a :class:`~hybrid.simulation.case.Case`
+    whose model is the coupled SPH-FV model."""
+    scene = cylinder_scene(d_over_dx, um, box, fv_cells_per_particle, cfl, ramp_time, time_coupling, fv_max_dt)
+    return scene.build(parameters={"d_over_dx": d_over_dx, "um": um, "box": list(box)},
+                       report=lambda run_dir, history, model: coefficients(model, um), stop_time=stop_time)
+
+
+def probe_pressure(model: Any, points=PRESSURE_PROBES) -> np.ndarray:
+    """The SPH pressure at the probes, by the SPH domain's MLS (the probes are on the
+    cylinder's surface, inside the SPH region)."""
+    from hybrid.coupling.sph_domain import SPHDomainSolution
+
+    x = np.array([p[0] for p in points])
+    y = np.array([p[1] for p in points])
+    sample = SPHDomainSolution(model.sph).sample(x, y, model.time)
+    return np.asarray(sample.p, dtype=float)
+
+
+def coefficients(model: Any, um: float) -> dict[str, float]:
+    """Cd, Cl from the wall particles' force on the cylinder, Delta p from the probes."""
+    diag = model.sph.diagnostics()
+    scale = 0.5 * RHO * mean_speed(um) ** 2 * DIAMETER
+    p = probe_pressure(model)
+    return {"time": float(model.time), "cd": float(diag["force_x_cylinder"]) / scale,
+            "cl": float(diag["force_y_cylinder"]) / scale, "dp": float(p[0] - p[1])}

@@ -1,0 +1,64 @@
+"""The Schäfer-Turek cylinder case as the setup layer derives it: an SPH box with four
+interfaces strictly inside the FV channel, the cylinder a wall body in the box, the FV
+cells inside the box a hole fed by the SPH."""
+import numpy as np
+import pytest
+
+from hybrid.cases.cylinder_channel import CENTRE, DEFAULT_BOX, DIAMETER, make_cylinder_channel
+from hybrid.sph.particles import ParticleKind
+
+D_OVER_DX = 10
+
+
+@pytest.fixture(scope="module")
+def model():
+    return make_cylinder_channel(D_OVER_DX).model
+
+
+def test_particles_bands_and_body(model):
+    pa = model.sph.particles
+    dx = DIAMETER / D_OVER_DX
+    x0, y0, x1, y1 = DEFAULT_BOX
+    fluid = pa.kind == ParticleKind.FLUID
+    # the fluid fills the box less the disc, one particle per dx^2
+    area = (x1 - x0) * (y1 - y0) - np.pi * DIAMETER ** 2 / 4
+    assert abs(fluid.sum() * dx * dx - area) < 0.03 * area
+    assert np.all((pa.x[fluid] > x0) & (pa.x[fluid] < x1) & (pa.y[fluid] > y0) & (pa.y[fluid] < y1))
+    # four bands, one per side, each with ghosts outside the box only
+    bands = model.sph_bands
+    assert [i.name for i in bands.interfaces] == ["lower", "upper", "left", "right"] or \
+        sorted(i.name for i in bands.interfaces) == ["left", "lower", "right", "upper"]
+    ghost = pa.kind == ParticleKind.GHOST
+    counts = np.bincount(pa.owner[ghost], minlength=4)
+    assert np.all(counts > 0)
+    outside = (pa.x[ghost] < x0) | (pa.x[ghost] > x1) | (pa.y[ghost] < y0) | (pa.y[ghost] > y1)
+    assert outside.all()
+    # the cylinder's wall particles: inside the disc, within a kernel radius of its outline
+    wall = pa.kind == ParticleKind.WALL
+    r = np.hypot(pa.x[wall] - CENTRE[0], pa.y[wall] - CENTRE[1])
+    assert wall.sum() > 0 and np.all(r < DIAMETER / 2) and np.all(r > DIAMETER / 2 - model.sph.params.h * 2.01)
+    assert "force_x_cylinder" in model.diagnostics()
+
+
+def test_fv_hole_inside_the_box(model):
+    x0, y0, x1, y1 = DEFAULT_BOX
+    record = model.fv.output_fields()["fv"]
+    counted = model.fv.counted_cells("fv")
+    xc, yc = np.meshgrid(record.x_centres, record.y_centres)
+    hole = ~counted
+    assert hole.any()
+    # every uncounted cell lies inside the box, clear of its sides by the overlap (> a kernel radius)
+    radius = 2.0 * model.sph.params.h
+    assert np.all((xc[hole] > x0 + radius) & (xc[hole] < x1 - radius)
+                  & (yc[hole] > y0 + radius) & (yc[hole] < y1 - radius))
+    # and the cylinder is in the hole: the FV computes no cell inside the body
+    inside_body = np.hypot(xc - CENTRE[0], yc - CENTRE[1]) < DIAMETER / 2
+    assert not np.any(counted & inside_body)
+
+
+def test_first_steps_watch_quiet(model):
+    for _ in range(2):
+        model.step(min(model.stable_dt(), 2e-3))
+    loud = {k: w.value for k, w in model.watch().items() if not w.inside()}
+    assert not loud
+    assert np.isfinite(model.diagnostics()["mass_sph"])
