@@ -1,0 +1,151 @@
+"""Schäfer-Turek 2D-1 (Re = 20) coupled: SPH in a box around the cylinder, FV over the
+channel (issue 21; :mod:`hybrid.cases.cylinder_channel`).
+
+Each resolution ``D/dx`` in ``--resolutions`` runs from rest, the inflow raised over
+``--ramp`` time units, towards the steady state to ``--t-end`` or until ``--max-wall``
+seconds of wall time, whichever comes first; a run that leaves the flow's range (largest
+particle speed above 10 Um), turns non-finite or raises is stopped and reported as such,
+with the time it reached. Every ``--sample`` time units: Cd, Cl from the wall particles'
+force on the cylinder (``force_x_cylinder``, ``force_y_cylinder``), Delta p from the SPH
+pressure at (0.15, 0.2) and (0.25, 0.2) (MLS), the SPH fluid mass.
+
+Steady-state criterion: over the last time unit Cd changes by less than 1e-3 of itself
+(``st1_steady_<n>`` 1 if met). Cost: the coupled run's wall time per unit flow time
+(``st1_wall_per_time_<n>``); SPH over the whole channel at the same spacing is estimated
+as its fluid particle count times its steps per unit time (the SPH step of the run) times
+the per-particle-step wall time the run measured in its SPH sub-steps (bands included);
+``st1_cost_ratio_vs_sph_channel`` = coupled over that estimate.
+
+Keys: ``st1_cd_<n>``, ``st1_cl_<n>``, ``st1_dp_<n>`` (last sample), ``st1_t_reached_<n>``,
+``st1_status_<n>``, ``st1_steady_<n>``, ``st1_wall_per_time_<n>``, ``st1_max_band_lack_<n>``
+(largest lack of a band after a correction, relative to its initial count),
+``st1_mass_drift_<n>`` (largest ``|M / M0 - 1|`` of the SPH fluid), ``st1_sph_share`` (SPH
+box over channel area), ``st1_cost_ratio_vs_sph_channel`` (first resolution).
+
+    python validation/cylinder_channel.py --out out/cylinder_channel
+    python validation/cylinder_channel.py --quick --out out/cylinder_channel_quick
+"""
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import argparse
+import math
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from hybrid.cases.cylinder_channel import (CHANNEL_HEIGHT, CHANNEL_LENGTH, DEFAULT_BOX, DIAMETER,
+                                           REFERENCE_2D1, coefficients, make_cylinder_channel)
+from hybrid.output.tables import write_results, write_table
+from hybrid.sph.particles import ParticleKind
+
+
+class _Counter:
+    """Wraps the SPH model's step to count particle-steps and their wall time."""
+
+    def __init__(self, sph) -> None:
+        self.sph, self.inner = sph, sph.step
+        self.particle_steps, self.seconds, self.steps = 0, 0.0, 0
+        self.last_dt = float("nan")
+        sph.step = self
+
+    def __call__(self, dt: float) -> None:
+        n = int(np.count_nonzero(self.sph.particles.kind == ParticleKind.FLUID))
+        start = time.perf_counter()
+        self.inner(dt)
+        self.seconds += time.perf_counter() - start
+        self.particle_steps += n
+        self.steps += 1
+        self.last_dt = dt
+
+
+def run(d_over_dx: int, um: float, t_end: float, ramp: float, sample: float, max_wall: float) -> dict[str, Any]:
+    """One resolution (module docstring)."""
+    model = make_cylinder_channel(d_over_dx, um, ramp_time=ramp).model
+    counter = _Counter(model.sph)
+    fluid = lambda: model.sph.particles.kind == ParticleKind.FLUID  # noqa: E731
+    mass0 = float(np.sum(model.sph.particles.m[fluid()]))
+    history: list[dict[str, float]] = []
+    status, start, next_sample, drift = "reached t-end", time.perf_counter(), 0.0, 0.0
+    try:
+        while model.time < t_end - 1e-12:
+            model.step(min(model.stable_dt(), t_end - model.time))
+            pa = model.sph.particles
+            speed = float(np.max(np.hypot(pa.u[fluid()], pa.v[fluid()])))
+            drift = max(drift, abs(float(np.sum(pa.m[fluid()])) / mass0 - 1.0))
+            if not math.isfinite(speed) or speed > 10.0 * um:
+                status = f"left the flow's range (largest speed {speed:.3g} > 10 Um)"
+                break
+            if model.time >= next_sample - 1e-12:
+                history.append(coefficients(model, um))
+                next_sample += sample
+                print(f"D/dx={d_over_dx} t={model.time:.4f} {history[-1]} "
+                      f"wall={time.perf_counter() - start:.0f}s", flush=True)
+            if time.perf_counter() - start > max_wall:
+                status = f"wall-time limit {max_wall:g} s"
+                break
+    except ValueError as error:
+        status = f"raised: {str(error)[:160]}"
+    wall = time.perf_counter() - start
+    records = model.sph_bands.records
+    lack = max((r.largest_lack_after / r.initial_count for r in records), default=0.0)
+    last = history[-1] if history else {"time": model.time, "cd": math.nan, "cl": math.nan, "dp": math.nan}
+    window = [h for h in history if h["time"] >= last["time"] - 1.0]
+    steady = bool(len(window) > 1 and last["time"] >= 1.0
+                  and abs(window[-1]["cd"] - window[0]["cd"]) < 1e-3 * abs(window[-1]["cd"]))
+    dx = DIAMETER / d_over_dx
+    per_particle_step = counter.seconds / max(counter.particle_steps, 1)
+    channel_particles = (CHANNEL_LENGTH * CHANNEL_HEIGHT - math.pi * DIAMETER ** 2 / 4) / dx ** 2
+    sph_channel_per_time = channel_particles / counter.last_dt * per_particle_step
+    t_reached = float(model.time)
+    return {"d_over_dx": d_over_dx, "status": status, "t_reached": t_reached, "cd": last["cd"],
+            "cl": last["cl"], "dp": last["dp"], "steady": steady, "wall_s": wall,
+            "wall_per_time": wall / t_reached if t_reached > 0 else math.nan,
+            "max_band_lack": lack, "mass_drift": drift, "per_particle_step_s": per_particle_step,
+            "sph_steps": counter.steps, "sph_channel_particles": channel_particles,
+            "sph_channel_wall_per_time": sph_channel_per_time, "history": history}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--out", type=Path, default=Path("out/cylinder_channel"))
+    parser.add_argument("--quick", action="store_true", help="D/dx = 10 to t = 0.02 (seconds)")
+    parser.add_argument("--resolutions", type=int, nargs="+", default=[20, 30, 40])
+    parser.add_argument("--um", type=float, default=0.3)
+    parser.add_argument("--t-end", type=float, default=8.0)
+    parser.add_argument("--ramp", type=float, default=1.0)
+    parser.add_argument("--sample", type=float, default=0.05)
+    parser.add_argument("--max-wall", type=float, default=600.0)
+    args = parser.parse_args(argv)
+    if args.quick:
+        args.resolutions, args.t_end, args.sample, args.max_wall = [10], 0.02, 0.01, 60.0
+    results: dict[str, Any] = {"st1_reference_cd": REFERENCE_2D1["cd"], "st1_reference_cl": REFERENCE_2D1["cl"],
+                               "st1_reference_dp": REFERENCE_2D1["dp"]}
+    x0, y0, x1, y1 = DEFAULT_BOX
+    results["st1_sph_share"] = (x1 - x0) * (y1 - y0) / (CHANNEL_LENGTH * CHANNEL_HEIGHT)
+    rows = []
+    for k, n in enumerate(args.resolutions):
+        out = run(n, args.um, args.t_end, args.ramp, args.sample, args.max_wall)
+        for key in ("cd", "cl", "dp", "t_reached", "status", "steady", "wall_per_time", "max_band_lack",
+                    "mass_drift", "per_particle_step_s", "sph_channel_wall_per_time"):
+            value = out[key]
+            results[f"st1_{key}_{n}"] = int(value) if isinstance(value, bool) else value
+        if k == 0:
+            results["st1_cost_ratio_vs_sph_channel"] = out["wall_per_time"] / out["sph_channel_wall_per_time"]
+        write_table(args.out, f"history_{n}", out["history"], title=f"2D-1 at D/dx = {n}: Cd, Cl, Delta p")
+        rows.append({k: out[k] for k in ("d_over_dx", "status", "t_reached", "cd", "cl", "dp", "steady",
+                                          "wall_per_time", "max_band_lack", "mass_drift")})
+    write_table(args.out, "cylinder_channel", rows, title="Schäfer-Turek 2D-1, coupled SPH-FV")
+    write_results(args.out, results, command=" ".join(sys.argv))
+    print(results)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
