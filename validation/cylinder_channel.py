@@ -65,9 +65,10 @@ class _Counter:
         self.last_dt = dt
 
 
-def run(d_over_dx: int, um: float, t_end: float, ramp: float, sample: float, max_wall: float) -> dict[str, Any]:
+def run(d_over_dx: int, um: float, t_end: float, ramp: float, sample: float, max_wall: float,
+        box: tuple[float, float, float, float] = DEFAULT_BOX) -> dict[str, Any]:
     """One resolution (module docstring)."""
-    model = make_cylinder_channel(d_over_dx, um, ramp_time=ramp).model
+    model = make_cylinder_channel(d_over_dx, um, box=box, ramp_time=ramp).model
     counter = _Counter(model.sph)
     fluid = lambda: model.sph.particles.kind == ParticleKind.FLUID  # noqa: E731
     mass0 = float(np.sum(model.sph.particles.m[fluid()]))
@@ -120,18 +121,20 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--um", type=float, default=0.3)
     parser.add_argument("--t-end", type=float, default=8.0)
     parser.add_argument("--ramp", type=float, default=1.0)
-    parser.add_argument("--sample", type=float, default=0.05)
+    parser.add_argument("--sample", type=float, default=0.02)
     parser.add_argument("--max-wall", type=float, default=600.0)
+    parser.add_argument("--box", type=float, nargs=4, default=list(DEFAULT_BOX),
+                        help="the SPH region x0 y0 x1 y1 (default: across the channel's height)")
     args = parser.parse_args(argv)
     if args.quick:
         args.resolutions, args.t_end, args.sample, args.max_wall = [10], 0.02, 0.01, 60.0
     results: dict[str, Any] = {"st1_reference_cd": REFERENCE_2D1["cd"], "st1_reference_cl": REFERENCE_2D1["cl"],
                                "st1_reference_dp": REFERENCE_2D1["dp"]}
-    x0, y0, x1, y1 = DEFAULT_BOX
+    x0, y0, x1, y1 = box = tuple(args.box)
     results["st1_sph_share"] = (x1 - x0) * (y1 - y0) / (CHANNEL_LENGTH * CHANNEL_HEIGHT)
     rows = []
     for k, n in enumerate(args.resolutions):
-        out = run(n, args.um, args.t_end, args.ramp, args.sample, args.max_wall)
+        out = run(n, args.um, args.t_end, args.ramp, args.sample, args.max_wall, box)
         for key in ("cd", "cl", "dp", "t_reached", "status", "steady", "wall_per_time", "max_band_lack",
                     "mass_drift", "per_particle_step_s", "sph_channel_wall_per_time"):
             value = out[key]

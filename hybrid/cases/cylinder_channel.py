@@ -23,9 +23,12 @@ import numpy as np
 CHANNEL_LENGTH, CHANNEL_HEIGHT = 2.2, 0.41
 DIAMETER, CENTRE = 0.1, (0.2, 0.2)
 NU, RHO = 1e-3, 1.0
-DEFAULT_BOX = (0.08, 0.06, 0.50, 0.35)
-"""The SPH box ``(x0, y0, x1, y1)``: 1.2 D upstream of the cylinder's front, 2.5 D behind
-its back, clear of the walls by room for the FV overlap and fringe."""
+DEFAULT_BOX = (0.08, 0.0, 0.50, CHANNEL_HEIGHT)
+"""The SPH region ``(x0, y0, x1, y1)``: 1.2 D upstream of the cylinder's front, 2.5 D behind
+its back, across the channel's height (two interfaces; the box closed by four interfaces,
+e.g. CLOSED_BOX, runs away in its first steps: docs/decisions.md, "Cylinder in a channel")."""
+CLOSED_BOX = (0.08, 0.06, 0.50, 0.35)
+"""An SPH box clear of the walls by room for the FV overlap and fringe: four interfaces."""
 REFERENCE_2D1 = {"cd": 5.5795, "cl": 0.010619, "dp": 0.11752}
 """The high-precision 2D-1 values (Schäfer and Turek 1996, and later refinements)."""
 PRESSURE_PROBES = ((0.15, 0.2), (0.25, 0.2))
@@ -63,8 +66,8 @@ def cylinder_scene(d_over_dx: int = 20, um: float = 0.3, box: tuple[float, float
     x0, y0, x1, y1 = (float(v) for v in box)
     cx, cy = CENTRE
     r = 0.5 * DIAMETER
-    if not (0 < x0 < cx - r and cx + r < x1 < CHANNEL_LENGTH and 0 < y0 < cy - r and cy + r < y1 < CHANNEL_HEIGHT):
-        raise ValueError(f"box={box!r} must hold the cylinder and lie strictly inside the channel")
+    if not (0 < x0 < cx - r and cx + r < x1 < CHANNEL_LENGTH and 0 <= y0 < cy - r and cy + r < y1 <= CHANNEL_HEIGHT):
+        raise ValueError(f"box={box!r} must hold the cylinder, inside the channel (it may span its height)")
     dx = DIAMETER / d_over_dx
     profile = inflow_profile(um, ramp_time)
     domain, sph_box = Rectangle((0.0, 0.0), (CHANNEL_LENGTH, CHANNEL_HEIGHT)), Rectangle((x0, y0), (x1, y1))

@@ -1,47 +1,55 @@
-"""The Schäfer-Turek cylinder case as the setup layer derives it: an SPH box with four
-interfaces strictly inside the FV channel, the cylinder a wall body in the box, the FV
-cells inside the box a hole fed by the SPH."""
+"""The Schäfer-Turek cylinder case as the setup layer derives it: an SPH region around the
+cylinder (across the channel's height, two interfaces; or a closed box, four interfaces),
+the cylinder a wall body in it, the FV cells inside it a hole fed by the SPH."""
 import numpy as np
 import pytest
 
-from hybrid.cases.cylinder_channel import CENTRE, DEFAULT_BOX, DIAMETER, make_cylinder_channel
+from hybrid.cases.cylinder_channel import (CENTRE, CHANNEL_HEIGHT, CLOSED_BOX, DEFAULT_BOX, DIAMETER,
+                                           make_cylinder_channel)
 from hybrid.sph.particles import ParticleKind
 
 D_OVER_DX = 10
 
 
-@pytest.fixture(scope="module")
-def model():
-    return make_cylinder_channel(D_OVER_DX).model
+@pytest.fixture(scope="module", params=[DEFAULT_BOX, CLOSED_BOX], ids=["strip", "closed"])
+def built(request):
+    return request.param, make_cylinder_channel(D_OVER_DX, box=request.param).model
 
 
-def test_particles_bands_and_body(model):
+def _interface_sides(box):
+    x0, y0, x1, y1 = box
+    sides = {"left": True, "right": True, "lower": y0 > 0, "upper": y1 < CHANNEL_HEIGHT}
+    return sorted(name for name, inside in sides.items() if inside)
+
+
+def test_particles_bands_and_body(built):
+    box, model = built
     pa = model.sph.particles
     dx = DIAMETER / D_OVER_DX
-    x0, y0, x1, y1 = DEFAULT_BOX
+    x0, y0, x1, y1 = box
     fluid = pa.kind == ParticleKind.FLUID
     # the fluid fills the box less the disc, one particle per dx^2
     area = (x1 - x0) * (y1 - y0) - np.pi * DIAMETER ** 2 / 4
     assert abs(fluid.sum() * dx * dx - area) < 0.03 * area
     assert np.all((pa.x[fluid] > x0) & (pa.x[fluid] < x1) & (pa.y[fluid] > y0) & (pa.y[fluid] < y1))
-    # four bands, one per side, each with ghosts outside the box only
+    # one band per side inside the channel, each with ghosts outside the box only
     bands = model.sph_bands
-    assert [i.name for i in bands.interfaces] == ["lower", "upper", "left", "right"] or \
-        sorted(i.name for i in bands.interfaces) == ["left", "lower", "right", "upper"]
+    assert sorted(i.name for i in bands.interfaces) == _interface_sides(box)
     ghost = pa.kind == ParticleKind.GHOST
-    counts = np.bincount(pa.owner[ghost], minlength=4)
+    counts = np.bincount(pa.owner[ghost], minlength=len(bands.interfaces))
     assert np.all(counts > 0)
     outside = (pa.x[ghost] < x0) | (pa.x[ghost] > x1) | (pa.y[ghost] < y0) | (pa.y[ghost] > y1)
     assert outside.all()
     # the cylinder's wall particles: inside the disc, within a kernel radius of its outline
-    wall = pa.kind == ParticleKind.WALL
+    wall = (pa.kind == ParticleKind.WALL) & (pa.y > 0) & (pa.y < CHANNEL_HEIGHT)  # not the channel's walls
     r = np.hypot(pa.x[wall] - CENTRE[0], pa.y[wall] - CENTRE[1])
     assert wall.sum() > 0 and np.all(r < DIAMETER / 2) and np.all(r > DIAMETER / 2 - model.sph.params.h * 2.01)
     assert "force_x_cylinder" in model.diagnostics()
 
 
-def test_fv_hole_inside_the_box(model):
-    x0, y0, x1, y1 = DEFAULT_BOX
+def test_fv_hole_inside_the_box(built):
+    box, model = built
+    x0, y0, x1, y1 = box
     record = model.fv.output_fields()["fv"]
     counted = model.fv.counted_cells("fv")
     xc, yc = np.meshgrid(record.x_centres, record.y_centres)
@@ -49,14 +57,17 @@ def test_fv_hole_inside_the_box(model):
     assert hole.any()
     # every uncounted cell lies inside the box, clear of its sides by the overlap (> a kernel radius)
     radius = 2.0 * model.sph.params.h
-    assert np.all((xc[hole] > x0 + radius) & (xc[hole] < x1 - radius)
-                  & (yc[hole] > y0 + radius) & (yc[hole] < y1 - radius))
+    # (a side on a channel wall: the hole reaches the wall)
+    low = y0 + radius if y0 > 0 else -1.0
+    high = y1 - radius if y1 < CHANNEL_HEIGHT else 1.0
+    assert np.all((xc[hole] > x0 + radius) & (xc[hole] < x1 - radius) & (yc[hole] > low) & (yc[hole] < high))
     # and the cylinder is in the hole: the FV computes no cell inside the body
     inside_body = np.hypot(xc - CENTRE[0], yc - CENTRE[1]) < DIAMETER / 2
     assert not np.any(counted & inside_body)
 
 
-def test_first_steps_watch_quiet(model):
+def test_first_steps_watch_quiet(built):
+    box, model = built
     for _ in range(2):
         model.step(min(model.stable_dt(), 2e-3))
     loud = {k: w.value for k, w in model.watch().items() if not w.inside()}
