@@ -19,6 +19,8 @@ the per-particle-step wall time the run measured in its SPH sub-steps (bands inc
 Keys: ``st1_cd_<n>``, ``st1_cl_<n>``, ``st1_dp_<n>`` (last sample), ``st1_t_reached_<n>``,
 ``st1_status_<n>``, ``st1_steady_<n>``, ``st1_wall_per_time_<n>``, ``st1_max_band_lack_<n>``
 (largest lack of a band after a correction, relative to its initial count),
+``st1_surface_cd_<n>`` (Cd of a control-surface momentum balance at the end, the check of
+the wall-particle force; valid in a steady flow),
 ``st1_mass_drift_<n>`` (largest ``|M / M0 - 1|`` of the SPH fluid), ``st1_sph_share`` (SPH
 box over channel area), ``st1_cost_ratio_vs_sph_channel`` (first resolution).
 
@@ -94,6 +96,9 @@ def run(d_over_dx: int, um: float, t_end: float, ramp: float, sample: float, max
     except ValueError as error:
         status = f"raised: {str(error)[:160]}"
     wall = time.perf_counter() - start
+    surface_cd = math.nan
+    if history and (status == "reached t-end" or status.startswith("wall-time")):
+        surface_cd = _control_surface_cd(model, um)
     records = model.sph_bands.records
     lack = max((r.largest_lack_after / r.initial_count for r in records), default=0.0)
     last = history[-1] if history else {"time": model.time, "cd": math.nan, "cl": math.nan, "dp": math.nan}
@@ -110,7 +115,24 @@ def run(d_over_dx: int, um: float, t_end: float, ramp: float, sample: float, max
             "wall_per_time": wall / t_reached if t_reached > 0 else math.nan,
             "max_band_lack": lack, "mass_drift": drift, "per_particle_step_s": per_particle_step,
             "sph_steps": counter.steps, "sph_channel_particles": channel_particles,
-            "sph_channel_wall_per_time": sph_channel_per_time, "history": history}
+            "sph_channel_wall_per_time": sph_channel_per_time, "surface_cd": surface_cd,
+            "history": history}
+
+
+def _control_surface_cd(model, um: float) -> float:
+    """Cd from the momentum balance over a circle of radius 0.8 D around the cylinder, read
+    by the SPH's MLS (:mod:`hybrid.coupling.control_surface`; the enclosed momentum's change
+    left out, so it agrees with the wall-particle Cd only in a steady flow)."""
+    from hybrid.coupling.control_surface import control_surface_force
+    from hybrid.coupling.sph_domain import SPHDomainSolution
+    from hybrid.cases.cylinder_channel import CENTRE, NU, RHO, mean_speed
+
+    angle = np.linspace(0.0, 2.0 * np.pi, 256, endpoint=False)
+    x = CENTRE[0] + 0.8 * DIAMETER * np.cos(angle)
+    y = CENTRE[1] + 0.8 * DIAMETER * np.sin(angle)
+    fx, _ = control_surface_force(SPHDomainSolution(model.sph), x, y, model.time, RHO, NU,
+                                  step=0.5 * model.sph.params.dx)
+    return fx / (0.5 * RHO * mean_speed(um) ** 2 * DIAMETER)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -136,7 +158,7 @@ def main(argv: list[str] | None = None) -> int:
     for k, n in enumerate(args.resolutions):
         out = run(n, args.um, args.t_end, args.ramp, args.sample, args.max_wall, box)
         for key in ("cd", "cl", "dp", "t_reached", "status", "steady", "wall_per_time", "max_band_lack",
-                    "mass_drift", "per_particle_step_s", "sph_channel_wall_per_time"):
+                    "mass_drift", "per_particle_step_s", "sph_channel_wall_per_time", "surface_cd"):
             value = out[key]
             results[f"st1_{key}_{n}"] = int(value) if isinstance(value, bool) else value
         if k == 0:
