@@ -130,3 +130,13 @@ def test_a_cost_slab_that_does_not_fit_is_refused_before_any_run(tmp_path, capsy
         module.main(["--rows", "A", "--cost-slab-widths", "0.25,1.0", "--out", str(tmp_path / "run")])
     assert "slab_width=0.25: the slab must span at least two outer kernel radii" in capsys.readouterr().err
     assert not (tmp_path / "run").exists()
+
+
+def test_cylinder_channel_quick(tmp_path):
+    results = _run("cylinder_channel.py", tmp_path)
+    assert results["st1_status_10"] == "reached t-end"
+    for key in ("st1_cd_10", "st1_cl_10", "st1_dp_10", "st1_wall_per_time_10", "st1_max_band_lack_10",
+                "st1_mass_drift_10", "st1_surface_cd_10", "st1_cost_ratio_vs_sph_channel"):
+        assert math.isfinite(results[key]), key
+    assert results["st1_max_band_lack_10"] <= 0.03
+    assert (tmp_path / "cylinder_channel.md").is_file()
