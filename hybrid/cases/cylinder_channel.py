@@ -92,7 +92,7 @@ def make_cylinder_channel(d_over_dx: int = 20, um: float = 0.3, box: tuple[float
     """The 2D-1 case (:func:`cylinder_scene`) built: a :class:`~hybrid.simulation.case.Case`
     whose model is the coupled SPH-FV model."""
     scene = cylinder_scene(d_over_dx, um, box, fv_cells_per_particle, cfl, ramp_time, time_coupling, fv_max_dt)
-    return scene.build(parameters={"d_over_dx": d_over_dx, "um": um, "box": list(box)},
+    return scene.build(parameters={"d_over_dx": d_over_dx, "um": um},
                        report=lambda run_dir, history, model: coefficients(model, um), stop_time=stop_time)
 
 
