@@ -321,12 +321,18 @@ def _small_resolution(case: str) -> list[str]:
     from hybrid.cases.registry import get_case
 
     flagged = [p for p in get_case(case).parameters if p.cli_flag == "resolution"]
-    return ["--resolution", str(int(2 * flagged[0].minimum))] if flagged else []
+    # twice the smallest, or the default where that is smaller
+    return ["--resolution", str(int(min(2 * flagged[0].minimum, flagged[0].default)))] if flagged else []
+
+
+# cylinder-channel: twelve coupled steps from rest iterate the exchange ten times each (about
+# two minutes); its restart goes through the same CoupledSPHFV state as standing-wave-fv's
+RESTART_CASES = [name for name in __import__("hybrid.cases.registry", fromlist=["case_names"]).case_names()
+                 if name != "cylinder-channel"]
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("case", __import__("hybrid.cases.registry",
-                                            fromlist=["case_names"]).case_names())
+@pytest.mark.parametrize("case", RESTART_CASES)
 def test_every_case_restarts_bit_for_bit(case, tmp_path):
     common = ["run", case, *_small_resolution(case), "--quiet", "--no-vtu"]
     assert main([*common, "--max-steps", "6", "--out", str(tmp_path / "whole")]) == 0

@@ -59,8 +59,9 @@ def cylinder_scene(d_over_dx: int = 20, um: float = 0.3, box: tuple[float, float
     from hybrid.setup import FV, SPH, Body, BoundaryPart, Difference, Disc, Edge, Fluid, InitialState, NoSlip, Rectangle, Scene
     from hybrid.setup.scene import Outflow, Velocity
 
-    if not (isinstance(d_over_dx, int) and 8 <= d_over_dx <= 200):
-        raise ValueError(f"d_over_dx={d_over_dx!r} must be an integer in [8, 200]")
+    if not (isinstance(d_over_dx, int) and 10 <= d_over_dx <= 200 and d_over_dx % 10 == 0):
+        raise ValueError(f"d_over_dx={d_over_dx!r} must be a multiple of 10 in [10, 200] (the channel's "
+                         "height, 4.1 D, a whole number of particle spacings)")
     if not (math.isfinite(um) and 0 < um <= 3.0):
         raise ValueError(f"um={um!r} must be in (0, 3]")
     x0, y0, x1, y1 = (float(v) for v in box)
