@@ -40,7 +40,7 @@ def _format_duration(seconds: float) -> str:
 class ProgressMessenger:
     """One line per call on ``stream`` (stderr by default)::
 
-        t = 0.25 / 1 (25.0%)  step 120  dt 2.08e-03  412 steps/s  wall 0:00:01  ETA 0:00:03
+        t = <time> / <stop time> (<share>%)  step <n>  dt <dt>  <rate> steps/s  wall <h:mm:ss>  ETA <h:mm:ss>
 
     Steps per second and ETA use the progress since the previous line. A line is printed
     when a run starts and when it ends too.
