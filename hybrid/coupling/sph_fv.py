@@ -83,6 +83,10 @@ from hybrid.sph.particles import ParticleKind
 from hybrid.timing import StageTimers
 
 TIME_COUPLINGS = ("extrapolated", "step-pressure", "predictor-corrector", "lagged")
+PRESSURE_LEVELS = ("sph", "fv")
+"""Who sets the pressure level both sides share: the SPH (its free surface holds an
+absolute pressure) or the FV layout's own gauge (see docs/decisions.md, "Who owns the
+pressure level of an SPH-FV layout")."""
 AHEAD_COUPLINGS = ("extrapolated", "step-pressure")
 """The schemes whose SPH runs ahead of the FV, against its extrapolated velocity."""
 
@@ -155,6 +159,8 @@ class CoupledSPHFV:
     :meth:`FVLayout.set_initial`). ``time_coupling`` is one of :data:`TIME_COUPLINGS` (see
     the module docstring). ``mls_order`` (1 or 2) is the order of the MLS fit of the SPH
     field on the FV fringe (:class:`~hybrid.coupling.sph_domain.SPHDomainSolution`).
+    ``pressure_level`` (one of :data:`PRESSURE_LEVELS`; default ``"sph"`` if the SPH has a
+    free surface, else ``"fv"``) says whose pressure level the other follows.
     """
 
     def __init__(self, sph, sph_bands, fv, fringe_block: int | str, fringe_region: Any,
@@ -163,7 +169,8 @@ class CoupledSPHFV:
                  time_coupling: str | None = None, match_pressure: bool = True,
                  sph_region: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
                  mls_order: int | None = None, coupling_iterations: int | None = None,
-                 coupling_tolerance: float = DEFAULT_COUPLING_TOLERANCE) -> None:
+                 coupling_tolerance: float = DEFAULT_COUPLING_TOLERANCE,
+                 pressure_level: str | None = None) -> None:
         if sph_bands is None:
             raise ValueError("sph_bands: the SPH domain needs an interface band fed by the FV layout")
         # flux through a band (it seeds and removes ghosts) or a periodic one: the scheme
@@ -177,6 +184,11 @@ class CoupledSPHFV:
             mls_order = FLOW_THROUGH_MLS_ORDER if self.flow_through else PERIODIC_FLUX_MLS_ORDER
         if coupling_iterations is None:
             coupling_iterations = FLOW_THROUGH_ITERATIONS if self.flow_through else 1
+        if pressure_level is None:
+            pressure_level = "sph" if sph.params.free_surface else "fv"
+        if pressure_level not in PRESSURE_LEVELS:
+            raise ValueError(f"pressure_level={pressure_level!r} must be one of {PRESSURE_LEVELS}")
+        self.pressure_level = pressure_level
         if split_level is None and sph_region is None:
             raise ValueError("give split_level (the SPH above a level) or sph_region "
                              "(a callable (x, y) -> bool, True on the SPH side)")
@@ -225,7 +237,8 @@ class CoupledSPHFV:
         self.fringe_source = SPHDomainSolution(sph, capture_now=True, mls_order=self.mls_order)
         fringe_view = (AsIncompressible(self.fringe_source, sph.params.rho0, sph.params.c0)
                        if match_pressure else self.fringe_source)
-        fv.set_external_fringe(fringe_block, fringe_region, fringe_view)
+        fv.set_external_fringe(fringe_block, fringe_region, fringe_view,
+                               follow_level=pressure_level == "sph")
         # the fringe must be known before the layout is built by its initial state
         fv.set_initial(fv_velocity, fv_pressure, time=sph.time)
         if abs(fv.time - sph.time) > 1e-12:
@@ -487,6 +500,7 @@ class CoupledSPHFV:
         return {"model": "sph-fv", "split_level": self.split_level, "time_coupling": self.time_coupling,
                 "match_pressure": self.match_pressure, "mls_order": self.mls_order,
                 "coupling_iterations": self.iterations, "coupling_tolerance": self.coupling_tolerance,
+                "pressure_level": self.pressure_level,
                 "sph": self.sph.parameters(), "fv": self.fv.parameters()}
 
     def output_fields(self) -> dict[str, ParticleOutput | GridOutput]:

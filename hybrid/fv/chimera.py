@@ -90,8 +90,9 @@ class ChimeraCoupling:
 
     def settle_pressure(self, pressure_gauge: float) -> None:
         """Bring the new pressures of all blocks to one level: ghosts, each block matched to
-        its coarser donors or external source, the layout's gauge (without external
-        fringes), then the fringe cells from their donors."""
+        its coarser donors or external source, the layout's gauge (unless a block follows
+        an external source or has an outflow), the external cells of blocks that keep
+        their own level, then the fringe cells from their donors."""
         # ghosts first: level matching and the fringe read donors' wall ghosts
         external_p = {}
         for k, rt in enumerate(self.runtime):
@@ -99,16 +100,29 @@ class ChimeraCoupling:
                 external_p[k] = 0.5 * (rt.external_old["p"] + rt.external_new["p"])
             fill_pressure_ghosts(rt, rt.p_new, external_p.get(k))
         self.match_pressure_levels(external_p)
-        fixed_level = any(rt.topo.has_external or rt.topo.cells.has_outflow for rt in self.runtime)
+        fixed_level = any(rt.topo.follows_external_level or rt.topo.cells.has_outflow for rt in self.runtime)
         if not fixed_level and len(self.runtime) > 1:
             shift = pressure_gauge - composite_mean(self.runtime, "p_new")
             for k, rt in enumerate(self.runtime):
                 rt.p_new.ravel()[rt.topo.cells.active_flat] += shift
                 fill_pressure_ghosts(rt, rt.p_new, external_p.get(k))
+        self.lift_external_pressure(external_p)
         for k, rt in enumerate(self.runtime):
             if rt.topo.cells.fringe_flat.size:
                 rt.p_new.ravel()[rt.topo.cells.fringe_flat] = self.interpolate(rt, "p", "_new")
             fill_pressure_ghosts(rt, rt.p_new, external_p.get(k))
+
+    def lift_external_pressure(self, external_p: dict[int, np.ndarray]) -> None:
+        """Bring the external cells' pressure of each block that keeps its own level to
+        that level (the source's mean offset over the matching cells taken out), so the
+        pressure next to the fringe carries the source's gradient, not its level."""
+        for k, rt in enumerate(self.runtime):
+            match = rt.topo.cells.match_flat
+            if k not in external_p or rt.topo.follows_external_level or not match.size \
+                    or "match" not in rt.external_new:
+                continue
+            reference = 0.5 * (rt.external_old["match"] + rt.external_new["match"])
+            external_p[k] = external_p[k] + float(np.mean(rt.p_new.ravel()[match] - reference))
 
     def match_pressure_levels(self, external_p: dict[int, np.ndarray]) -> None:
         """Shift each block's pressure to the level of its coarser donors or external source
@@ -120,7 +134,7 @@ class ChimeraCoupling:
             if cells.has_outflow:
                 continue
             match = cells.match_flat
-            if rt.topo.has_external and match.size and "match" in rt.external_new:
+            if rt.topo.follows_external_level and match.size and "match" in rt.external_new:
                 reference = 0.5 * (rt.external_old["match"] + rt.external_new["match"])
                 shift = float(np.mean(reference - rt.p_new.ravel()[match]))
             elif rt.topo.match_donors:

@@ -20,6 +20,8 @@ logger = logging.getLogger(__name__)
 class ExternalFringe:
     mask: np.ndarray  # extended cell mask
     source: ExternalSolution
+    follow_level: bool = True
+    """The block's pressure level follows the source's (else the layout keeps its own)."""
 
 
 def region_mask(blk: FVBlock, region: Any) -> np.ndarray:
@@ -79,8 +81,12 @@ class ExternalFringes:
     def __init__(self) -> None:
         self.entries: dict[int, list[ExternalFringe]] = {}
 
-    def add(self, k: int, mask: np.ndarray, source: ExternalSolution) -> None:
-        self.entries.setdefault(k, []).append(ExternalFringe(mask, source))
+    def add(self, k: int, mask: np.ndarray, source: ExternalSolution, follow_level: bool = True) -> None:
+        self.entries.setdefault(k, []).append(ExternalFringe(mask, source, bool(follow_level)))
+
+    def follow_level(self, k: int) -> bool:
+        """Whether block ``k``'s pressure level follows one of its external sources."""
+        return any(e.follow_level for e in self.entries.get(k, []))
 
     def remove_last(self, k: int) -> None:
         self.entries[k].pop()

@@ -196,21 +196,25 @@ class FVLayout:
             raise ValueError(f"block_index = {block} must be in [0, {len(self.blocks) - 1}]")
         return int(block)
 
-    def set_external_fringe(self, block: int | str, region: Any, source: ExternalSolution) -> None:
+    def set_external_fringe(self, block: int | str, region: Any, source: ExternalSolution,
+                            follow_level: bool = True) -> None:
         """Make a set of cells of a block an external fringe fed by ``source``.
 
         ``region`` is ``"sides"`` (the ghost cells of every ``fringe`` side), a boolean
         mask over the block's cells (shape ``(ny, nx)``) or over its extended cells with
         the ghost layer (``(ny + 2, nx + 2)``), or a callable ``(x, y) -> bool`` of cell
         centres. Each step the faces of these cells take u and v (and the cells p) from
-        ``source.sample(x, y, t^{n+1})``; the pressure level of the block follows the
-        source. Changing fringes rebuilds the layout's operators.
+        ``source.sample(x, y, t^{n+1})``. With ``follow_level`` the pressure level of the
+        block follows the source (a source with an absolute pressure: a free surface);
+        without, the layout keeps its own gauge and the source's level is left to follow
+        the FV (see docs/decisions.md, "Who owns the pressure level of an SPH-FV layout").
+        Changing fringes rebuilds the layout's operators.
         """
         k = self._block_index(block)
         blk = self.blocks[k]
         if not isinstance(source, ExternalSolution):
             raise ValueError(f"block {blk.name!r}: source {source!r} has no sample(x, y, t) method")
-        self._external.add(k, region_mask(blk, region), source)
+        self._external.add(k, region_mask(blk, region), source, follow_level)
         if self._runtime is not None:
             previous = self._runtime, self._chimera
             try:
@@ -226,7 +230,8 @@ class FVLayout:
             return
         masks = {k: m for k in range(len(self.blocks)) if (m := self._external.mask(k)) is not None}
         topologies = build_topologies(self.blocks, masks, self.overlap_cells, self.overlap_fraction,
-                                      self.interpolation)
+                                      self.interpolation,
+                                      {k for k in masks if self._external.follow_level(k)})
         runtime = []
         for topo in topologies:
             rt = assemble_block(topo, self.poisson_method, self.amg, self.poisson_tol,

@@ -111,6 +111,7 @@ class BlockTopology:
     match_donors: list[DonorStencils] = field(default_factory=list)
     has_chimera: bool = False
     has_external: bool = False
+    follows_external_level: bool = False
 
 
 # -- cells --------------------------------------------------------------------------------
@@ -402,8 +403,11 @@ def check_outflow_sides(k: int, blocks: list[FVBlock], status: np.ndarray | None
 
 def build_topologies(blocks: list[FVBlock], external_masks: dict[int, np.ndarray],
                      overlap_cells: float, overlap_fraction: float = 0.0,
-                     interpolation: str = "bilinear") -> list[BlockTopology]:
-    """Classify every block of a layout and precompute all donor stencils."""
+                     interpolation: str = "bilinear",
+                     external_level: set[int] | None = None) -> list[BlockTopology]:
+    """Classify every block of a layout and precompute all donor stencils.
+    ``external_level``: the blocks whose pressure level follows their external source
+    (default: every block with one)."""
     n = len(blocks)
     # finer blocks have higher priority; later blocks win ties
     priority_order = sorted(range(n), key=lambda k: (-blocks[k].dx * blocks[k].dy, k))
@@ -458,10 +462,11 @@ def build_topologies(blocks: list[FVBlock], external_masks: dict[int, np.ndarray
                                 or topo.faces["v"].fringe_flat.size)
         topo.has_external = bool(cells.external_flat.size or topo.faces["u"].external_flat.size
                                  or topo.faces["v"].external_flat.size)
+        topo.follows_external_level = topo.has_external and (external_level is None or k in external_level)
         # the pressure level of a block follows coarser blocks (or the external solution)
         coarser = [o for o in finest_first if priority[o] < priority[k]]
         match = cells.match_flat
-        if topo.has_chimera and not topo.has_external and coarser and match.size:
+        if topo.has_chimera and not topo.follows_external_level and coarser and match.size:
             pts = (cells.x.ravel()[match], cells.y.ravel()[match])
             groups, _ = find_donors(k, pts, "p", topologies, coarser, lambda t: t.cells.owned)
             topo.match_donors = groups

@@ -99,6 +99,42 @@ def test_rest_state_under_gravity_takes_the_source_pressure_level():
     assert np.abs(got.u).max() < 1e-10 and np.abs(got.v).max() < 1e-10
 
 
+
+class _DriftingLevel(_Hydrostatic):
+    """The hydrostatic field with a level rising in time: p = p0 + rate t - rho0 g y."""
+
+    def __init__(self, p0, rho0, g, rate):
+        super().__init__(p0, rho0, g)
+        self.rate = rate
+
+    def sample(self, x, y, t):
+        s = super().sample(x, y, t)
+        return FieldSample(p=s.p + self.rate * t, u=s.u, v=s.v)
+
+
+@pytest.mark.parametrize("follow_level", [True, False])
+def test_pressure_level_follows_the_source_only_on_request(follow_level):
+    # a source whose level drifts (a weakly compressible region gaining mass): followed,
+    # the layout's level drifts with it; not followed, the layout keeps the mean of its
+    # initial pressure and only the source's gradient enters
+    rate, dt, steps = 0.5, 0.02, 10
+    source = _DriftingLevel(p0=12.5, rho0=1.0, g=1.0, rate=rate)
+    block = FVBlock("lower", (0.0, -0.5), (1.0, 0.3), (16, 6),
+                    {"left": "periodic", "right": "periodic", "bottom": "free_slip", "top": "fringe"})
+    layout = FVLayout([block], nu=2e-3, gravity=(0.0, -1.0), max_dt=dt)
+    layout.set_external_fringe(0, "sides", source, follow_level=follow_level)
+    layout.set_initial(pressure=lambda x, y: -1.0 * np.asarray(y, float))
+    for _ in range(steps):
+        layout.step(dt)
+    xs, ys = np.array([0.1, 0.5, 0.93]), np.array([-0.45, -0.3, -0.22])
+    got = layout.sample(xs, ys, layout.time)
+    level = got.p + ys  # p + rho0 g y: the level, the same at every point at rest
+    np.testing.assert_allclose(level, level[0], atol=1e-9)
+    # the FV pressure is a half step behind its integer level
+    expected = 12.5 + rate * layout.time if follow_level else 0.0
+    assert abs(level[0] - expected) < rate * dt
+    assert np.abs(got.u).max() < 1e-10 and np.abs(got.v).max() < 1e-10
+
 def test_sampling_reproduces_linear_fields():
     source = _Linear()
     block = FVBlock("b", (-1.0, 0.0), (2.0, 1.5), (10, 9))
