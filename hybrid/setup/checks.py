@@ -9,8 +9,9 @@ import math
 import numpy as np
 
 from hybrid.setup import plan
-from hybrid.setup.scene import (FV, MIN_OVERLAP_LENGTHS, SPH, WALL_CONDITIONS, Analytic, Body, Edge,
-                                FreeSurface, Outflow, Periodic, Scene, SceneError, Velocity)
+from hybrid.setup.scene import (FV, MIN_OVERLAP_LENGTHS, SPH, SPH_FV_OPTIONS, SPH_PAIR_OPTIONS, WALL_CONDITIONS,
+                                Analytic, Body, Edge, FreeSurface, Outflow, Periodic, Scene, SceneError,
+                                Velocity)
 
 SAMPLES_PER_SIDE = 241
 """Points per side of the grid the region overlap and coverage are tested on (odd, and
@@ -162,6 +163,11 @@ def check_overlap_and_coverage(scene: Scene) -> None:
 
 def check_solver_combination(scene: Scene) -> None:
     sphs, fvs, analytic = plan.sph_regions(scene), plan.fv_regions(scene), plan.analytic_regions(scene)
+    pair, allowed = (("two SPH regions", SPH_PAIR_OPTIONS) if len(sphs) == 2 and not fvs
+                     else ("an SPH-FV pair", SPH_FV_OPTIONS))
+    misplaced = sorted(set(scene.coupling) - set(allowed))
+    if misplaced:
+        raise SceneError(f"Scene: coupling options {misplaced} do not apply to {pair}; it takes {list(allowed)}")
     if len(sphs) == 2 and not fvs:
         check_sph_pair(scene, *sphs)
     elif len(sphs) > 1 or len(fvs) > 1:

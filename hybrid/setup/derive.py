@@ -57,6 +57,7 @@ def couple_sph_fv(scene: Scene, sph: SPHPart, layout, fv_part: FVPart):
                                   time_coupling=scene.time_coupling, sph_region=_region_test(sph.rect),
                                   # the FV cells' share is exact for a horizontal split
                                   split_level=interfaces[0].value if horizontal_below else None)
+    kwargs.update(scene.coupling)  # checked against SPH_FV_OPTIONS before any work
     band_indices = [k for k, i in enumerate(sph.bands.interfaces)
                     if not isinstance(scene.region(_neighbour_of(sph, i.name)), Analytic)]
     coupled = CoupledSPHFV(sph.model, sph.bands, layout, fv_part.fringe_block, fv_part.fringe_mask,

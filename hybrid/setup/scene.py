@@ -363,6 +363,10 @@ AXES = ("x", "y")
 SPH_PAIR_OPTIONS = ("max_substeps", "extrapolate_fine", "mls_order", "refit_shift")
 """The options of two coupled SPH regions a scene may set (``Scene.coupling``)."""
 
+SPH_FV_OPTIONS = ("mls_order", "coupling_iterations", "coupling_tolerance", "pressure_level")
+"""The options of an SPH-FV pair a scene may set (``Scene.coupling``, given to
+:class:`~hybrid.coupling.sph_fv.CoupledSPHFV`; unset, the coupling chooses them)."""
+
 
 @dataclass(frozen=True)
 class Scene:
@@ -370,9 +374,10 @@ class Scene:
     axes it is ``periodic`` along ("", "x", "y" or "xy"), its named ``boundaries``, the
     ``fluid`` and the ``regions``; ``time_coupling`` of an SPH-FV pair
     (:data:`hybrid.coupling.sph_fv.TIME_COUPLINGS`, or None: the coupling chooses it from
-    whether flow crosses the interface, see docs/decisions.md, "SPH-FV time coupling"); ``coupling``: the options of the
-    coupling of two SPH regions (:data:`SPH_PAIR_OPTIONS`, given to
-    :class:`~hybrid.coupling.sph_sph.CoupledSPH`)."""
+    whether flow crosses the interface, see docs/decisions.md, "SPH-FV time coupling");
+    ``coupling``: the coupling's options, of two SPH regions (:data:`SPH_PAIR_OPTIONS`, given
+    to :class:`~hybrid.coupling.sph_sph.CoupledSPH`) or of an SPH-FV pair
+    (:data:`SPH_FV_OPTIONS`)."""
 
     domain: Shape
     fluid: Fluid
@@ -398,9 +403,10 @@ class Scene:
         for k, region in enumerate(self.regions):
             if not isinstance(region, (SPH, FV, Analytic)):
                 raise SceneError(f"Scene: regions[{k}]={region!r} must be an SPH, FV or Analytic region")
-        unknown = sorted(set(self.coupling) - set(SPH_PAIR_OPTIONS))
+        known = list(dict.fromkeys(SPH_PAIR_OPTIONS + SPH_FV_OPTIONS))
+        unknown = sorted(set(self.coupling) - set(known))
         if unknown:
-            raise SceneError(f"Scene: coupling has unknown options {unknown}; allowed {list(SPH_PAIR_OPTIONS)}")
+            raise SceneError(f"Scene: coupling has unknown options {unknown}; allowed {known}")
 
     @property
     def box(self) -> Rectangle:

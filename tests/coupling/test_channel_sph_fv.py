@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from hybrid.cases.channel_sph_fv import make_channel_sph_fv
+from hybrid.coupling.sph_fv import CoupledSPHFV
 from hybrid.simulation import InstabilityCheck, Simulation, SimulationUnstable
 from hybrid.sph.particles import ParticleKind
 
@@ -64,8 +65,12 @@ def test_the_diagnostics_split_the_solvers_by_region():
 
 
 def test_a_split_level_or_a_region_is_needed_and_bad_orders_refused():
+    model = make_channel_sph_fv(16)
     with pytest.raises(ValueError, match="split_level"):
-        make_channel_sph_fv(16, sph_region=None)
+        CoupledSPHFV(model.sph, model.sph_bands, model.fv, "fv", lambda x, y: x > 1.25)
+    with pytest.raises(ValueError, match="pressure_level='gauge'"):
+        CoupledSPHFV(model.sph, model.sph_bands, model.fv, "fv", lambda x, y: x > 1.25, split_level=0.5,
+                     pressure_level="gauge")
     with pytest.raises(ValueError, match="mls_order=3"):
         make_channel_sph_fv(16, mls_order=3)
 
