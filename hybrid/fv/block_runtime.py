@@ -51,6 +51,8 @@ class BlockRuntime:
     flux_before: float = 0.0
     flux_after: float = 0.0
     flux_scale: float = 0.0
+    hole_flux_before: float = 0.0
+    hole_flux_after: float = 0.0
 
     @property
     def block(self) -> FVBlock:

@@ -160,33 +160,84 @@ class ExternalFringes:
 
 
 def correct_fluxes(rt: BlockRuntime, ub: np.ndarray, vb: np.ndarray) -> None:
-    """Shift the fringe normal velocities so each active region has zero net outflow.
+    """Shift the fringe normal velocities so each active region that does not touch an
+    outflow side has zero net outflow, and no net flux crosses the fringe of an enclosed
+    external hole (:func:`~hybrid.fv.topology.enclosed_external_holes`).
 
-    A region touching an outflow side is left alone: its outflow faces are unknowns of
-    the projection and take up whatever the other boundary faces bring in."""
+    A region touching an outflow side is left alone by the first condition: its outflow
+    faces are unknowns of the projection and take up whatever the other boundary faces
+    bring in. The second holds in every region: an incompressible flow carries no net flux
+    into a region bounded by its own fluid and closed walls, while a weakly compressible
+    external solver hands its fringe the flux of its density changes; left in, that flux
+    is a source the FV pressure answers with the inertia of all the fluid between the
+    hole and the outflow (docs/decisions.md, "An enclosed external hole takes no net
+    flux"). Each condition is a row ``sum_f B_rf q_f = 0`` over the face fluxes ``q_f``;
+    the adjustable faces take the correction of least ``sum_f a_f dv_f^2`` (``a_f`` the
+    face area), ``dv_f = -s_f sum_r B_rf lambda_r`` with ``(B A B^T) lambda = B q``, which
+    for one condition is the uniform shift by net flux over fringe area."""
     bnd = rt.topo.boundary
     if bnd.flat.size == 0:
         rt.flux_before = rt.flux_after = rt.flux_scale = 0.0
+        rt.hole_flux_before = rt.hole_flux_after = 0.0
         return
     n_regions = rt.topo.cells.n_components
+    n_holes = bnd.n_holes
     floating = ~rt.topo.cells.grounded
     is_u = bnd.component == 0
     values = np.empty(bnd.flat.size)
     values[is_u] = ub.ravel()[bnd.flat[is_u]]
     values[~is_u] = vb.ravel()[bnd.flat[~is_u]]
     flux = bnd.sign * bnd.area * values
-    net = np.bincount(bnd.region, weights=flux, minlength=n_regions) * floating
     adjustable_area = np.bincount(bnd.region, weights=bnd.area * bnd.adjustable,
                                   minlength=n_regions) * floating
-    rt.flux_before = float(np.abs(net).max())
     rt.flux_scale = float(np.abs(flux).sum())
-    shift = np.where(adjustable_area > 0, net / np.where(adjustable_area > 0, adjustable_area, 1.0), 0.0)
-    if (adjustable_area == 0).any() and (np.abs(net[adjustable_area == 0]) > 1e-12 * max(rt.flux_scale, 1e-300)).any():
+    net = _constraint_nets(bnd, flux, floating, n_regions, n_holes)
+    rt.flux_before = float(np.abs(net[:n_regions]).max())
+    rt.hole_flux_before = float(np.abs(net[n_regions:]).max()) if n_holes else 0.0
+    if (adjustable_area == 0).any() and (np.abs(net[:n_regions][adjustable_area == 0])
+                                         > 1e-12 * max(rt.flux_scale, 1e-300)).any():
         logger.warning("block %s: net boundary flux %.3e with no fringe face to correct it",
-                       rt.block.name, float(np.abs(net[adjustable_area == 0]).max()))
-    corrected = values - bnd.adjustable * bnd.sign * shift[bnd.region]
+                       rt.block.name, float(np.abs(net[:n_regions][adjustable_area == 0]).max()))
+    if n_holes == 0:
+        shift = np.where(adjustable_area > 0, net / np.where(adjustable_area > 0, adjustable_area, 1.0), 0.0)
+        per_face = shift[bnd.region]
+    else:
+        per_face = _least_correction(bnd, net, floating, adjustable_area, n_regions, n_holes)
+    corrected = values - bnd.adjustable * bnd.sign * per_face
     ub.ravel()[bnd.flat[is_u]] = corrected[is_u]
     vb.ravel()[bnd.flat[~is_u]] = corrected[~is_u]
-    flux_after = bnd.sign * bnd.area * corrected
-    rt.flux_after = float(np.abs(np.bincount(bnd.region, weights=flux_after, minlength=n_regions)
-                                 * floating).max())
+    after = _constraint_nets(bnd, bnd.sign * bnd.area * corrected, floating, n_regions, n_holes)
+    rt.flux_after = float(np.abs(after[:n_regions]).max())
+    rt.hole_flux_after = float(np.abs(after[n_regions:]).max()) if n_holes else 0.0
+
+
+def _constraint_nets(bnd, flux: np.ndarray, floating: np.ndarray, n_regions: int,
+                     n_holes: int) -> np.ndarray:
+    """The net flux of each condition of :func:`correct_fluxes`: the floating regions'
+    (zero for grounded ones), then the enclosed holes' (out of the FV fluid into the hole)."""
+    region_net = np.bincount(bnd.region, weights=flux, minlength=n_regions) * floating
+    in_hole = bnd.hole >= 0
+    hole_net = np.bincount(bnd.hole[in_hole], weights=flux[in_hole], minlength=n_holes)
+    return np.concatenate([region_net, hole_net])
+
+
+def _least_correction(bnd, net: np.ndarray, floating: np.ndarray, adjustable_area: np.ndarray,
+                      n_regions: int, n_holes: int) -> np.ndarray:
+    """``sum_r B_rf lambda_r`` per boundary face for the conditions of :func:`correct_fluxes`
+    (least squares: conditions that repeat one another, a floating region whose only fringe
+    is one hole, are consistent and share their multiplier)."""
+    n_rows = n_regions + n_holes
+    region_row = np.where(floating[bnd.region] & bnd.adjustable, bnd.region, -1)
+    hole_row = np.where(bnd.hole >= 0, n_regions + bnd.hole, -1)
+    matrix = np.zeros((n_rows, n_rows))
+    for a in (region_row, hole_row):
+        for b in (region_row, hole_row):
+            both = (a >= 0) & (b >= 0)
+            np.add.at(matrix, (a[both], b[both]), bnd.area[both])
+    used = np.diag(matrix) > 0
+    multipliers = np.zeros(n_rows)
+    if used.any():
+        sub = matrix[np.ix_(used, used)]
+        multipliers[used] = np.linalg.lstsq(sub, net[used], rcond=None)[0]
+    return (np.where(region_row >= 0, multipliers[np.maximum(region_row, 0)], 0.0)
+            + np.where(hole_row >= 0, multipliers[np.maximum(hole_row, 0)], 0.0))

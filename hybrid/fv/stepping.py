@@ -167,8 +167,11 @@ def advance_levels(runtime: list[BlockRuntime]) -> None:
 
 
 def flux_stats(runtime: list[BlockRuntime]) -> dict[str, float]:
-    """Largest net boundary flux of any block before and after the fringe flux correction."""
+    """Largest net boundary flux of any block before and after the fringe flux correction,
+    and largest net flux into an enclosed external hole before and after it."""
     return {
+        "hole_flux_before_correction": max(rt.hole_flux_before for rt in runtime),
+        "hole_flux_after_correction": max(rt.hole_flux_after for rt in runtime),
         "flux_before_correction": max(rt.flux_before for rt in runtime),
         "flux_after_correction": max(rt.flux_after for rt in runtime),
         "flux_relative_after_correction": max(

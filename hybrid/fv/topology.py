@@ -18,7 +18,11 @@ Faces of each velocity component are
 * ``UNUSED``: not needed by any stencil.
 
 A fringe face next to an active cell is a boundary face of that block's Poisson problem:
-its normal velocity is adjusted so that every Poisson problem is compatible.
+its normal velocity is adjusted so that every Poisson problem is compatible, and so that
+no net flux crosses the fringe of an *enclosed* external hole (a connected set of
+external cells bounded by active cells and closed walls only; see
+:func:`enclosed_external_holes` and docs/decisions.md, "An enclosed external hole takes
+no net flux").
 
 The codes live in :mod:`hybrid.fv.kinds`, the face rules in :mod:`hybrid.fv.faces`, the
 interpolation stencils in :mod:`hybrid.fv.stencils`.
@@ -88,6 +92,8 @@ class BoundaryFaces:
     area: np.ndarray
     adjustable: np.ndarray
     region: np.ndarray  # connected component of the active cell they bound
+    hole: np.ndarray  # enclosed external hole across the face, -1 if none
+    n_holes: int = 0
 
 
 @dataclass
@@ -300,12 +306,72 @@ def _near_active_with_edges(mask: np.ndarray) -> np.ndarray:
     return near
 
 
+CLOSED_SIDES = ("no_slip", "free_slip")
+"""Side kinds through which no fluid passes: an external hole bounded by them and by active
+cells only is enclosed."""
+
+
+def enclosed_external_holes(block: FVBlock, status: np.ndarray) -> tuple[np.ndarray, int]:
+    """Per extended cell, the index of the enclosed external hole it belongs to (-1 if none),
+    and the number of such holes.
+
+    A hole is a connected set (4-neighbours, periodic images joined) of ``EXTERNAL`` cells
+    inside the block. It is enclosed when none of its cells lies in the ghost ring or
+    borders a ghost cell of a side that lets fluid through (anything but
+    :data:`CLOSED_SIDES`): what the external solver hands its fringe then bounds a region
+    of the incompressible flow with no other way in or out, so its net flux must be zero.
+    """
+    nx, ny = block.nx, block.ny
+    canonical = canonical_map(block, "p")
+    full = propagate(status, canonical)
+    shape = full.shape
+    flat = np.arange(full.size).reshape(shape)
+    is_canonical = canonical == flat
+    interior = np.zeros(shape, dtype=bool)
+    interior[1:-1, 1:-1] = True
+    external = full == CELL_EXTERNAL
+    cells = external & interior & is_canonical
+    hole = np.full(full.size, -1, dtype=np.int64)
+    if not cells.any():
+        return hole.reshape(shape), 0
+    J, I = np.nonzero(cells)
+    own = flat[J, I]
+    number = np.full(full.size, -1, dtype=np.int64)
+    number[own] = np.arange(own.size)
+    open_cell = np.zeros(own.size, dtype=bool)
+    rows, cols = [], []
+    for dJ, dI in ((0, 1), (0, -1), (1, 0), (-1, 0)):
+        Jn, In = J + dJ, I + dI
+        other = canonical[Jn, In]
+        Jo, Io = np.divmod(other, shape[1])
+        ghost = (Jo == 0) | (Jo == ny + 1) | (Io == 0) | (Io == nx + 1)
+        for side, on_side in ((SIDE_LEFT, Io == 0), (SIDE_RIGHT, Io == nx + 1),
+                              (SIDE_BOTTOM, Jo == 0), (SIDE_TOP, Jo == ny + 1)):
+            if side_kind(block, side) not in CLOSED_SIDES:
+                open_cell |= ghost & on_side
+        open_cell |= ghost & external.ravel()[other]
+        linked = ~ghost & (number[other] >= 0)
+        rows.append(number[own[linked]])
+        cols.append(number[other[linked]])
+    rows, cols = np.concatenate(rows), np.concatenate(cols)
+    graph = coo_matrix((np.ones(rows.size), (rows, cols)), shape=(own.size, own.size))
+    n, label = connected_components(graph, directed=False)
+    opened = np.zeros(n, dtype=bool)
+    opened[label[open_cell]] = True
+    renumber = np.full(n, -1, dtype=np.int64)
+    renumber[~opened] = np.arange(int((~opened).sum()))
+    hole[own] = renumber[label]
+    return hole[canonical.ravel()].reshape(shape), int((~opened).sum())
+
+
 def boundary_faces(block: FVBlock, cells: CellSet, faces: dict[str, FaceSet]) -> BoundaryFaces:
-    """Every non-unknown face of an active cell, with its outward sign and area."""
-    comps, flats, signs, areas, adjust, regions = [], [], [], [], [], []
+    """Every non-unknown face of an active cell, with its outward sign and area, and the
+    enclosed external hole across it (:func:`enclosed_external_holes`)."""
+    comps, flats, signs, areas, adjust, regions, holes = [], [], [], [], [], [], []
     nxa = cells.status.shape[1]
     Jc, Ic = np.divmod(cells.active_flat, nxa)
     region = cells.component
+    hole_of, n_holes = enclosed_external_holes(block, cells.status)
     for comp, fs, offsets, area in (
         (0, faces["u"], ((0, 0, -1.0), (0, 1, +1.0)), block.dy),
         (1, faces["v"], ((0, 0, -1.0), (1, 0, +1.0)), block.dx),
@@ -320,6 +386,12 @@ def boundary_faces(block: FVBlock, cells: CellSet, faces: dict[str, FaceSet]) ->
             areas.append(np.full(int(sel.sum()), area))
             adjust.append((k[sel] == FACE_FRINGE) | (k[sel] == FACE_EXTERNAL))
             regions.append(region[sel])
+            # the cell across the face: one step along the face's normal, outward
+            step = (0, 1) if comp == 0 else (1, 0)
+            across = (-1 if sign < 0 else 1)
+            Jn = np.clip(Jc[sel] + across * step[0], 0, hole_of.shape[0] - 1)
+            In = np.clip(Ic[sel] + across * step[1], 0, hole_of.shape[1] - 1)
+            holes.append(np.where(k[sel] == FACE_EXTERNAL, hole_of[Jn, In], -1))
     return BoundaryFaces(
         component=np.concatenate(comps).astype(np.int64),
         flat=np.concatenate(flats).astype(np.int64),
@@ -327,6 +399,8 @@ def boundary_faces(block: FVBlock, cells: CellSet, faces: dict[str, FaceSet]) ->
         area=np.concatenate(areas),
         adjustable=np.concatenate(adjust),
         region=np.concatenate(regions).astype(np.int64),
+        hole=np.concatenate(holes).astype(np.int64),
+        n_holes=n_holes,
     )
 
 
