@@ -21,7 +21,8 @@ Keys: ``st1_cd_<n>``, ``st1_cl_<n>``, ``st1_dp_<n>`` (last sample), ``st1_t_reac
 (largest lack of a band after a correction, relative to its initial count),
 ``st1_surface_cd_<n>`` (Cd of a control-surface momentum balance at the end, the check of
 the wall-particle force; valid in a steady flow),
-``st1_mass_drift_<n>`` (largest ``|M / M0 - 1|`` of the SPH fluid), ``st1_sph_share`` (SPH
+``st1_coupling_passes_per_step_<n>`` (the iterated exchange's mean passes per FV step),
+``st1_fv_steps_<n>``, ``st1_mass_drift_<n>`` (largest ``|M / M0 - 1|`` of the SPH fluid), ``st1_sph_share`` (SPH
 box over channel area), ``st1_cost_ratio_vs_sph_channel`` (first resolution).
 
     python validation/cylinder_channel.py --out out/cylinder_channel
@@ -116,7 +117,8 @@ def run(d_over_dx: int, um: float, t_end: float, ramp: float, sample: float, max
             "max_band_lack": lack, "mass_drift": drift, "per_particle_step_s": per_particle_step,
             "sph_steps": counter.steps, "sph_channel_particles": channel_particles,
             "sph_channel_wall_per_time": sph_channel_per_time, "surface_cd": surface_cd,
-            "history": history}
+            "coupling_passes_per_step": model.iterations_total / max(model.step_count, 1),
+            "fv_steps": model.step_count, "history": history}
 
 
 def _control_surface_cd(model, um: float) -> float:
@@ -158,7 +160,8 @@ def main(argv: list[str] | None = None) -> int:
     for k, n in enumerate(args.resolutions):
         out = run(n, args.um, args.t_end, args.ramp, args.sample, args.max_wall, box)
         for key in ("cd", "cl", "dp", "t_reached", "status", "steady", "wall_per_time", "max_band_lack",
-                    "mass_drift", "per_particle_step_s", "sph_channel_wall_per_time", "surface_cd"):
+                    "mass_drift", "per_particle_step_s", "sph_channel_wall_per_time", "surface_cd",
+                    "coupling_passes_per_step", "fv_steps"):
             value = out[key]
             results[f"st1_{key}_{n}"] = int(value) if isinstance(value, bool) else value
         if k == 0:

@@ -99,7 +99,10 @@ coupling"."""
 
 DEFAULT_COUPLING_TOLERANCE = 1e-3
 """The iterated exchange stops when the FV velocities, and the pressure over rho0 U, change
-by less than this times the largest speed U between passes."""
+by less than this times U between passes, U the larger of the FV's largest speed and the
+SPH's declared speed scale (``SPHParameters.velocity_scale``): a flow started from rest
+has no speed of its own to measure a change against (docs/decisions.md, "The iterated
+exchange measures its change against the declared speed")."""
 
 INITIAL_RELAXATION = 0.5
 """Aitken's rule's first factor (later steps start from the previous step's)."""
@@ -311,8 +314,8 @@ class CoupledSPHFV:
         t^{n-1}, t^n; later: interpolated between t^n and the relaxed FV iterate at
         t^{n+1}, pressure included), then the FV step from t^n with its fringe at the new
         SPH state. The FV iterate is relaxed, ``x <- x + w (F(x) - x)``, until the largest
-        change of its velocities, and of its pressure over rho0 times the largest speed,
-        falls below ``coupling_tolerance`` times the largest speed."""
+        change of its velocities, and of its pressure over rho0 U, falls below
+        ``coupling_tolerance`` times U (:meth:`_speed_scale`)."""
         t_old, fv_steps = self.fv.time, self.fv.step_count
         t_new = t_old + dt
         sph_start = {k: np.array(v, copy=True) for k, v in self.sph.state_arrays().items()}
@@ -333,7 +336,7 @@ class CoupledSPHFV:
                     self.last_iterations = 1
                     continue
                 new = self.fv_state()
-                speed = max(self.fv.diagnostics()["max_speed"], 1e-300)
+                speed = self._speed_scale()
                 scale = self.fv.rho0 * speed
                 new_residual = _exchange_vector(new, scale) - _exchange_vector(current, scale)
                 if residual is not None:
@@ -352,6 +355,11 @@ class CoupledSPHFV:
         # the next step starts from the relaxation this one needed (its loop is the same)
         self.relaxation = omega
         self.iterations_total += self.last_iterations
+
+    def _speed_scale(self) -> float:
+        """U of the iterated exchange's test: the FV's largest speed, at least the SPH's
+        declared speed scale (its sound speed is set from it, so every coupled SPH has one)."""
+        return max(float(self.fv.diagnostics()["max_speed"]), float(self.sph.params.velocity_scale))
 
     # -- diagnostics ----------------------------------------------------------------------
     def _fv_share(self, record: GridOutput) -> np.ndarray:
