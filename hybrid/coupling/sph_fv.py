@@ -2,7 +2,8 @@
 
 The FV layout covers the bulk; the SPH domain covers the part with the free surface; they
 overlap. The SPH domain's interface band lies inside the FV region and takes p, u, v from
-the FV field by bilinear interpolation (grid to particle); the FV layout's external fringe
+the FV field by bilinear interpolation (grid to particle; biquadratic where flow crosses
+the interface, ``ghost_order``); the FV layout's external fringe
 cells lie inside the SPH fluid and take p, u, v from the SPH particles by MLS of order
 ``mls_order`` (particle to cell), after which the FV layout corrects the fringe fluxes so that its
 Poisson problem stays compatible. Pressures are total pressures on both sides (gravity as
@@ -95,10 +96,13 @@ PERIODIC_FLUX_MLS_ORDER = 1
 FLOW_THROUGH_COUPLING = "step-pressure"
 FLOW_THROUGH_MLS_ORDER = 2
 FLOW_THROUGH_ITERATIONS = 10
+PERIODIC_FLUX_GHOST_ORDER = 1
+FLOW_THROUGH_GHOST_ORDER = 2
 """The defaults by the flux the bands declare (``Interface.manage_filling``): a periodic
 flux (the standing wave) takes the extrapolated scheme with a first-order fringe fit and
 one exchange per step, a flux through the interface the step-pressure scheme, iterated
-(at most ``FLOW_THROUGH_ITERATIONS`` passes), with a second-order fit (exact on a parabola). The measurements that decided: docs/decisions.md, "SPH-FV time
+(at most ``FLOW_THROUGH_ITERATIONS`` passes), with a second-order fit (exact on a parabola)
+and the ghosts reading the FV field by biquadratic instead of bilinear interpolation. The measurements that decided: docs/decisions.md, "SPH-FV time
 coupling"."""
 
 DEFAULT_COUPLING_TOLERANCE = 1e-3
@@ -135,16 +139,18 @@ def _exchange_vector(state: dict[str, np.ndarray], pressure_scale: float) -> np.
 class _GhostView:
     """The FV field as the ghosts see it: u, v at t (extrapolated ahead of the FV time), p
     at the FV's current time at the latest (``"extrapolated"``) or the pressure of the FV's
-    last step, the one that accelerated its field over that step (``"step-pressure"``)."""
+    last step, the one that accelerated its field over that step (``"step-pressure"``);
+    interpolated in space at ``order`` (1 bilinear, 2 biquadratic)."""
 
-    def __init__(self, fv, step_pressure: bool = False) -> None:
+    def __init__(self, fv, step_pressure: bool = False, order: int = 1) -> None:
         self.fv = fv
         self.step_pressure = bool(step_pressure)
+        self.order = int(order)
 
     def sample(self, x: np.ndarray, y: np.ndarray, t: float):
         if self.step_pressure:
-            return self.fv.sample(x, y, t, step_pressure=True)
-        return self.fv.sample(x, y, t, pressure_time=min(float(t), self.fv.time))
+            return self.fv.sample(x, y, t, step_pressure=True, order=self.order)
+        return self.fv.sample(x, y, t, pressure_time=min(float(t), self.fv.time), order=self.order)
 
 
 class CoupledSPHFV:
@@ -164,6 +170,8 @@ class CoupledSPHFV:
     field on the FV fringe (:class:`~hybrid.coupling.sph_domain.SPHDomainSolution`).
     ``pressure_level`` (one of :data:`PRESSURE_LEVELS`; default ``"sph"`` if the SPH has a
     free surface, else ``"fv"``) says whose pressure level the other follows.
+    ``ghost_order`` (1 or 2) is the order of the interpolation of the FV field on the
+    ghosts (grid to particle: bilinear or biquadratic).
     """
 
     def __init__(self, sph, sph_bands, fv, fringe_block: int | str, fringe_region: Any,
@@ -173,7 +181,7 @@ class CoupledSPHFV:
                  sph_region: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
                  mls_order: int | None = None, coupling_iterations: int | None = None,
                  coupling_tolerance: float = DEFAULT_COUPLING_TOLERANCE,
-                 pressure_level: str | None = None) -> None:
+                 pressure_level: str | None = None, ghost_order: int | None = None) -> None:
         if sph_bands is None:
             raise ValueError("sph_bands: the SPH domain needs an interface band fed by the FV layout")
         # flux through a band (it seeds and removes ghosts) or a periodic one: the scheme
@@ -187,6 +195,11 @@ class CoupledSPHFV:
             mls_order = FLOW_THROUGH_MLS_ORDER if self.flow_through else PERIODIC_FLUX_MLS_ORDER
         if coupling_iterations is None:
             coupling_iterations = FLOW_THROUGH_ITERATIONS if self.flow_through else 1
+        if ghost_order is None:
+            ghost_order = FLOW_THROUGH_GHOST_ORDER if self.flow_through else PERIODIC_FLUX_GHOST_ORDER
+        if ghost_order not in (1, 2):
+            raise ValueError(f"ghost_order={ghost_order!r} must be 1 (bilinear) or 2 (biquadratic)")
+        self.ghost_order = int(ghost_order)
         if pressure_level is None:
             pressure_level = "sph" if sph.params.free_surface else "fv"
         if pressure_level not in PRESSURE_LEVELS:
@@ -229,8 +242,8 @@ class CoupledSPHFV:
         self.step_count = 0
         self.sph_substeps = 0
         indices = range(len(sph_bands.interfaces)) if interfaces is None else interfaces
-        ghost_view = (_GhostView(fv, step_pressure=time_coupling == "step-pressure")
-                      if time_coupling in AHEAD_COUPLINGS else fv)
+        ghost_view = _GhostView(fv, step_pressure=time_coupling == "step-pressure", order=self.ghost_order) \
+            if time_coupling in AHEAD_COUPLINGS or self.ghost_order != 1 else fv
         for k in indices:
             if not 0 <= k < len(sph_bands.interfaces):
                 raise ValueError(f"interfaces: index {k} is not in [0, {len(sph_bands.interfaces) - 1}]")
@@ -508,7 +521,7 @@ class CoupledSPHFV:
         return {"model": "sph-fv", "split_level": self.split_level, "time_coupling": self.time_coupling,
                 "match_pressure": self.match_pressure, "mls_order": self.mls_order,
                 "coupling_iterations": self.iterations, "coupling_tolerance": self.coupling_tolerance,
-                "pressure_level": self.pressure_level,
+                "pressure_level": self.pressure_level, "ghost_order": self.ghost_order,
                 "sph": self.sph.parameters(), "fv": self.fv.parameters()}
 
     def output_fields(self) -> dict[str, ParticleOutput | GridOutput]:

@@ -374,8 +374,14 @@ class FVLayout:
 
     # -- sampling (ExternalSolution) ------------------------------------------------------
     def sample(self, x: np.ndarray, y: np.ndarray, t: float,
-               pressure_time: float | None = None, step_pressure: bool = False) -> FieldSample:
-        """p, u, v at points by bilinear interpolation, linear in time between steps.
+               pressure_time: float | None = None, step_pressure: bool = False,
+               order: int = 1) -> FieldSample:
+        """p, u, v at points by bilinear (``order`` 1) or biquadratic (``order`` 2, where the
+        block owns the 3 x 3 stencil; bilinear elsewhere) interpolation, linear in time
+        between steps. The bilinear value of a curved field is off by ``t (1 - t) h^2 f''
+        / 2``, a bias of one sign on a concave profile; the biquadratic one is exact on
+        quadratics (see docs/decisions.md, "The ghosts read the FV field by biquadratic
+        interpolation where flow crosses").
 
         Each value comes from the finest block whose own solution covers the bilinear
         stencil; points covered only through fringe values use them (with the weights of
@@ -395,10 +401,12 @@ class FVLayout:
         x = np.broadcast_to(x, shape).ravel()
         y = np.broadcast_to(y, shape).ravel()
         t = float(t)
+        if order not in (1, 2):
+            raise ValueError(f"order={order!r} must be 1 (bilinear) or 2 (biquadratic)")
         velocity_theta = self._time_weight(t)
         pressure_theta = velocity_theta if pressure_time is None else self._time_weight(float(pressure_time))
         return sample_blocks(self._runtime, self._chimera.finest_first, x, y, shape,
-                             velocity_theta, pressure_theta, step_pressure)
+                             velocity_theta, pressure_theta, step_pressure, order)
 
     def _time_weight(self, t: float) -> float:
         return time_weight(t, self.time, self.time_old, self.max_dt)

@@ -63,9 +63,10 @@ def time_arrays(rt: BlockRuntime, comp: str,
 
 def sample_blocks(runtime: list[BlockRuntime], finest_first: list[int], x: np.ndarray,
                   y: np.ndarray, shape: tuple[int, ...], velocity_theta: float,
-                  pressure_theta: float, step_pressure: bool = False) -> FieldSample:
+                  pressure_theta: float, step_pressure: bool = False, order: int = 1) -> FieldSample:
     """p, u, v of shape ``shape`` at the flat points (x, y), with the time weights of the
-    velocity and the pressure (see :meth:`~hybrid.fv.layout.FVLayout.sample`)."""
+    velocity and the pressure (see :meth:`~hybrid.fv.layout.FVLayout.sample`); ``order`` 2
+    tries the biquadratic stencil in each block before the bilinear one."""
     out = {}
     wrapped = {}
     for comp in ("u", "v", "p"):
@@ -85,11 +86,14 @@ def sample_blocks(runtime: list[BlockRuntime], finest_first: list[int], x: np.nd
             owned = rt.topo.cells.owned if comp == "p" else rt.topo.faces[comp].owned
             now, old = time_arrays(rt, comp, step_pressure)
             use_old = old is not None and theta != 1.0
-            sk.sample_owned_bilinear(bx, by, rows, a - rt.block.x0 / rt.block.dx,
-                                     b - rt.block.y0 / rt.block.dy, 1.0 / rt.block.dx,
-                                     1.0 / rt.block.dy, owned, now,
-                                     old if use_old else _EMPTY_2D, theta, WEIGHT_EPS,
-                                     values, done)
+            kernels = (sk.sample_owned_biquadratic, sk.sample_owned_bilinear) if order == 2 \
+                else (sk.sample_owned_bilinear,)
+            for kernel in kernels:
+                if kernel is not kernels[0]:
+                    rows = np.flatnonzero(~done)
+                kernel(bx, by, rows, a - rt.block.x0 / rt.block.dx, b - rt.block.y0 / rt.block.dy,
+                       1.0 / rt.block.dx, 1.0 / rt.block.dy, owned, now,
+                       old if use_old else _EMPTY_2D, theta, WEIGHT_EPS, values, done)
         todo = ~done
         # second pass, for the few points next to block corners only reached through
         # fringe values: entries that hold no value drop out, the other weights are

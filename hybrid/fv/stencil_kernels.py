@@ -189,3 +189,64 @@ def sample_owned_bilinear(x: np.ndarray, y: np.ndarray, rows: np.ndarray, origin
         done[k] = True
         served += 1
     return served
+
+
+@njit
+def sample_owned_biquadratic(x: np.ndarray, y: np.ndarray, rows: np.ndarray, origin_i: float,
+                             origin_j: float, inv_dx: float, inv_dy: float, owned: np.ndarray,
+                             now: np.ndarray, old: np.ndarray, theta: float, weight_eps: float,
+                             values: np.ndarray, done: np.ndarray) -> int:
+    """Biquadratic (tensor Lagrange, three nodes a direction) values at the points ``rows``
+    whose 3 x 3 stencil is owned by the block, arguments as :func:`sample_owned_bilinear`.
+
+    The stencil is centred on the nearest entry (clamped one in from the array edge), so
+    the offset ``t`` from it lies in [-1/2, 1/2] inside the array, and the weights are
+    ``t (t - 1) / 2``, ``1 - t^2``, ``t (t + 1) / 2``: exact for fields quadratic in each
+    direction, where bilinear weights leave ``t (1 - t) h^2 f'' / 2``. Points it does not
+    serve (an entry it needs is not owned) are left for the bilinear pass.
+    """
+    ny_a, nx_a = now.shape
+    with_old = old.size > 0
+    served = 0
+    tol = 1e-9
+    wx = np.empty(3)
+    wy = np.empty(3)
+    if nx_a < 3 or ny_a < 3:
+        return 0
+    for r in range(rows.shape[0]):
+        k = rows[r]
+        fi = x[k] * inv_dx + origin_i
+        fj = y[k] * inv_dy + origin_j
+        if fi < -tol or fi > nx_a - 1 + tol or fj < -tol or fj > ny_a - 1 + tol:
+            continue
+        ic = min(max(int(np.floor(fi + 0.5)), 1), nx_a - 2)
+        jc = min(max(int(np.floor(fj + 0.5)), 1), ny_a - 2)
+        tx = fi - ic
+        ty = fj - jc
+        wx[0] = 0.5 * tx * (tx - 1.0)
+        wx[1] = 1.0 - tx * tx
+        wx[2] = 0.5 * tx * (tx + 1.0)
+        wy[0] = 0.5 * ty * (ty - 1.0)
+        wy[1] = 1.0 - ty * ty
+        wy[2] = 0.5 * ty * (ty + 1.0)
+        usable = True
+        for b in range(3):
+            for a in range(3):
+                if abs(wx[a] * wy[b]) > weight_eps and not owned[jc - 1 + b, ic - 1 + a]:
+                    usable = False
+        if not usable:
+            continue
+        value = 0.0
+        previous = 0.0
+        for b in range(3):
+            for a in range(3):
+                w = wx[a] * wy[b]
+                value += w * now[jc - 1 + b, ic - 1 + a]
+                if with_old:
+                    previous += w * old[jc - 1 + b, ic - 1 + a]
+        if with_old:
+            value = theta * value + (1.0 - theta) * previous
+        values[k] = value
+        done[k] = True
+        served += 1
+    return served

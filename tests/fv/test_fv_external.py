@@ -213,3 +213,30 @@ def test_sampling_outside_every_block_raises():
     layout.set_initial()
     with pytest.raises(ValueError, match="outside every block"):
         layout.sample(np.array([0.5, 3.0]), np.array([0.5, 0.5]), 0.0)
+
+
+def _channel_read_flux(n: int, order: int) -> float:
+    """The flux of a periodic FV channel whose faces hold u = 4 y (1 - y) as points reading
+    the field at ``order`` see it (dense midpoint rule over the width)."""
+    block = FVBlock("channel", (0.0, 0.0), (1.0, 1.0), (n, n),
+                    {"left": "periodic", "right": "periodic", "bottom": "no_slip", "top": "no_slip"})
+    layout = FVLayout([block], nu=0.05)
+    layout.set_initial(velocity=lambda x, y: (4.0 * y * (1.0 - y), 0.0 * y))
+    dense = (np.arange(40 * n) + 0.5) / (40 * n)
+    return float(np.mean(layout.sample(np.full(dense.size, 0.37), dense, 0.0, order=order).u))
+
+
+def test_biquadratic_reading_of_a_concave_profile_loses_no_flux_where_bilinear_does():
+    # the faces hold point values of the parabola (flux 2/3); its bilinear interpolant lies
+    # below it by t (1 - t) h^2 |f''| / 2, a flux deficit of one sign (second order) that
+    # the ghosts of an SPH band would carry; the biquadratic one is exact on it away from
+    # the walls, where the no-slip ghost row leaves a third-order remainder
+    ns = (10, 20, 40)
+    deficits = {order: [2.0 / 3.0 - _channel_read_flux(n, order) for n in ns] for order in (1, 2)}
+    spacings = [1.0 / n for n in ns]
+    assert all(d > 0 for d in deficits[1])
+    assert fitted_order(spacings, deficits[1]) == pytest.approx(2.0, abs=0.15)
+    assert all(abs(q) < 0.05 * b for q, b in zip(deficits[2], deficits[1]))
+    assert fitted_order(spacings, [abs(q) for q in deficits[2]]) > 2.7
+    with pytest.raises(ValueError, match="order=3"):
+        _channel_read_flux(10, 3)
