@@ -108,7 +108,8 @@ def stress_rows(quick: bool, out: Path) -> list[dict[str, Any]]:
             "poiseuille", flow_throughs=flow_throughs, resolution=resolution, re=20.0)
     # the old SPH-FV defaults on a flow through the interface: no NaN, the watch must stop it
     add("channel SPH-FV", "old defaults, 20 per width", "channel_fv", 2.0, expected="stopped",
-        cells_per_width=20, time_coupling="extrapolated", mls_order=1, coupling_iterations=1)
+        cells_per_width=20, time_coupling="extrapolated", mls_order=1, coupling_iterations=1,
+        ghost_order=1, pressure_level="sph")
     for re in (50.0, 500.0, 5000.0):
         add("taylor-green", f"Re={re:g}", "taylor_green", tg_t, nx=tg_nx, re=re)
     for cfl in (0.5, 1.0, 1.5, 2.5, 4.0):

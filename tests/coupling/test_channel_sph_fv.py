@@ -19,10 +19,12 @@ def _fluid_density_variation(model) -> float:
 
 
 def test_the_old_defaults_are_stopped_by_the_density_watch_before_rho_reaches_1_1(tmp_path):
-    """The extrapolated scheme with a first-order fringe fit at 20 per width blows up (its
-    density would pass 1.5 rho0 by t = 2); the watch stops it with where and when, and the
+    """The old defaults (extrapolated scheme, first-order fringe fit, bilinear ghosts, the
+    SPH's pressure level) at 20 per width blow up (the density would pass 1.5 rho0 by
+    t = 2); the watch stops it with where and when, and the
     last good state on disk, while the SPH density is still within 10 % of rho0."""
-    model = make_channel_sph_fv(20, time_coupling="extrapolated", mls_order=1, coupling_iterations=1)
+    model = make_channel_sph_fv(20, time_coupling="extrapolated", mls_order=1, coupling_iterations=1,
+                                ghost_order=1, pressure_level="sph")
     sim = Simulation(model, stop_time=2.0)
     seen: list[float] = []
     sim.add_callback(lambda s: seen.append(_fluid_density_variation(model)), name="probe",
