@@ -71,16 +71,20 @@ step spans many SPH steps at fine SPH resolution.
 """
 from __future__ import annotations
 
+import logging
 import math
 from typing import Any, Callable, Sequence
 
 import numpy as np
 
+from hybrid.fv.layout import CFL_LIMIT
 from hybrid.coupling.pressure import AsIncompressible, AsWeaklyCompressible, weakly_compressible_pressure
 from hybrid.protocol import GridOutput, ParticleOutput, Watched
 from hybrid.coupling.sph_domain import SPHDomainSolution
 from hybrid.sph.particles import ParticleKind
 from hybrid.timing import StageTimers
+
+logger = logging.getLogger(__name__)
 
 TIME_COUPLINGS = ("extrapolated", "step-pressure", "predictor-corrector", "lagged")
 PRESSURE_LEVELS = ("sph", "fv")
@@ -113,6 +117,14 @@ INITIAL_RELAXATION = 0.5
 
 MIN_RELAXATION = 0.05
 """Smallest under-relaxation factor Aitken's rule may choose in the iterated exchange."""
+
+ACOUSTIC_STEP_FACTOR = 1.5
+"""The iterated exchange's FV step is at least this times the sound's travel time from the
+SPH interfaces to the FV fringe (:meth:`CoupledSPHFV.acoustic_delay`), within the FV's
+``CFL_LIMIT``: the SPH fringe answers a change of the ghosts' pressure only that much
+later, and an answer that falls in a later step escapes the iteration and closes an
+explicit loop of the FV's added mass (docs/decisions.md, "The iterated exchange's step
+covers the sound's travel to the fringe")."""
 
 SHARE_POINTS = 4
 """Sub-points per cell side with which the diagnostics split an FV cell cut by ``sph_region``."""
@@ -249,6 +261,8 @@ class CoupledSPHFV:
                              "must start at the same time")
         # the ghosts carry the FV field from the start
         sph_bands.set_external_values(sph, sph.time)
+        self.acoustic_delay = self._acoustic_delay(indices)
+        self._short_step_warned = False
 
     @property
     def time(self) -> float:
@@ -260,11 +274,40 @@ class CoupledSPHFV:
         (the extrapolated scheme's ghosts read it up to the end of the step,
         :meth:`FVLayout.extrapolation_horizon`) and then to a whole number of stable SPH
         steps (at least one): the SPH then sub-cycles at its own stable step instead of
-        ``ceil`` rounding every FV step up to one more, shorter SPH step."""
-        dt_fv = min(self.fv.stable_dt(), self._extrapolation_limit())
+        ``ceil`` rounding every FV step up to one more, shorter SPH step. The iterated
+        exchange lengthens a shorter FV step to cover the acoustic delay (:meth:`_fv_step`)."""
+        dt_fv = self._fv_step()
         dt_sph = self.sph.stable_dt()
         whole = math.floor(dt_fv / dt_sph * (1.0 + 1e-9))
         return dt_fv if whole < 1 else whole * dt_sph
+
+    def _acoustic_delay(self, interfaces: Sequence[int]) -> float:
+        """The time sound takes from the SPH interfaces fed by the FV to the farthest face of
+        the FV fringe's rim, ``max_f min_k |phi_k(f)| / c0``: how long a change of the
+        ghosts' pressure takes to reach the SPH field the FV reads."""
+        x, y = self.fv.external_face_points()
+        fed = list(interfaces)
+        if x.size == 0 or not fed:
+            return 0.0
+        distance = np.abs(self.sph_bands.boundary_set.signed_distances(x, y)[:, fed]).min(axis=1)
+        return float(distance.max()) / float(self.sph.params.c0)
+
+    def _fv_step(self) -> float:
+        """The FV step before the SPH's rounding: its CFL step within the extrapolation
+        limit, lengthened for the iterated exchange to ``ACOUSTIC_STEP_FACTOR`` times the
+        acoustic delay as far as the FV's ``CFL_LIMIT`` allows."""
+        dt_fv = min(self.fv.stable_dt(), self._extrapolation_limit())
+        least = ACOUSTIC_STEP_FACTOR * self.acoustic_delay
+        if self.iterations > 1 and dt_fv < least:
+            longest = min(self.fv.stable_dt(cfl=CFL_LIMIT), self._extrapolation_limit())
+            if longest < least and not self._short_step_warned:
+                self._short_step_warned = True
+                logger.warning("t=%.4g: the FV step %.3g (at CFL %g) is shorter than %g times the sound's "
+                               "travel from the SPH interfaces to the FV fringe (%.3g): the iterated exchange "
+                               "may not hold its loop (raise the SPH's sound speed or shorten the overlap)",
+                               self.time, longest, CFL_LIMIT, ACOUSTIC_STEP_FACTOR, self.acoustic_delay)
+            dt_fv = max(dt_fv, min(least, longest))
+        return dt_fv
 
     def _extrapolation_limit(self) -> float:
         """The longest step whose end the FV field may be sampled at (inf when the scheme

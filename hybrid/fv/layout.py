@@ -48,6 +48,7 @@ from hybrid.fv.chimera import ChimeraCoupling
 from hybrid.fv.diagnostics import (composite_mean, counted_cells, divergence_watch, flow_diagnostics,
                                    output_grids, side_flux)
 from hybrid.fv.external import ExternalFringes, region_mask
+from hybrid.fv.kinds import FACE_EXTERNAL
 from hybrid.fv.sampling import EXTRAPOLATION_STEPS, extrapolation_horizon, sample_blocks, time_weight
 from hybrid.fv.solvers import AMG_METHODS
 from hybrid.fv.stencils import INTERPOLATIONS
@@ -317,15 +318,19 @@ class FVLayout:
             self._chimera.exchange(t)
 
     # -- time stepping --------------------------------------------------------------------
-    def stable_dt(self) -> float:
-        """dt at the convective CFL number ``cfl`` (capped by ``max_dt``)."""
+    def stable_dt(self, cfl: float | None = None) -> float:
+        """dt at the convective CFL number ``cfl`` (default the layout's; at most
+        ``CFL_LIMIT``), capped by ``max_dt``."""
         self._require_initialised()
+        cfl = self.cfl if cfl is None else float(cfl)
+        if not (math.isfinite(cfl) and 0.0 < cfl <= CFL_LIMIT):
+            raise ValueError(f"cfl = {cfl} must be in (0, {CFL_LIMIT}]")
         rate = max(max_speeds(self._runtime, self.time))
         if rate > 0.0:
-            dt = self.cfl / rate
+            dt = cfl / rate
         else:
             h = min(min(b.dx, b.dy) for b in self.blocks)
-            dt = self.cfl * h * h / self.nu
+            dt = cfl * h * h / self.nu
         if self.max_dt is not None:
             dt = min(dt, self.max_dt)
         return dt
@@ -402,6 +407,21 @@ class FVLayout:
 
     def _time_weight(self, t: float) -> float:
         return time_weight(t, self.time, self.time_old, self.max_dt)
+
+    def external_face_points(self) -> tuple[np.ndarray, np.ndarray]:
+        """x, y of every face between a computed cell and an external one (the rim of the
+        external fringes, where the external solution's flux enters), all blocks together."""
+        self._require_initialised()
+        xs, ys = [np.zeros(0)], [np.zeros(0)]
+        for rt in self._runtime:
+            bnd = rt.topo.boundary
+            for comp, name in ((0, "u"), (1, "v")):
+                fs = rt.topo.faces[name]
+                flat = bnd.flat[bnd.component == comp]
+                flat = flat[fs.kind.ravel()[flat] == FACE_EXTERNAL]
+                xs.append(fs.x.ravel()[flat])
+                ys.append(fs.y.ravel()[flat])
+        return np.concatenate(xs), np.concatenate(ys)
 
     def extrapolation_horizon(self) -> float:
         """The latest time :meth:`sample` accepts (``EXTRAPOLATION_STEPS`` times the longer of
