@@ -114,3 +114,39 @@ def test_the_iterated_exchange_restarts_bit_for_bit():
     assert resumed.relaxation == straight.relaxation
     for key, value in straight.state_arrays().items():
         np.testing.assert_array_equal(resumed.state_arrays()[key], value, err_msg=key)
+
+
+def test_the_iterated_exchange_steps_over_the_sounds_travel_to_the_fringe():
+    """The FV step of the iterated exchange covers ACOUSTIC_STEP_FACTOR times the time sound
+    takes from an SPH interface to the FV fringe's rim (see docs/decisions.md, "The iterated
+    exchange's step covers the sound's travel to the fringe"); the explicit exchange keeps
+    its CFL step."""
+    from hybrid.coupling.sph_fv import ACOUSTIC_STEP_FACTOR
+    from hybrid.fv.kinds import CELL_ACTIVE, CELL_EXTERNAL
+
+    model = make_channel_sph_fv(12)
+    record = next(iter(model.fv.output_fields().values()))
+    status = record.fields["status"]
+    row = status[status.shape[0] // 2]
+    dx = float(record.x_centres[1] - record.x_centres[0])
+    # the rim faces: between a computed cell and an external one along the middle row
+    rims = [0.5 * (record.x_centres[i] + record.x_centres[i + 1]) for i in range(row.size - 1)
+            if {int(row[i]), int(row[i + 1])} == {CELL_ACTIVE, CELL_EXTERNAL}]
+    interfaces = [float(i.boundary.vertices[0][0]) for i in model.sph_bands.interfaces]
+    farthest = max(min(abs(r - x) for x in interfaces) for r in rims)
+    assert len(rims) == 2 and farthest > 2 * dx
+    assert model.acoustic_delay == pytest.approx(farthest / model.sph.params.c0, rel=1e-9)
+
+    model.fv.cfl = 0.1  # a CFL step well below the acoustic delay
+    short = model.fv.stable_dt()
+    least = min(ACOUSTIC_STEP_FACTOR * model.acoustic_delay, model.fv.stable_dt(cfl=1.0))
+    assert short < 0.5 * least
+    dt = model.stable_dt()
+    # rounded down to whole SPH steps
+    assert least - model.sph.stable_dt() <= dt <= least * (1 + 1e-9)
+    model.step(dt)
+    assert model.last_iterations >= 1 and np.isfinite(model.diagnostics()["max_speed"])
+
+    explicit = make_channel_sph_fv(12, coupling_iterations=1)
+    explicit.fv.cfl = 0.1
+    assert explicit.stable_dt() <= explicit.fv.stable_dt() * (1 + 1e-9)
