@@ -308,17 +308,18 @@ class CoupledSPHFV:
     def _fv_step(self) -> float:
         """The FV step before the SPH's rounding: its CFL step within the extrapolation
         limit, lengthened for the iterated exchange to ``ACOUSTIC_STEP_FACTOR`` times the
-        acoustic delay as far as the FV's ``CFL_LIMIT`` allows."""
+        acoustic delay as far as the FV's ``CFL_LIMIT`` allows (a warning once if even that
+        step is shorter than the delay itself)."""
         dt_fv = min(self.fv.stable_dt(), self._extrapolation_limit())
         least = ACOUSTIC_STEP_FACTOR * self.acoustic_delay
         if self.iterations > 1 and dt_fv < least:
             longest = min(self.fv.stable_dt(cfl=CFL_LIMIT), self._extrapolation_limit())
-            if longest < least and not self._short_step_warned:
+            if longest < self.acoustic_delay and not self._short_step_warned:
                 self._short_step_warned = True
-                logger.warning("t=%.4g: the FV step %.3g (at CFL %g) is shorter than %g times the sound's "
-                               "travel from the SPH interfaces to the FV fringe (%.3g): the iterated exchange "
-                               "may not hold its loop (raise the SPH's sound speed or shorten the overlap)",
-                               self.time, longest, CFL_LIMIT, ACOUSTIC_STEP_FACTOR, self.acoustic_delay)
+                logger.warning("t=%.4g: the FV step %.3g (at CFL %g) is shorter than the sound's travel "
+                               "from the SPH interfaces to the FV fringe (%.3g): the iterated exchange may "
+                               "not hold its loop (raise the SPH's sound speed or shorten the overlap)",
+                               self.time, longest, CFL_LIMIT, self.acoustic_delay)
             dt_fv = max(dt_fv, min(least, longest))
         return dt_fv
 
