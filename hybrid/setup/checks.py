@@ -320,11 +320,15 @@ def check_fv_region(scene: Scene, region: FV) -> None:
             neighbour = SPHPart(sph, None, None, snapped, edges, plan.lattice_of(scene, sph.dx))  # type: ignore[arg-type]
     if neighbour is not None:
         least = MIN_OVERLAP_LENGTHS * scene.fluid.length_scale
-        overlap = plan.overlap_cells(region, neighbour.region, scene) * region.cell_size
-        if overlap < least * (1 - 1e-9):
-            raise SceneError(f"FV region {region.name!r}: the overlap {overlap:.4g} with SPH region "
-                             f"{neighbour.region.name!r} is below the stable minimum {least:.4g} "
-                             f"({MIN_OVERLAP_LENGTHS} length scales)")
+        for edge in neighbour.edges:
+            if edge.neighbour != region.name or not plan.spans_period(scene, edge):
+                continue  # the floor is the periodic flux's (plan.overlap_cells)
+            overlap = plan.overlap_cells(region, neighbour.region, scene, edge) * region.cell_size
+            if overlap < least * (1 - 1e-9):
+                raise SceneError(f"FV region {region.name!r}: the overlap {overlap:.4g} with SPH region "
+                                 f"{neighbour.region.name!r} is below the stable minimum {least:.4g} "
+                                 f"({MIN_OVERLAP_LENGTHS} length scales) of an interface whose flux is "
+                                 "periodic")
     px = fv_axis_plan(scene, region, neighbour, "x")
     py = fv_axis_plan(scene, region, neighbour, "y")
     for axis, p in (("x", px), ("y", py)):

@@ -78,7 +78,7 @@ def fv_axis_plan(scene: Scene, fv: FV, sph: SPHPart | None, axis: str) -> AxisPl
         cells = int(round((d_hi - d_lo) / h))
         lines = []
         for edge in crossing:
-            n = overlap_cells(fv, sph.region, scene)
+            n = overlap_cells(fv, sph.region, scene, edge)
             if edge.side == lo_side:  # the SPH region above (right of) the line: the FV reaches up into it
                 k = int(math.ceil((edge.value + n * h - d_lo) / h - 1e-9))
                 lines.append(("above", d_lo + k * h))
@@ -90,7 +90,7 @@ def fv_axis_plan(scene: Scene, fv: FV, sph: SPHPart | None, axis: str) -> AxisPl
         raise SceneError(f"FV region {fv.name!r}: along {axis} it must span the domain or meet one SPH "
                          f"interface ({len(crossing)} found)")
     edge = crossing[0]
-    n_overlap = overlap_cells(fv, sph.region, scene)
+    n_overlap = overlap_cells(fv, sph.region, scene, edge)
     if edge.side == hi_side:  # the FV region lies above (right of) the SPH region: counted from its far side
         active = int(math.ceil((f_hi - (edge.value - n_overlap * h)) / h - 1e-9))
         cells = active + int(fv.fringe_rows)

@@ -266,15 +266,32 @@ def hole_edges(scene: Scene, region: Region) -> list[RegionEdge]:
     return edges
 
 
-def overlap_cells(fv: FV, sph: SPH, scene: Scene) -> int:
+def spans_period(scene: Scene, edge: RegionEdge) -> bool:
+    """Whether an interface runs the whole length of a periodic axis: no net flux crosses
+    it between a wall-bounded part and the rest, so its band needs no seeding."""
+    along = "x" if SIDE_AXIS[edge.side] == "y" else "y"
+    if along not in scene.periodic:
+        return False
+    box = scene.box
+    lo, hi = (box.x0, box.x1) if along == "x" else (box.y0, box.y1)
+    return edge.span[0] == lo and edge.span[1] == hi
+
+
+def overlap_cells(fv: FV, sph: SPH, scene: Scene, edge: RegionEdge | None = None) -> int:
     """FV cells between an SPH interface and the FV fringe: the declared ``overlap`` in
-    whole cells, else a kernel radius plus one cell and at least MIN_OVERLAP_LENGTHS length
-    scales (the fringe where the SPH no longer feels the ghosts that carry the FV field)."""
+    whole cells, else a kernel radius plus one cell (the fringe where the SPH no longer
+    feels the ghosts that carry the FV field), and for an interface whose flux is periodic
+    (``edge`` spanning a period, or not given) at least MIN_OVERLAP_LENGTHS length scales.
+    Where flow crosses, a wider overlap only lengthens the sound's travel to the fringe
+    that the coupled step must cover (docs/decisions.md, "The iterated exchange's step
+    covers the sound's travel to the fringe")."""
     h = fv.cell_size
     if fv.overlap is not None:
         return int(math.ceil(fv.overlap / h - 1e-9))
-    return max(int(math.ceil(sph.radius / h - 1e-9)) + 1,
-               int(math.ceil(MIN_OVERLAP_LENGTHS * scene.fluid.length_scale / h - 1e-9)))
+    cells = int(math.ceil(sph.radius / h - 1e-9)) + 1
+    if edge is None or spans_period(scene, edge):
+        cells = max(cells, int(math.ceil(MIN_OVERLAP_LENGTHS * scene.fluid.length_scale / h - 1e-9)))
+    return cells
 
 
 def sph_regions(scene: Scene) -> list[SPH]:

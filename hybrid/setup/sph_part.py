@@ -14,6 +14,7 @@ from hybrid.interfaces.geometry import Boundary
 from hybrid.setup.hydrostatic import settled_tank
 from hybrid.setup.plan import bodies as plan_bodies
 from hybrid.setup.plan import OPPOSITE as plan_opposite
+from hybrid.setup.plan import spans_period as plan_spans_period
 from hybrid.setup.plan import polygon_of
 from hybrid.setup.plan import INTERFACE_NAMES, SIDE_AXIS, SIDES, Lattice, RegionEdge, free_surface_level, lattice_of, rectangle_of, region_edges, side_condition, snapped_rectangle
 from hybrid.setup.scene import SPH, WALL_CONDITIONS, Analytic, FreeSlip, Scene
@@ -299,7 +300,7 @@ def _bands(scene: Scene, region: SPH, model: SPHModel, rect: Rectangle, edges: l
         source = neighbour.solution if isinstance(neighbour, Analytic) else placeholder
         manage = region.manage_filling
         if manage is None:
-            manage = not spans_period(scene, edge)
+            manage = not plan_spans_period(scene, edge)
         # named after the analytic region that feeds it, else after the SPH region's side
         name = neighbour.name if isinstance(neighbour, Analytic) else INTERFACE_NAMES[edge.side]
         seeds = seed_region
@@ -314,12 +315,3 @@ def _bands(scene: Scene, region: SPH, model: SPHModel, rect: Rectangle, edges: l
                                                        lattice.y0 + 0.5 * lattice.dy))
 
 
-def spans_period(scene: Scene, edge: RegionEdge) -> bool:
-    """Whether an interface runs the whole length of a periodic axis: no net flux crosses
-    it between a wall-bounded part and the rest, so its band needs no seeding."""
-    along = "x" if SIDE_AXIS[edge.side] == "y" else "y"
-    if along not in scene.periodic:
-        return False
-    box = scene.box
-    lo, hi = (box.x0, box.x1) if along == "x" else (box.y0, box.y1)
-    return edge.span[0] == lo and edge.span[1] == hi

@@ -29,8 +29,9 @@ def _assert_same(old, new) -> None:
                                    err_msg=key)
 
 
-@pytest.mark.parametrize("options", [dict(cells_per_width=16), dict(cells_per_width=12, re=50.0)],
-                         ids=["16", "12-re50"])
+@pytest.mark.parametrize("options", [dict(cells_per_width=16), dict(cells_per_width=12, re=50.0),
+                                     dict(cells_per_width=40)],
+                         ids=["16", "12-re50", "40"])
 def test_the_scene_rebuilds_the_hand_composed_channel(options):
     old = legacy_make_channel_sph_fv(**options)
     new = make_channel_sph_fv(**options)
