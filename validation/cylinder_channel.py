@@ -9,21 +9,25 @@ with the time it reached. Every ``--sample`` time units: Cd, Cl from the wall pa
 force on the cylinder (``force_x_cylinder``, ``force_y_cylinder``), Delta p from the SPH
 pressure at (0.15, 0.2) and (0.25, 0.2) (MLS), the SPH fluid mass.
 
-Steady-state criterion: over the last time unit Cd changes by less than 1e-3 of itself
-(``st1_steady_<n>`` 1 if met). Cost: the coupled run's wall time per unit flow time
+Coefficients of the steady flow: the means over the last ``--average`` time units (the
+force on the wall particles carries the particles' noise, a few percent sample to sample,
+with no trend once the flow has settled), with their standard deviations. Steady-state
+criterion: the mean Cd over the last window differs from the mean over the window before by
+less than 0.5 % of itself (``st1_steady_<n>`` 1 if met). Cost: the coupled run's wall time per unit flow time
 (``st1_wall_per_time_<n>``); SPH over the whole channel at the same spacing is estimated
 as its fluid particle count times its steps per unit time (the SPH step of the run) times
 the per-particle-step wall time the run measured in its SPH sub-steps (bands included);
 ``st1_cost_ratio_vs_sph_channel`` = coupled over that estimate.
 
-Keys: ``st1_cd_<n>``, ``st1_cl_<n>``, ``st1_dp_<n>`` (last sample), ``st1_t_reached_<n>``,
+Keys: ``st1_cd_<n>``, ``st1_cl_<n>``, ``st1_dp_<n>`` (means over the last window), ``st1_cd_std_<n>``,
+``st1_cl_std_<n>``, ``st1_dp_std_<n>`` (their samples' standard deviations), ``st1_t_reached_<n>``,
 ``st1_status_<n>``, ``st1_steady_<n>``, ``st1_wall_per_time_<n>``, ``st1_max_band_lack_<n>``
 (largest lack of a band after a correction, relative to its initial count),
 ``st1_surface_cd_<n>`` (Cd of a control-surface momentum balance at the end, the check of
 the wall-particle force; valid in a steady flow),
 ``st1_coupling_passes_per_step_<n>`` (the iterated exchange's mean passes per FV step),
 ``st1_fv_steps_<n>``, ``st1_mass_drift_<n>`` (largest ``|M / M0 - 1|`` of the SPH fluid), ``st1_sph_share`` (SPH
-box over channel area), ``st1_cost_ratio_vs_sph_channel`` (first resolution).
+box over channel area), ``st1_cost_ratio_vs_sph_channel`` (the last, finest resolution).
 
     python validation/cylinder_channel.py --out out/cylinder_channel
     python validation/cylinder_channel.py --quick --out out/cylinder_channel_quick
@@ -68,8 +72,26 @@ class _Counter:
         self.last_dt = dt
 
 
+def window_means(history: list[dict[str, float]], width: float) -> tuple[dict[str, float], bool]:
+    """The means and standard deviations of cd, cl, dp over the last ``width`` time units,
+    and whether the mean Cd moved by less than 0.5 % from the window before (module
+    docstring)."""
+    if not history:
+        return {k: math.nan for k in ("cd", "cl", "dp", "cd_std", "cl_std", "dp_std")}, False
+    end = history[-1]["time"]
+    last = [h for h in history if h["time"] > end - width]
+    before = [h for h in history if end - 2 * width < h["time"] <= end - width]
+    out = {}
+    for key in ("cd", "cl", "dp"):
+        values = np.array([h[key] for h in last])
+        out[key], out[f"{key}_std"] = float(np.mean(values)), float(np.std(values))
+    steady = bool(len(last) > 1 and len(before) > 1 and end >= 2 * width and
+                  abs(out["cd"] - float(np.mean([h["cd"] for h in before]))) < 5e-3 * abs(out["cd"]))
+    return out, steady
+
+
 def run(d_over_dx: int, um: float, t_end: float, ramp: float, sample: float, max_wall: float,
-        box: tuple[float, float, float, float] = DEFAULT_BOX) -> dict[str, Any]:
+        box: tuple[float, float, float, float] = DEFAULT_BOX, average: float = 1.0) -> dict[str, Any]:
     """One resolution (module docstring)."""
     model = make_cylinder_channel(d_over_dx, um, box=box, ramp_time=ramp).model
     counter = _Counter(model.sph)
@@ -102,17 +124,14 @@ def run(d_over_dx: int, um: float, t_end: float, ramp: float, sample: float, max
         surface_cd = _control_surface_cd(model, um)
     records = model.sph_bands.records
     lack = max((r.largest_lack_after / r.initial_count for r in records), default=0.0)
-    last = history[-1] if history else {"time": model.time, "cd": math.nan, "cl": math.nan, "dp": math.nan}
-    window = [h for h in history if h["time"] >= last["time"] - 1.0]
-    steady = bool(len(window) > 1 and last["time"] >= 1.0
-                  and abs(window[-1]["cd"] - window[0]["cd"]) < 1e-3 * abs(window[-1]["cd"]))
+    means, steady = window_means(history, average)
     dx = DIAMETER / d_over_dx
     per_particle_step = counter.seconds / max(counter.particle_steps, 1)
     channel_particles = (CHANNEL_LENGTH * CHANNEL_HEIGHT - math.pi * DIAMETER ** 2 / 4) / dx ** 2
     sph_channel_per_time = channel_particles / counter.last_dt * per_particle_step
     t_reached = float(model.time)
-    return {"d_over_dx": d_over_dx, "status": status, "t_reached": t_reached, "cd": last["cd"],
-            "cl": last["cl"], "dp": last["dp"], "steady": steady, "wall_s": wall,
+    return {"d_over_dx": d_over_dx, "status": status, "t_reached": t_reached, **means,
+            "steady": steady, "wall_s": wall,
             "wall_per_time": wall / t_reached if t_reached > 0 else math.nan,
             "max_band_lack": lack, "mass_drift": drift, "per_particle_step_s": per_particle_step,
             "sph_steps": counter.steps, "sph_channel_particles": channel_particles,
@@ -147,6 +166,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--ramp", type=float, default=1.0)
     parser.add_argument("--sample", type=float, default=0.02)
     parser.add_argument("--max-wall", type=float, default=600.0)
+    parser.add_argument("--average", type=float, default=1.0,
+                        help="time units over which the steady coefficients are averaged")
     parser.add_argument("--box", type=float, nargs=4, default=list(DEFAULT_BOX),
                         help="the SPH region x0 y0 x1 y1 (default: across the channel's height)")
     args = parser.parse_args(argv)
@@ -158,14 +179,14 @@ def main(argv: list[str] | None = None) -> int:
     results["st1_sph_share"] = (x1 - x0) * (y1 - y0) / (CHANNEL_LENGTH * CHANNEL_HEIGHT)
     rows = []
     for k, n in enumerate(args.resolutions):
-        out = run(n, args.um, args.t_end, args.ramp, args.sample, args.max_wall, box)
-        for key in ("cd", "cl", "dp", "t_reached", "status", "steady", "wall_per_time", "max_band_lack",
+        out = run(n, args.um, args.t_end, args.ramp, args.sample, args.max_wall, box, args.average)
+        for key in ("cd", "cl", "dp", "cd_std", "cl_std", "dp_std", "t_reached", "status", "steady", "wall_per_time", "max_band_lack",
                     "mass_drift", "per_particle_step_s", "sph_channel_wall_per_time", "surface_cd",
                     "coupling_passes_per_step", "fv_steps"):
             value = out[key]
             results[f"st1_{key}_{n}"] = int(value) if isinstance(value, bool) else value
-        if k == 0:
-            results["st1_cost_ratio_vs_sph_channel"] = out["wall_per_time"] / out["sph_channel_wall_per_time"]
+        # the finest resolution's (the last)
+        results["st1_cost_ratio_vs_sph_channel"] = out["wall_per_time"] / out["sph_channel_wall_per_time"]
         write_table(args.out, f"history_{n}", out["history"], title=f"2D-1 at D/dx = {n}: Cd, Cl, Delta p")
         rows.append({k: out[k] for k in ("d_over_dx", "status", "t_reached", "cd", "cl", "dp", "steady",
                                           "wall_per_time", "max_band_lack", "mass_drift")})
