@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from hybrid._jit import njit
+from hybrid._jit import njit, njit_inline
 
 
 @njit
@@ -143,6 +143,17 @@ def jacobi_pcg(indptr: np.ndarray, indices: np.ndarray, data: np.ndarray, inv_di
     return iterations, np.sqrt(rr) / norm_b
 
 
+@njit_inline
+def _array_index(x: float, y: float, origin_i: float, origin_j: float, inv_dx: float, inv_dy: float,
+                 nx_a: int, ny_a: int) -> tuple[float, float, bool]:
+    """Fractional array index ``(x inv_dx + origin_i, y inv_dy + origin_j)`` of a point and
+    whether it lies on the array (within 1e-9 of its edges)."""
+    fi = x * inv_dx + origin_i
+    fj = y * inv_dy + origin_j
+    tol = 1e-9
+    return fi, fj, not (fi < -tol or fi > nx_a - 1 + tol or fj < -tol or fj > ny_a - 1 + tol)
+
+
 @njit
 def sample_owned_bilinear(x: np.ndarray, y: np.ndarray, rows: np.ndarray, origin_i: float,
                           origin_j: float, inv_dx: float, inv_dy: float, owned: np.ndarray,
@@ -160,12 +171,10 @@ def sample_owned_bilinear(x: np.ndarray, y: np.ndarray, rows: np.ndarray, origin
     ny_a, nx_a = now.shape
     with_old = old.size > 0
     served = 0
-    tol = 1e-9
     for r in range(rows.shape[0]):
         k = rows[r]
-        fi = x[k] * inv_dx + origin_i
-        fj = y[k] * inv_dy + origin_j
-        if fi < -tol or fi > nx_a - 1 + tol or fj < -tol or fj > ny_a - 1 + tol:
+        fi, fj, inside = _array_index(x[k], y[k], origin_i, origin_j, inv_dx, inv_dy, nx_a, ny_a)
+        if not inside:
             continue
         i0 = min(max(int(np.floor(fi)), 0), nx_a - 2)
         j0 = min(max(int(np.floor(fj)), 0), ny_a - 2)
@@ -208,16 +217,14 @@ def sample_owned_biquadratic(x: np.ndarray, y: np.ndarray, rows: np.ndarray, ori
     ny_a, nx_a = now.shape
     with_old = old.size > 0
     served = 0
-    tol = 1e-9
     wx = np.empty(3)
     wy = np.empty(3)
     if nx_a < 3 or ny_a < 3:
         return 0
     for r in range(rows.shape[0]):
         k = rows[r]
-        fi = x[k] * inv_dx + origin_i
-        fj = y[k] * inv_dy + origin_j
-        if fi < -tol or fi > nx_a - 1 + tol or fj < -tol or fj > ny_a - 1 + tol:
+        fi, fj, inside = _array_index(x[k], y[k], origin_i, origin_j, inv_dx, inv_dy, nx_a, ny_a)
+        if not inside:
             continue
         ic = min(max(int(np.floor(fi + 0.5)), 1), nx_a - 2)
         jc = min(max(int(np.floor(fj + 0.5)), 1), ny_a - 2)
