@@ -67,7 +67,7 @@ def report_poiseuille_pair(run_dir: Path, history: Mapping[str, np.ndarray],
     """The inner domain's velocity profile across the middle of the slab (MLS of its fluid
     and ghosts) against the exact start-up flow at the last time."""
     from hybrid.coupling.mls import probe_velocity
-    from hybrid.output.plotting import pyplot
+    from hybrid.output.plotting import pyplot, save_figure
     from hybrid.output.tables import write_quantities
 
     exact = model.coarse.exact
@@ -88,9 +88,7 @@ def report_poiseuille_pair(run_dir: Path, history: Mapping[str, np.ndarray],
     axis.set_xlabel("u / U0")
     axis.set_ylabel("y / d")
     axis.legend()
-    figure.tight_layout()
-    figure.savefig(run_dir / "report.png", dpi=110)
-    plt.close(figure)
+    save_figure(figure, run_dir / "report.png")
     write_quantities(run_dir, "Poiseuille with an inner domain: profile against the exact "
                      "start-up flow", result)
     return result

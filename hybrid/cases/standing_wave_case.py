@@ -127,7 +127,7 @@ def report_standing_wave(run_dir: Path, history: Mapping[str, np.ndarray],
                          model: Any) -> dict[str, Any]:
     """Kinetic energy and enstrophy histories against the linearised viscous reference."""
     from hybrid.solutions.standing_wave import StandingWaveReference
-    from hybrid.output.plotting import pyplot
+    from hybrid.output.plotting import pyplot, save_figure
     from hybrid.output.tables import write_quantities
 
     setup = model.setup if hasattr(model, "setup") else model.standing_wave
@@ -156,9 +156,7 @@ def report_standing_wave(run_dir: Path, history: Mapping[str, np.ndarray],
     axes[1].set_ylabel("enstrophy")
     axes[1].set_xlabel("t sqrt(g / lambda)")
     axes[0].legend()
-    figure.tight_layout()
-    figure.savefig(run_dir / "report.png", dpi=110)
-    plt.close(figure)
+    save_figure(figure, run_dir / "report.png")
     write_quantities(run_dir, "standing wave: error against the linearised viscous reference",
                      result)
     return result

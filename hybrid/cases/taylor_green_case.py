@@ -73,7 +73,7 @@ def fluid_particles(model: Any) -> Any:
 
 
 def _plot_energy_decay(path: Path, times: np.ndarray, energy: np.ndarray, rate: float) -> None:
-    from hybrid.output.plotting import pyplot
+    from hybrid.output.plotting import pyplot, save_figure
 
     plt = pyplot()
     figure, axis = plt.subplots(figsize=(5.0, 3.5))
@@ -83,6 +83,4 @@ def _plot_energy_decay(path: Path, times: np.ndarray, energy: np.ndarray, rate: 
     axis.set_ylabel("kinetic energy / initial")
     axis.legend()
     axis.grid(True, alpha=0.3)
-    figure.tight_layout()
-    figure.savefig(path, dpi=110)
-    plt.close(figure)
+    save_figure(figure, path)

@@ -14,16 +14,9 @@ from typing import Any
 
 import numpy as np
 
+from hybrid.output.plotting import pyplot, save_figure
+
 FIELDS = ("speed", "u", "v", "p", "vorticity")
-
-
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
 
 
 def _values(fields: dict[str, np.ndarray], field: str) -> np.ndarray:
@@ -53,7 +46,7 @@ def draw_fields(model: Any, path: str | os.PathLike, scene: Any = None, field: s
     if field not in FIELDS:
         raise ValueError(f"field={field!r} must be one of {FIELDS}")
     outputs = model.output_fields()
-    plt = _pyplot()
+    plt = pyplot()
     sph_shapes = [r.shape for r in _sph_regions(scene)]
     grids, particles = [], []
     for name, record in outputs.items():
@@ -93,9 +86,4 @@ def draw_fields(model: Any, path: str | os.PathLike, scene: Any = None, field: s
     axes.set_ylabel("y")
     time = getattr(model, "time", None)
     axes.set_title(f"{field}" + (f" at t = {time:.4g}" if time is not None else ""))
-    figure.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    figure.savefig(path, dpi=120)
-    plt.close(figure)
-    return path
+    return save_figure(figure, path, dpi=120)

@@ -21,6 +21,19 @@ def pyplot():
     return plt
 
 
+def save_figure(figure, path: str | os.PathLike, dpi: int = 110) -> Path:
+    """Lay out, write (creating the folder) and close a figure: every figure of the package
+    ends this way, and a closed figure frees its memory in long scripts."""
+    import matplotlib.pyplot as plt
+
+    path = Path(path)
+    figure.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    figure.savefig(path, dpi=dpi)
+    plt.close(figure)
+    return path
+
+
 def plot_history(run_dir: str | os.PathLike, out_path: str | os.PathLike | None = None) -> Path:
     """One panel per diagnostic of ``run_dir/history.csv`` against time."""
     from hybrid.output.history import read_history
@@ -50,11 +63,7 @@ def plot_history(run_dir: str | os.PathLike, out_path: str | os.PathLike | None 
         axis.grid(True, alpha=0.3)
     for axis in axes.ravel()[count:]:
         axis.set_visible(False)
-    figure.tight_layout()
-    out_path = run_dir / "diagnostics.png" if out_path is None else Path(out_path)
-    figure.savefig(out_path, dpi=110)
-    plt.close(figure)
-    return out_path
+    return save_figure(figure, run_dir / "diagnostics.png" if out_path is None else out_path)
 
 
 def _colour_field(fields: dict[str, np.ndarray]) -> tuple[str, np.ndarray] | None:
@@ -95,11 +104,7 @@ def plot_snapshot(snapshot_path: str | os.PathLike, out_path: str | os.PathLike)
         axis.set_title(f"{name}: {label} at t = {snapshot.time:.4g}", fontsize=10)
         axis.set_xlabel("x")
         axis.set_ylabel("y")
-    figure.tight_layout()
-    out_path = Path(out_path)
-    figure.savefig(out_path, dpi=110)
-    plt.close(figure)
-    return out_path
+    return save_figure(figure, out_path)
 
 
 def _extent(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float, float]:

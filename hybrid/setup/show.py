@@ -15,17 +15,9 @@ import numpy as np
 
 from hybrid.setup import plan
 from hybrid.setup.scene import FV, SPH, Analytic, Scene
+from hybrid.output.plotting import pyplot, save_figure
 
 COLOURS = {SPH: "#4c72b0", FV: "#dd8452", Analytic: "#55a868"}
-
-
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
 
 
 def _fill_shape(axes, shape, colour: str, alpha: float, box) -> None:
@@ -54,7 +46,7 @@ def _deepest_point(shape, box) -> tuple[float, float]:
 
 def draw_scene(scene: Scene, path: str | os.PathLike) -> Path:
     """Write the picture of ``scene`` to ``path`` (PNG, PDF, SVG by suffix) and return it."""
-    plt = _pyplot()
+    plt = pyplot()
     box = scene.box
     width, height = box.x1 - box.x0, box.y1 - box.y0
     figure, axes = plt.subplots(figsize=(min(12.0, 3.0 + 7.0 * width / max(width, height)),
@@ -88,12 +80,7 @@ def draw_scene(scene: Scene, path: str | os.PathLike) -> Path:
     axes.set_ylim(box.y0 - 0.1 * height, box.y1 + 0.1 * height)
     axes.set_aspect("equal")
     axes.set_title(f"scene {scene.name!r}" + (f", periodic in {scene.periodic}" if scene.periodic else ""))
-    figure.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    figure.savefig(path, dpi=120)
-    plt.close(figure)
-    return path
+    return save_figure(figure, path, dpi=120)
 
 
 def _draw_interfaces(axes, scene: Scene, region: SPH) -> None:
