@@ -121,8 +121,7 @@ class ChimeraCoupling:
             if k not in external_p or rt.topo.follows_external_level or not match.size \
                     or "match" not in rt.external_new:
                 continue
-            reference = 0.5 * (rt.external_old["match"] + rt.external_new["match"])
-            external_p[k] = external_p[k] + float(np.mean(rt.p_new.ravel()[match] - reference))
+            external_p[k] = external_p[k] - _external_offset(rt)
 
     def match_pressure_levels(self, external_p: dict[int, np.ndarray]) -> None:
         """Shift each block's pressure to the level of its coarser donors or external source
@@ -135,8 +134,7 @@ class ChimeraCoupling:
                 continue
             match = cells.match_flat
             if rt.topo.follows_external_level and match.size and "match" in rt.external_new:
-                reference = 0.5 * (rt.external_old["match"] + rt.external_new["match"])
-                shift = float(np.mean(reference - rt.p_new.ravel()[match]))
+                shift = _external_offset(rt)
             elif rt.topo.match_donors:
                 diffs = []
                 for group in rt.topo.match_donors:
@@ -149,3 +147,10 @@ class ChimeraCoupling:
                 continue
             rt.p_new.ravel()[cells.active_flat] += shift
             fill_pressure_ghosts(rt, rt.p_new, external_p.get(k))
+
+
+def _external_offset(rt) -> float:
+    """The external source's pressure level over the block's, the mean difference on the
+    cells matching the levels (the source at the step's middle)."""
+    reference = 0.5 * (rt.external_old["match"] + rt.external_new["match"])
+    return float(np.mean(reference - rt.p_new.ravel()[rt.topo.cells.match_flat]))
