@@ -51,6 +51,44 @@ class _PressureView:
         return FieldSample(p=self.mapping(s.p, self.rho0, self.c0), u=s.u, v=s.v)
 
 
+class RelativeToReference:
+    """Another solution's u, v as they are and its pressure less its mean over fixed
+    reference points at the same time: the pressure level taken out.
+
+    An incompressible solution's pressure level is a gauge; a weakly compressible SPH domain
+    with no free surface turns that level into a compression, ``rho - rho0 = p / c0^2``, and
+    then carries the external mass flux at a lower speed. Seen relative to a reference, the
+    SPH holds only the pressure differences, its mean density stays at ``rho0`` (see
+    docs/decisions.md, "The ghosts of an SPH domain without a free surface see the FV
+    pressure relative to its band mean"). The other direction needs no counterpart where
+    the receiver takes the SPH's level out itself (the FV layout's own gauge)."""
+
+    def __init__(self, source: ExternalSolution, x: np.ndarray, y: np.ndarray) -> None:
+        self.source = source
+        self.x = np.array(x, dtype=float).ravel()
+        self.y = np.array(y, dtype=float).ravel()
+        if self.x.size == 0 or self.x.size != self.y.size:
+            raise ValueError(f"reference points: give at least one point, x and y of one length "
+                             f"(got {self.x.size} and {self.y.size})")
+        self._cached: tuple[float, float] | None = None
+
+    def level(self, t: float) -> float:
+        """The source's mean pressure over the reference points at ``t`` (kept for the
+        interfaces sampled at the same stage time)."""
+        t = float(t)
+        if self._cached is None or self._cached[0] != t:
+            self._cached = (t, float(np.mean(self.source.sample(self.x, self.y, t).p)))
+        return self._cached[1]
+
+    def invalidate(self) -> None:
+        """Forget the cached level: the source changed at the same time (an iterated step)."""
+        self._cached = None
+
+    def sample(self, x: np.ndarray, y: np.ndarray, t: float) -> FieldSample:
+        s = self.source.sample(x, y, t)
+        return FieldSample(p=np.asarray(s.p, dtype=float) - self.level(t), u=s.u, v=s.v)
+
+
 class AsWeaklyCompressible(_PressureView):
     """An incompressible solution seen by an SPH domain (``rho0``, ``c0``): same u, v, the
     pressure mapped by :func:`weakly_compressible_pressure`."""

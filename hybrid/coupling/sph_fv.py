@@ -79,7 +79,8 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from hybrid.fv.layout import CFL_LIMIT
-from hybrid.coupling.pressure import AsIncompressible, AsWeaklyCompressible, weakly_compressible_pressure
+from hybrid.coupling.pressure import (AsIncompressible, AsWeaklyCompressible, RelativeToReference,
+                                      weakly_compressible_pressure)
 from hybrid.protocol import GridOutput, ParticleOutput, Watched
 from hybrid.coupling.sph_domain import SPHDomainSolution
 from hybrid.sph.particles import ParticleKind
@@ -193,7 +194,8 @@ class CoupledSPHFV:
                  sph_region: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
                  mls_order: int | None = None, coupling_iterations: int | None = None,
                  coupling_tolerance: float = DEFAULT_COUPLING_TOLERANCE,
-                 pressure_level: str | None = None, ghost_order: int | None = None) -> None:
+                 pressure_level: str | None = None, ghost_order: int | None = None,
+                 relative_pressure: bool | None = None) -> None:
         if sph_bands is None:
             raise ValueError("sph_bands: the SPH domain needs an interface band fed by the FV layout")
         # flux through a band (it seeds and removes ghosts) or a periodic one: the scheme
@@ -217,6 +219,12 @@ class CoupledSPHFV:
         if pressure_level not in PRESSURE_LEVELS:
             raise ValueError(f"pressure_level={pressure_level!r} must be one of {PRESSURE_LEVELS}")
         self.pressure_level = pressure_level
+        if relative_pressure is None:
+            relative_pressure = pressure_level == "fv"
+        if relative_pressure and pressure_level != "fv":
+            raise ValueError("relative_pressure=True needs pressure_level='fv': where the SPH sets "
+                             "the level (its free surface) the FV must see it")
+        self.relative_pressure = bool(relative_pressure)
         if split_level is None and sph_region is None:
             raise ValueError("give split_level (the SPH above a level) or sph_region "
                              "(a callable (x, y) -> bool, True on the SPH side)")
@@ -259,6 +267,13 @@ class CoupledSPHFV:
         for k in indices:
             if not 0 <= k < len(sph_bands.interfaces):
                 raise ValueError(f"interfaces: index {k} is not in [0, {len(sph_bands.interfaces) - 1}]")
+        self.pressure_reference = None
+        if self.relative_pressure:
+            # one level for all fed bands, from fixed points inside them (the FV side)
+            seeds = [sph_bands.seed_points[k] for k in indices]
+            ghost_view = self.pressure_reference = RelativeToReference(
+                ghost_view, np.concatenate([s[0] for s in seeds]), np.concatenate([s[1] for s in seeds]))
+        for k in indices:
             sph_bands.interfaces[k].source = (AsWeaklyCompressible(ghost_view, sph.params.rho0, sph.params.c0)
                                               if match_pressure else ghost_view)
         self.match_pressure = bool(match_pressure)
@@ -366,6 +381,8 @@ class CoupledSPHFV:
 
     def _sph_substeps(self, t_new: float, substeps: int) -> None:
         """The SPH from its time to t_new in ``substeps`` equal steps, then captured."""
+        if self.pressure_reference is not None:
+            self.pressure_reference.invalidate()  # the FV field it reads has changed
         with self.timers.stage("sph"):
             for i in range(substeps):
                 # land exactly on the FV time
@@ -500,10 +517,12 @@ class CoupledSPHFV:
         out.update({f"fv.{k}": w.prefixed("fv") for k, w in self.fv.watch().items()})
         params = self.sph.params
         worst = None
+        # the pressure as the ghosts see it: less the reference level where there is one
+        level = 0.0 if self.pressure_reference is None else self.pressure_reference.level(self.time)
         for name, record in self.fv.output_fields().items():
             counted = self.fv.counted_cells(name)
-            p = weakly_compressible_pressure(record.fields["p"], params.rho0, params.c0) \
-                if self.match_pressure else record.fields["p"]
+            p = weakly_compressible_pressure(record.fields["p"] - level, params.rho0, params.c0) \
+                if self.match_pressure else record.fields["p"] - level
             values = np.where(counted, np.abs(p), 0.0) / (params.rho0 * params.c0 ** 2)
             j, i = np.unravel_index(int(np.argmax(values)), values.shape)
             if worst is None or values[j, i] > worst[0]:
@@ -566,6 +585,7 @@ class CoupledSPHFV:
                 "match_pressure": self.match_pressure, "mls_order": self.mls_order,
                 "coupling_iterations": self.iterations, "coupling_tolerance": self.coupling_tolerance,
                 "pressure_level": self.pressure_level, "ghost_order": self.ghost_order,
+                "relative_pressure": self.relative_pressure,
                 "sph": self.sph.parameters(), "fv": self.fv.parameters()}
 
     def output_fields(self) -> dict[str, ParticleOutput | GridOutput]:

@@ -114,14 +114,36 @@ class ChimeraCoupling:
 
     def lift_external_pressure(self, external_p: dict[int, np.ndarray]) -> None:
         """Bring the external cells' pressure of each block that keeps its own level to
-        that level (the source's mean offset over the matching cells taken out), so the
-        pressure next to the fringe carries the source's gradient, not its level."""
+        that level, and every region of a block with no level of its own to the source's.
+
+        A block that keeps its own level takes it from its grounded regions (an outflow
+        sets it; with none grounded, from its region with the most matching cells): the
+        source's mean offset over their matching cells is taken out of the external cells,
+        so the pressure next to the fringe carries the source's gradient, not its level. A
+        block that follows the source keeps the source's level (offset zero). A floating
+        region (no outflow) that borders the source, e.g. the channel upstream of an SPH
+        strip across it, has only the gauge of its Poisson solve; it is shifted to the
+        (lifted) source over its own matching cells, so its pressure joins the source's
+        without a jump (see docs/decisions.md, "A floating FV region takes its level from
+        the source it borders")."""
         for k, rt in enumerate(self.runtime):
-            match = rt.topo.cells.match_flat
-            if k not in external_p or rt.topo.follows_external_level or not match.size \
-                    or "match" not in rt.external_new:
+            cells = rt.topo.cells
+            if k not in external_p or not cells.match_flat.size or "match" not in rt.external_new:
                 continue
-            external_p[k] = external_p[k] - _external_offset(rt)
+            sums, counts = _external_offsets_by_region(rt)
+            reference = cells.grounded & (counts > 0)
+            if rt.topo.follows_external_level:
+                offset = 0.0
+            else:
+                if not reference.any():
+                    reference = np.arange(counts.size) == int(np.argmax(counts))
+                offset = float(sums[reference].sum() / counts[reference].sum())
+                external_p[k] = external_p[k] - offset
+            joining = ~reference & (counts > 0)
+            if joining.any():
+                shift = np.where(joining, sums / np.maximum(counts, 1.0) - offset, 0.0)
+                rt.p_new.ravel()[cells.active_flat] += shift[cells.component]
+            fill_pressure_ghosts(rt, rt.p_new, external_p[k])
 
     def match_pressure_levels(self, external_p: dict[int, np.ndarray]) -> None:
         """Shift each block's pressure to the level of its coarser donors or external source
@@ -152,5 +174,17 @@ class ChimeraCoupling:
 def _external_offset(rt) -> float:
     """The external source's pressure level over the block's, the mean difference on the
     cells matching the levels (the source at the step's middle)."""
+    sums, counts = _external_offsets_by_region(rt)
+    return float(sums.sum() / counts.sum())
+
+
+def _external_offsets_by_region(rt) -> tuple[np.ndarray, np.ndarray]:
+    """Per connected region of the block: the sum of the source's pressure over the block's
+    on the region's matching cells (the source at the step's middle), and their count."""
+    cells = rt.topo.cells
     reference = 0.5 * (rt.external_old["match"] + rt.external_new["match"])
-    return float(np.mean(reference - rt.p_new.ravel()[rt.topo.cells.match_flat]))
+    difference = reference - rt.p_new.ravel()[cells.match_flat]
+    region = cells.component[cells.active_number[cells.match_flat]]
+    sums = np.bincount(region, weights=difference, minlength=cells.n_components)
+    counts = np.bincount(region, minlength=cells.n_components).astype(float)
+    return sums, counts

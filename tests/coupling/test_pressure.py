@@ -3,8 +3,8 @@ import numpy as np
 import pytest
 
 from hybrid.cases.standing_wave import hydrostatic_pressure
-from hybrid.coupling.pressure import (AsIncompressible, AsWeaklyCompressible, incompressible_pressure,
-                                      weakly_compressible_pressure)
+from hybrid.coupling.pressure import (AsIncompressible, AsWeaklyCompressible, RelativeToReference,
+                                      incompressible_pressure, weakly_compressible_pressure)
 from hybrid.protocol import FieldSample
 
 
@@ -44,3 +44,37 @@ def test_views_map_the_pressure_only():
     np.testing.assert_array_equal(inc.v, 2 * x)
     with pytest.raises(ValueError, match="c0"):
         AsIncompressible(_Field(), rho0, 0.0)
+
+
+class _LinearInTime:
+    """p = 3 + 2 x - y + level(t), u = x, v = -y: a pressure with a level that moves."""
+
+    def __init__(self):
+        self.calls = 0
+
+    def sample(self, x, y, t):
+        self.calls += 1
+        x, y = np.asarray(x, float), np.asarray(y, float)
+        return FieldSample(p=3.0 + 2.0 * x - y + 0.5 * t, u=x, v=-y)
+
+
+def test_the_relative_view_takes_the_reference_mean_out_and_keeps_the_rest():
+    source = _LinearInTime()
+    xr, yr = np.array([0.0, 1.0, 2.0]), np.array([0.0, 0.0, 3.0])  # mean p = 3 + 2 - 1 + t / 2
+    view = RelativeToReference(source, xr, yr)
+    x, y = np.array([0.3, 1.7]), np.array([0.2, -0.4])
+    for t in (0.0, 1.0, 2.5):
+        got = view.sample(x, y, t)
+        np.testing.assert_allclose(got.p, 2.0 * x - y - 1.0, rtol=0, atol=1e-14)
+        np.testing.assert_array_equal(got.u, x)
+        np.testing.assert_array_equal(got.v, -y)
+        np.testing.assert_allclose(view.sample(xr, yr, t).p.mean(), 0.0, atol=1e-14)
+    # one reference sample per time, until the source changes
+    calls = source.calls
+    view.sample(x, y, 2.5)
+    assert source.calls == calls + 1
+    view.invalidate()
+    view.sample(x, y, 2.5)
+    assert source.calls == calls + 3
+    with pytest.raises(ValueError, match="reference points"):
+        RelativeToReference(source, np.array([]), np.array([]))
