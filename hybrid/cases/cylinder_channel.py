@@ -35,6 +35,10 @@ CLOSED_BOX = (0.08, 0.06, 0.50, 0.35)
 """An SPH box clear of the walls by room for the FV overlap and fringe: four interfaces."""
 REFERENCE_2D1 = {"cd": 5.5795, "cl": 0.010619, "dp": 0.11752}
 """The high-precision 2D-1 values (Schäfer and Turek 1996, and later refinements)."""
+INTERVALS_2D1 = {"cd": (5.57, 5.59), "cl": (0.0104, 0.0110), "dp": (0.1172, 0.1176)}
+"""Schäfer and Turek's reference intervals for the steady 2D-1 (Um = 0.3, Re = 20)."""
+INTERVALS_2D2 = {"cd_max": (3.22, 3.24), "cl_max": (0.99, 1.01), "strouhal": (0.295, 0.305), "dp": (2.46, 2.50)}
+"""Schäfer and Turek's reference intervals for the periodic 2D-2 (Um = 1.5, Re = 100)."""
 PRESSURE_PROBES = ((0.15, 0.2), (0.25, 0.2))
 
 
@@ -119,3 +123,40 @@ def coefficients(model: Any, um: float) -> dict[str, float]:
     p = probe_pressure(model)
     return {"time": float(model.time), "cd": float(diag["force_x_cylinder"]) / scale,
             "cl": float(diag["force_y_cylinder"]) / scale, "dp": float(p[0] - p[1])}
+
+
+def shedding_coefficients(t: np.ndarray, cd: np.ndarray, cl: np.ndarray, dp: np.ndarray, um: float,
+                          settle: float) -> dict[str, float]:
+    """The 2D-2 coefficients from the samples ``(t, cd, cl, dp)`` taken at or after
+    ``settle`` (:mod:`hybrid.output.periodic_signal`). The shedding frequency ``f`` from the
+    lift's up-crossings, ``St = D f / U``, over the ``periods`` whole periods between the
+    first and last crossing. Over those periods, the phase averages (Fourier series of ``f``)
+    of the three signals: ``cl_max``, ``cd_max`` their maxima, ``dp`` Delta p at ``t0 + 1 /
+    (2 f)``, ``t0`` the time of the largest lift (Schäfer and Turek's definition). Each
+    period's own fit gives the spreads: ``cl_max_std``, ``cd_max_std`` of its maxima,
+    ``cl_max_change`` the last period's Cl maximum over the first one's, less 1 (a growing
+    amplitude: not yet settled). A ValueError if the settled samples hold fewer than two whole
+    lift periods, or too few samples per period for the fits."""
+    from hybrid.output.periodic_signal import FINE, evaluate_fit, frequency, period_fit, period_peaks
+
+    t = np.asarray(t, dtype=float)
+    kept = t >= settle
+    t, cd, cl, dp = t[kept], np.asarray(cd, float)[kept], np.asarray(cl, float)[kept], np.asarray(dp, float)[kept]
+    try:
+        f, crossings = frequency(t, cl)
+    except ValueError as error:
+        raise ValueError(f"settle={settle:g}: {error}") from None
+    periods, start, period = int(crossings.size - 1), float(crossings[0]), 1.0 / f
+    grid = start + period * np.arange(FINE) / FINE
+    averaged = {name: period_fit(t, signal, start, period, periods=periods)
+                for name, signal in (("cd", cd), ("cl", cl), ("dp", dp))}
+    lift = evaluate_fit(averaged["cl"], start, period, grid)
+    top = int(np.argmax(lift))
+    dp_half_later = evaluate_fit(averaged["dp"], start, period, [grid[top] + 0.5 * period])[0]
+    _, lift_peaks = period_peaks(t, cl, crossings)
+    _, drag_peaks = period_peaks(t, cd, crossings)
+    return {"frequency": f, "strouhal": DIAMETER * f / mean_speed(um), "periods": periods,
+            "cd_max": float(np.max(evaluate_fit(averaged["cd"], start, period, grid))),
+            "cl_max": float(lift[top]), "dp": float(dp_half_later),
+            "cd_max_std": float(np.std(drag_peaks)), "cl_max_std": float(np.std(lift_peaks)),
+            "cl_max_change": float(lift_peaks[-1] / lift_peaks[0] - 1.0)}

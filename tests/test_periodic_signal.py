@@ -1,0 +1,112 @@
+"""The shedding analysis (frequency, maxima, the value half a period after the lift's
+maximum) on synthetic signals of known frequency and amplitude, sampled irregularly, with a
+growing transient and sample noise."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from hybrid.cases.cylinder_channel import shedding_coefficients
+from hybrid.output.periodic_signal import frequency, period_peaks, up_crossings, value_at
+
+F = 3.0  # the St = 0.3 of 2D-2 with D = 0.1, U = 1
+
+
+def _times(end: float, step: float = 0.005, seed: int = 1) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    return np.cumsum(step * rng.uniform(0.5, 1.5, int(1.2 * end / step)))[:-1][: int(end / step)]
+
+
+def _signals(t: np.ndarray, noise: float, seed: int = 2):
+    rng = np.random.default_rng(seed)
+    grow = 1.0 - np.exp(-t / 0.4)  # the amplitude's growth, settled after a few time units
+    phase = 2 * np.pi * F * t
+    cl = grow * 1.0 * np.sin(phase) + noise * rng.standard_normal(t.size)
+    cd = 3.2 + grow * 0.03 * np.sin(2 * phase + 0.7) + noise * rng.standard_normal(t.size)
+    dp = 2.48 + grow * 0.1 * np.sin(phase + 0.4) + noise * rng.standard_normal(t.size)
+    return cd, cl, dp
+
+
+def test_frequency_from_up_crossings_of_an_irregularly_sampled_sine():
+    t = _times(4.0)
+    signal = np.sin(2 * np.pi * F * t + 0.3)
+    f, crossings = frequency(t, signal)
+    assert f == pytest.approx(F, rel=1e-4)
+    assert crossings.size - 1 == 11  # whole periods between the first and last up-crossing
+    assert np.allclose(np.diff(crossings), 1 / F, rtol=1e-3)
+
+
+def test_noise_adds_no_crossing():
+    t = _times(4.0)
+    clean = up_crossings(t, np.sin(2 * np.pi * F * t))
+    noisy = up_crossings(t, np.sin(2 * np.pi * F * t) + 0.05 * np.random.default_rng(3).standard_normal(t.size))
+    assert noisy.size == clean.size
+    assert np.max(np.abs(noisy - clean)) < 0.03 / F
+
+
+def test_period_peaks_and_value_at_average_the_noise_out():
+    # over many noise draws the fitted maxima are unbiased, where the largest sample is not
+    t = _times(2.0)
+    exact = 2.0 * np.cos(2 * np.pi * F * (t - 0.5)) + 0.3 * np.cos(6 * np.pi * F * (t - 0.5))
+    crossings = up_crossings(t, exact)
+    tops, largest, quarter = [], [], []
+    for seed in range(20):
+        signal = exact + 0.05 * np.random.default_rng(seed).standard_normal(t.size)
+        when, top = period_peaks(t, signal, crossings)
+        assert np.allclose((when - 0.5) * F, np.round((when - 0.5) * F), atol=0.01)
+        tops += list(top)
+        inside = (t >= crossings[0]) & (t < crossings[1])
+        largest.append(signal[inside].max())
+        quarter.append(value_at(t, signal, 0.5 + 0.25 / F, 1 / F))
+    assert np.mean(tops) == pytest.approx(2.3, abs=0.005)
+    assert np.mean(largest) - 2.3 > 0.01
+    # cos(pi / 2) + 0.3 cos(3 pi / 2) = 0
+    assert np.mean(quarter) == pytest.approx(0.0, abs=0.005)
+
+
+def test_too_few_samples_per_period_fail_loudly():
+    t = np.linspace(0.0, 2.0, 40)
+    signal = np.sin(2 * np.pi * F * t)
+    with pytest.raises(ValueError, match="sample more often"):
+        period_peaks(t, signal, up_crossings(t, signal))
+
+
+def test_shedding_coefficients_of_a_settled_synthetic_shedding():
+    t = _times(6.0)
+    cd, cl, dp = _signals(t, noise=0.02)
+    out = shedding_coefficients(t, cd, cl, dp, um=1.5, settle=3.0)
+    assert out["strouhal"] == pytest.approx(0.1 * F, rel=1e-3)
+    assert out["periods"] == 8  # 3 time units at f = 3, less the part before the first crossing
+    assert out["cl_max"] == pytest.approx(1.0, abs=0.01)
+    assert out["cd_max"] == pytest.approx(3.23, abs=0.005)
+    # the lift peaks at phase pi/2; half a period later dp's phase is 3 pi / 2 + 0.4
+    assert out["dp"] == pytest.approx(2.48 + 0.1 * math.sin(1.5 * np.pi + 0.4), abs=0.005)
+    assert abs(out["cl_max_change"]) < 0.02
+
+
+def test_a_still_growing_amplitude_shows_in_the_change():
+    t = _times(6.0)
+    _, cl, _ = _signals(t, noise=0.0)
+    out = shedding_coefficients(t, cl, cl, cl, um=1.5, settle=0.2)
+    assert out["cl_max_change"] > 0.3
+
+
+def test_fewer_than_two_settled_periods_fail_loudly():
+    t = _times(6.0)
+    cd, cl, dp = _signals(t, noise=0.02)
+    with pytest.raises(ValueError, match=r"settle=5.5: the signal holds 1 whole period"):
+        shedding_coefficients(t, cd, cl, dp, um=1.5, settle=5.5)
+    with pytest.raises(ValueError, match="at least 2"):
+        frequency(t[:5], cl[:5])
+
+
+def test_bad_input_is_refused():
+    t = _times(1.0)
+    with pytest.raises(ValueError, match="hysteresis"):
+        up_crossings(t, np.sin(t), hysteresis=1.0)
+    with pytest.raises(ValueError, match="increase strictly"):
+        up_crossings(t[::-1], np.sin(t))
+    with pytest.raises(ValueError, match="one length"):
+        up_crossings(t, np.sin(t[:-1]))
