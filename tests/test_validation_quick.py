@@ -133,10 +133,20 @@ def test_a_cost_slab_that_does_not_fit_is_refused_before_any_run(tmp_path, capsy
 
 
 def test_cylinder_channel_quick(tmp_path):
-    results = _run("cylinder_channel.py", tmp_path)
+    results = _run("cylinder_channel.py", tmp_path, "--case", "both")
     assert results["st1_status_10"] == "reached t-end"
     for key in ("st1_cd_10", "st1_cl_10", "st1_dp_10", "st1_wall_per_time_10", "st1_max_band_lack_10",
                 "st1_mass_drift_10", "st1_surface_cd_10", "st1_cost_ratio_vs_sph_channel"):
         assert math.isfinite(results[key]), key
     assert results["st1_max_band_lack_10"] <= 0.03
-    assert (tmp_path / "cylinder_channel.md").is_file()
+    for tag in ("st1", "st2"):
+        for key in ("seeded", "mass_in", "mass_out", "mass_net_in", "mass_record_mismatch", "wall_s"):
+            assert math.isfinite(results[f"{tag}_{key}_10"]), (tag, key)
+    # a quick 2D-2 holds no shedding period: NaN, and the status says why
+    assert "too little signal" in results["st2_status_10"]
+    for key in ("st2_cd_max_10", "st2_cl_max_10", "st2_strouhal_10", "st2_dp_10"):
+        assert math.isnan(float(results[key])), key  # results.json writes NaN as "nan"
+    assert results["st2_periods_10"] == 0
+    for name in ("cylinder_channel.md", "cylinder_channel_2d2.md", *results["figures"]):
+        assert (tmp_path / name).is_file(), name
+    assert {"vorticity_st1_10.png", "coefficients_time_st2.png", "coefficients_resolution_st2.png"} <= set(results["figures"])

@@ -1,36 +1,78 @@
-"""Schäfer-Turek 2D-1 (Re = 20) coupled: SPH in a box around the cylinder, FV over the
-channel (issue 21; :mod:`hybrid.cases.cylinder_channel`).
+"""Schäfer-Turek 2D-1 (Re = 20) and 2D-2 (Re = 100) coupled: SPH in a box around the
+cylinder, FV over the channel (issue 21; :mod:`hybrid.cases.cylinder_channel`).
 
-Each resolution ``D/dx`` in ``--resolutions`` runs from rest, the inflow raised over
-``--ramp`` time units, towards the steady state to ``--t-end`` or until ``--max-wall``
-seconds of wall time, whichever comes first; a run that leaves the flow's range (largest
-particle speed above 10 Um), turns non-finite or raises is stopped and reported as such,
-with the time it reached. Every ``--sample`` time units: Cd, Cl from the wall particles'
-force on the cylinder (``force_x_cylinder``, ``force_y_cylinder``), Delta p from the SPH
-pressure at (0.15, 0.2) and (0.25, 0.2) (MLS), the SPH fluid mass.
+``--case 2d1`` (default), ``2d2`` or ``both``. Each resolution ``D/dx`` (``--resolutions``
+for 2D-1, ``--resolutions-2d2`` for 2D-2) runs from rest, the inflow raised over ``--ramp``
+time units, to ``--t-end`` or until ``--max-wall`` seconds of wall time, whichever comes
+first; a run that leaves the flow's range (largest particle speed above 10 Um), turns
+non-finite or raises is stopped and reported as such, with the time it reached. 2D-1 has
+Um = ``--um`` (0.3), 2D-2 Um = 1.5 (U = 2 Um / 3 = 1). Every ``--sample`` time units (by
+default 0.02 for 2D-1, 0.005 for 2D-2, some 60 samples per shedding period) a history row:
+Cd, Cl from the wall particles' force on the cylinder (``force_x_cylinder``,
+``force_y_cylinder``), Delta p from the SPH pressure at (0.15, 0.2) and (0.25, 0.2) (MLS),
+the SPH fluid mass ``sph_mass`` and the coupling passes of the last FV step
+(``coupling_passes``); the tables ``history_<n>`` (2D-1) and ``history_2d2_<n>``. Samples
+are taken at the end of a coupled (FV) step, so no two are closer than one such step.
 
-Coefficients of the steady flow: the means over the last ``--average`` time units (the
-force on the wall particles carries the particles' noise, a few percent sample to sample,
-with no trend once the flow has settled), with their standard deviations. Steady-state
-criterion: the mean Cd over the last window differs from the mean over the window before by
-less than 0.5 % of itself (``st1_steady_<n>`` 1 if met). Cost: the coupled run's wall time per unit flow time
-(``st1_wall_per_time_<n>``); SPH over the whole channel at the same spacing is estimated
-as its fluid particle count times its steps per unit time (the SPH step of the run) times
-the per-particle-step wall time the run measured in its SPH sub-steps (bands included);
-``st1_cost_ratio_vs_sph_channel`` = coupled over that estimate.
+2D-1, steady: the means over the last ``--average`` time units (the force on the wall
+particles carries the particles' noise, with no trend once the flow has settled), with their
+standard deviations. Steady-state criterion: the mean Cd over the last window differs from
+the mean over the window before by less than 0.5 % of itself (``st1_steady_<n>`` 1 if met).
 
-Keys: ``st1_cd_<n>``, ``st1_cl_<n>``, ``st1_dp_<n>`` (means over the last window), ``st1_cd_std_<n>``,
-``st1_cl_std_<n>``, ``st1_dp_std_<n>`` (their samples' standard deviations), ``st1_t_reached_<n>``,
-``st1_status_<n>``, ``st1_steady_<n>``, ``st1_wall_per_time_<n>``, ``st1_max_band_lack_<n>``
-(largest lack of a band after a correction, relative to its initial count),
-``st1_surface_cd_<n>`` (Cd of a control-surface momentum balance at the end, the check of
-the wall-particle force; valid in a steady flow),
-``st1_coupling_passes_per_step_<n>`` (the iterated exchange's mean passes per FV step),
-``st1_fv_steps_<n>``, ``st1_mass_drift_<n>`` (largest ``|M / M0 - 1|`` of the SPH fluid), ``st1_sph_share`` (SPH
-box over channel area), ``st1_cost_ratio_vs_sph_channel`` (the last, finest resolution).
+2D-2, periodic (:func:`hybrid.cases.cylinder_channel.shedding_coefficients`,
+:mod:`hybrid.output.periodic_signal`): the samples at ``t >= --settle`` count. The frequency
+f from the lift's up-crossings of its mid-range level (with hysteresis against the sample
+noise, crossing times interpolated linearly), over the whole periods between the first and
+the last crossing; St = D f / U. Over those periods the phase averages of Cd, Cl and Delta p
+(least-squares Fourier series of four harmonics of f): Cd max and Cl max their maxima, Delta
+p its value at t0 + 1 / (2 f), t0 the time of the largest lift (Schäfer and Turek's
+definition). Settled criterion: the Cl maximum of the last settled period (its own fit)
+differs from the first one's by less than 1 % (``st2_settled_<n>`` 1 if met, and at least
+10 periods). Fewer than two whole periods after ``--settle`` (a quick run): the coefficients
+NaN and the status says so.
+
+Band statistics, summed over the interfaces (:class:`hybrid.interfaces.bands.BandRecord`):
+``seeded`` ghosts added by the corrections, ``to_fluid`` ghosts that crossed into the fluid,
+``to_ghost`` fluid particles that entered a band, ``removed`` ghosts that left a band's far
+edge. The mass through the interfaces counts the particles that changed kind, times the
+particle mass: ``mass_in = to_fluid m``, ``mass_out = to_ghost m`` (gross: a particle that
+jitters across an interface counts each way; their difference is the net inflow);
+``mass_record_mismatch`` = (the SPH fluid mass's change - the net inflow) / the initial mass,
+which is zero if the records count every change of the fluid's mass.
+
+Cost: the coupled run's wall time per unit flow time (``*_wall_per_time_<n>``); SPH over the
+whole channel at the same spacing is estimated as its fluid particle count times its steps
+per unit time (the SPH step of the run) times the per-particle-step wall time the run
+measured in its SPH sub-steps (bands included); ``st1_cost_ratio_vs_sph_channel`` = coupled
+over that estimate, at the last (finest) 2D-1 resolution.
+
+Keys (``<c>`` is ``st1`` or ``st2``, ``<n>`` the resolution D/dx):
+- 2D-1: ``st1_cd_<n>``, ``st1_cl_<n>``, ``st1_dp_<n>`` (means over the last window),
+  ``st1_cd_std_<n>``, ``st1_cl_std_<n>``, ``st1_dp_std_<n>``, ``st1_steady_<n>``,
+  ``st1_surface_cd_<n>`` (Cd of a control-surface momentum balance at the end, the check of
+  the wall-particle force; valid in a steady flow), ``st1_per_particle_step_s_<n>``,
+  ``st1_sph_channel_wall_per_time_<n>``, ``st1_cost_ratio_vs_sph_channel``,
+  ``st1_reference_{cd,cl,dp}`` (high-precision values), ``st1_reference_interval_{cd,cl,dp}``.
+- 2D-2: ``st2_cd_max_<n>``, ``st2_cl_max_<n>``, ``st2_strouhal_<n>``, ``st2_dp_<n>``,
+  ``st2_frequency_<n>``, ``st2_periods_<n>`` (whole settled periods), ``st2_cd_max_std_<n>``,
+  ``st2_cl_max_std_<n>`` (spreads of the periods' maxima), ``st2_cl_max_change_<n>``,
+  ``st2_settled_<n>``, ``st2_settle``, ``st2_reference_interval_{cd_max,cl_max,strouhal,dp}``.
+- both: ``<c>_status_<n>``, ``<c>_t_reached_<n>``, ``<c>_wall_s_<n>``, ``<c>_wall_per_time_<n>``,
+  ``<c>_max_band_lack_<n>`` (largest lack of a band after a correction, relative to its
+  initial count), ``<c>_seeded_<n>``, ``<c>_to_fluid_<n>``, ``<c>_to_ghost_<n>``,
+  ``<c>_removed_<n>``, ``<c>_mass_in_<n>``, ``<c>_mass_out_<n>``, ``<c>_mass_net_in_<n>``,
+  ``<c>_mass_record_mismatch_<n>``, ``<c>_mass_drift_<n>`` (largest ``|M / M0 - 1|`` of the SPH
+  fluid), ``<c>_coupling_passes_per_step_<n>`` (mean passes of the iterated exchange per FV
+  step), ``<c>_fv_steps_<n>``, ``<c>_sph_share`` (SPH box over channel area), ``figures``.
+
+Figures: ``vorticity_<c>_<n>.png`` (the FV cells and SPH particles at the end, the SPH box
+outlined: its sides in the channel are the interfaces), ``coefficients_time_<c>.png`` (Cd and
+Cl against time), ``coefficients_resolution_<c>.png`` (one panel per coefficient against
+D/dx, the reference interval shaded).
 
     python validation/cylinder_channel.py --out out/cylinder_channel
-    python validation/cylinder_channel.py --quick --out out/cylinder_channel_quick
+    python validation/cylinder_channel.py --case 2d2 --out out/cylinder_channel_2d2
+    python validation/cylinder_channel.py --quick --case both --out out/cylinder_channel_quick
 """
 from __future__ import annotations
 
@@ -47,10 +89,23 @@ from typing import Any
 
 import numpy as np
 
-from hybrid.cases.cylinder_channel import (CHANNEL_HEIGHT, CHANNEL_LENGTH, DEFAULT_BOX, DIAMETER,
-                                           REFERENCE_2D1, coefficients, make_cylinder_channel)
+from hybrid.cases.cylinder_channel import (CHANNEL_HEIGHT, CHANNEL_LENGTH, DEFAULT_BOX, DIAMETER, INTERVALS_2D1,
+                                           INTERVALS_2D2, REFERENCE_2D1, coefficients, make_cylinder_channel,
+                                           mean_speed, shedding_coefficients)
 from hybrid.output.tables import write_results, write_table
 from hybrid.sph.particles import ParticleKind
+
+UM_2D2 = 1.5
+SETTLED_CHANGE, SETTLED_PERIODS = 0.01, 10
+SAMPLE = {"st1": 0.02, "st2": 0.005}
+BAND_COUNTS = ("seeded", "to_fluid", "to_ghost", "removed")
+COMMON_KEYS = ("status", "t_reached", "wall_s", "wall_per_time", "max_band_lack", *BAND_COUNTS, "mass_in",
+               "mass_out", "mass_net_in", "mass_record_mismatch", "mass_drift", "coupling_passes_per_step",
+               "fv_steps")
+ST1_KEYS = ("cd", "cl", "dp", "cd_std", "cl_std", "dp_std", "steady", "per_particle_step_s",
+            "sph_channel_wall_per_time", "surface_cd")
+ST2_KEYS = ("cd_max", "cl_max", "strouhal", "dp", "frequency", "periods", "cd_max_std", "cl_max_std",
+            "cl_max_change", "settled")
 
 
 class _Counter:
@@ -90,28 +145,43 @@ def window_means(history: list[dict[str, float]], width: float) -> tuple[dict[st
     return out, steady
 
 
+def band_statistics(bands, mass0: float, mass_end: float) -> dict[str, float]:
+    """The band records summed over the interfaces and the mass they account for (module
+    docstring)."""
+    records = bands.records
+    totals = {name: int(sum(getattr(r, name) for r in records)) for name in BAND_COUNTS}
+    mass_in, mass_out = totals["to_fluid"] * bands.particle_mass, totals["to_ghost"] * bands.particle_mass
+    return {"max_band_lack": max((r.largest_lack_after / r.initial_count for r in records), default=0.0),
+            **totals, "mass_in": mass_in, "mass_out": mass_out, "mass_net_in": mass_in - mass_out,
+            "mass_record_mismatch": (mass_end - mass0 - (mass_in - mass_out)) / mass0}
+
+
 def run(d_over_dx: int, um: float, t_end: float, ramp: float, sample: float, max_wall: float,
-        box: tuple[float, float, float, float] = DEFAULT_BOX, average: float = 1.0) -> dict[str, Any]:
-    """One resolution (module docstring)."""
-    model = make_cylinder_channel(d_over_dx, um, box=box, ramp_time=ramp).model
+        box: tuple[float, float, float, float] = DEFAULT_BOX, average: float = 1.0,
+        figure: Path | None = None) -> dict[str, Any]:
+    """One resolution (module docstring); ``figure``: where the vorticity at the end goes."""
+    case = make_cylinder_channel(d_over_dx, um, box=box, ramp_time=ramp)
+    model = case.model
     counter = _Counter(model.sph)
     fluid = lambda: model.sph.particles.kind == ParticleKind.FLUID  # noqa: E731
     mass0 = float(np.sum(model.sph.particles.m[fluid()]))
     history: list[dict[str, float]] = []
-    status, start, next_sample, drift = "reached t-end", time.perf_counter(), 0.0, 0.0
+    status, start, next_sample, drift, mass = "reached t-end", time.perf_counter(), 0.0, 0.0, mass0
     try:
         while model.time < t_end - 1e-12:
             model.step(min(model.stable_dt(), t_end - model.time))
             pa = model.sph.particles
             speed = float(np.max(np.hypot(pa.u[fluid()], pa.v[fluid()])))
-            drift = max(drift, abs(float(np.sum(pa.m[fluid()])) / mass0 - 1.0))
+            mass = float(np.sum(pa.m[fluid()]))
+            drift = max(drift, abs(mass / mass0 - 1.0))
             if not math.isfinite(speed) or speed > 10.0 * um:
                 status = f"left the flow's range (largest speed {speed:.3g} > 10 Um)"
                 break
             if model.time >= next_sample - 1e-12:
-                history.append(coefficients(model, um))
+                history.append({**coefficients(model, um), "sph_mass": mass,
+                                "coupling_passes": int(model.last_iterations)})
                 next_sample += sample
-                print(f"D/dx={d_over_dx} t={model.time:.4f} {history[-1]} "
+                print(f"D/dx={d_over_dx} Um={um:g} t={model.time:.4f} {history[-1]} "
                       f"wall={time.perf_counter() - start:.0f}s", flush=True)
             if time.perf_counter() - start > max_wall:
                 status = f"wall-time limit {max_wall:g} s"
@@ -122,8 +192,8 @@ def run(d_over_dx: int, um: float, t_end: float, ramp: float, sample: float, max
     surface_cd = math.nan
     if history and (status == "reached t-end" or status.startswith("wall-time")):
         surface_cd = _control_surface_cd(model, um)
-    records = model.sph_bands.records
-    lack = max((r.largest_lack_after / r.initial_count for r in records), default=0.0)
+    if figure is not None:
+        _vorticity_figure(case, figure, um)
     means, steady = window_means(history, average)
     dx = DIAMETER / d_over_dx
     per_particle_step = counter.seconds / max(counter.particle_steps, 1)
@@ -133,7 +203,8 @@ def run(d_over_dx: int, um: float, t_end: float, ramp: float, sample: float, max
     return {"d_over_dx": d_over_dx, "status": status, "t_reached": t_reached, **means,
             "steady": steady, "wall_s": wall,
             "wall_per_time": wall / t_reached if t_reached > 0 else math.nan,
-            "max_band_lack": lack, "mass_drift": drift, "per_particle_step_s": per_particle_step,
+            **band_statistics(model.sph_bands, mass0, mass), "mass_drift": drift,
+            "per_particle_step_s": per_particle_step,
             "sph_steps": counter.steps, "sph_channel_particles": channel_particles,
             "sph_channel_wall_per_time": sph_channel_per_time, "surface_cd": surface_cd,
             "coupling_passes_per_step": model.iterations_total / max(model.step_count, 1),
@@ -146,7 +217,7 @@ def _control_surface_cd(model, um: float) -> float:
     left out, so it agrees with the wall-particle Cd only in a steady flow)."""
     from hybrid.coupling.control_surface import control_surface_force
     from hybrid.coupling.sph_domain import SPHDomainSolution
-    from hybrid.cases.cylinder_channel import CENTRE, NU, RHO, mean_speed
+    from hybrid.cases.cylinder_channel import CENTRE, NU, RHO
 
     angle = np.linspace(0.0, 2.0 * np.pi, 256, endpoint=False)
     x = CENTRE[0] + 0.8 * DIAMETER * np.cos(angle)
@@ -156,15 +227,92 @@ def _control_surface_cd(model, um: float) -> float:
     return fx / (0.5 * RHO * mean_speed(um) ** 2 * DIAMETER)
 
 
+def _vorticity_figure(case, path: Path, um: float) -> None:
+    """All solvers' vorticity at the end, a symmetric colour range of 10 U / D (the wake's
+    vortices in view; the cylinder's surface vorticity is larger and clipped)."""
+    from hybrid.output.fields_figure import draw_fields
+
+    scale = 10.0 * mean_speed(um) / DIAMETER
+    draw_fields(case.model, path, scene=case.scene, field="vorticity", limits=(-scale, scale), cmap="RdBu_r")
+
+
+def shedding(history: list[dict[str, float]], settle: float) -> tuple[dict[str, float], str]:
+    """The 2D-2 coefficients of a run's history and what kept them from being computed
+    (empty if nothing)."""
+    out: dict[str, float] = {k: math.nan for k in ST2_KEYS}
+    out.update(periods=0, settled=False)
+    if not history:
+        return out, "too little signal: no sample"
+    t, cd, cl, dp = (np.array([h[k] for h in history]) for k in ("time", "cd", "cl", "dp"))
+    try:
+        found = shedding_coefficients(t, cd, cl, dp, UM_2D2, settle)
+    except ValueError as error:
+        return out, f"too little signal: {error}"
+    out.update({k: found[k] for k in found if k in out})
+    out["settled"] = bool(abs(found["cl_max_change"]) < SETTLED_CHANGE and found["periods"] >= SETTLED_PERIODS)
+    return out, ""
+
+
+def _figures(out: Path, tag: str, runs: list[dict[str, Any]], references: dict[str, tuple[float, float]],
+             settle: float | None) -> list[str]:
+    """Cd, Cl against time and the coefficients against resolution (module docstring)."""
+    from hybrid.output.plotting import pyplot, save_figure
+
+    plt = pyplot()
+    figure, axes = plt.subplots(2, 1, figsize=(8.0, 5.5), sharex=True)
+    for r in runs:
+        t = [h["time"] for h in r["history"]]
+        for axis, key in zip(axes, ("cd", "cl")):
+            axis.plot(t, [h[key] for h in r["history"]], "-", lw=0.8, label=f"D/dx = {r['d_over_dx']}")
+    for axis, key in zip(axes, ("cd", "cl")):
+        span = references.get(key) or references.get(f"{key}_max")
+        if span is not None:
+            axis.axhspan(*span, color="0.8", label="reference" if key in references else "reference max")
+        if settle is not None:
+            axis.axvline(settle, color="k", ls=":", lw=0.8)
+        axis.set_ylabel(key.capitalize())
+        axis.grid(True, alpha=0.3)
+    axes[0].legend(fontsize=8)
+    axes[1].set_xlabel("t")
+    names = [save_figure(figure, out / f"coefficients_time_{tag}.png").name]
+    keys = list(references)
+    figure, axes = plt.subplots(1, len(keys), figsize=(3.2 * len(keys), 3.2), squeeze=False)
+    resolutions = [r["d_over_dx"] for r in runs]
+    for axis, key in zip(axes.ravel(), keys):
+        axis.axhspan(*references[key], color="0.8", label="reference")
+        values = np.array([r[key] for r in runs], dtype=float)
+        axis.plot(resolutions, values, "o-")
+        if not np.isfinite(values).any():
+            axis.text(0.5, 0.5, "no value (too little signal)", transform=axis.transAxes, ha="center", fontsize=8)
+        axis.set_xticks(resolutions)
+        axis.set_xlim(min(resolutions) - 5, max(resolutions) + 5)
+        axis.set_title(key, fontsize=10)
+        axis.set_xlabel("D / dx")
+        axis.grid(True, alpha=0.3)
+    axes[0, 0].legend(fontsize=8)
+    names.append(save_figure(figure, out / f"coefficients_resolution_{tag}.png").name)
+    return names
+
+
+def _store(results: dict[str, Any], tag: str, out: dict[str, Any], keys: tuple[str, ...]) -> None:
+    for key in keys:
+        value = out[key]
+        results[f"{tag}_{key}_{out['d_over_dx']}"] = int(value) if isinstance(value, bool) else value
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", type=Path, default=Path("out/cylinder_channel"))
     parser.add_argument("--quick", action="store_true", help="D/dx = 10 to t = 0.02 (seconds)")
-    parser.add_argument("--resolutions", type=int, nargs="+", default=[20, 30, 40])
-    parser.add_argument("--um", type=float, default=0.3)
+    parser.add_argument("--case", choices=("2d1", "2d2", "both"), default="2d1")
+    parser.add_argument("--resolutions", type=int, nargs="+", default=[20, 30, 40], help="2D-1's D/dx")
+    parser.add_argument("--resolutions-2d2", type=int, nargs="+", default=[20, 30], help="2D-2's D/dx")
+    parser.add_argument("--um", type=float, default=0.3, help="2D-1's centre inflow speed")
     parser.add_argument("--t-end", type=float, default=8.0)
     parser.add_argument("--ramp", type=float, default=1.0)
-    parser.add_argument("--sample", type=float, default=0.02)
+    parser.add_argument("--sample", type=float, default=None,
+                        help=f"sampling interval (default {SAMPLE['st1']} for 2D-1, {SAMPLE['st2']} for 2D-2)")
+    parser.add_argument("--settle", type=float, default=4.0, help="2D-2: the samples from this time on count")
     parser.add_argument("--max-wall", type=float, default=600.0)
     parser.add_argument("--average", type=float, default=1.0,
                         help="time units over which the steady coefficients are averaged")
@@ -172,27 +320,60 @@ def main(argv: list[str] | None = None) -> int:
                         help="the SPH region x0 y0 x1 y1 (default: across the channel's height)")
     args = parser.parse_args(argv)
     if args.quick:
-        args.resolutions, args.t_end, args.sample, args.max_wall = [10], 0.02, 0.01, 60.0
-    results: dict[str, Any] = {"st1_reference_cd": REFERENCE_2D1["cd"], "st1_reference_cl": REFERENCE_2D1["cl"],
-                               "st1_reference_dp": REFERENCE_2D1["dp"]}
+        args.resolutions, args.resolutions_2d2, args.t_end, args.max_wall = [10], [10], 0.02, 60.0
+        args.sample = args.sample or 0.01
+    if not (args.t_end > 0 and args.ramp >= 0 and args.max_wall > 0 and (args.sample is None or args.sample > 0)):
+        parser.error("--t-end, --max-wall and --sample must be > 0, --ramp >= 0")
+    if not 0 <= args.settle < args.t_end and args.case != "2d1" and not args.quick:
+        parser.error(f"--settle={args.settle:g} must be in [0, t-end = {args.t_end:g})")
     x0, y0, x1, y1 = box = tuple(args.box)
-    results["st1_sph_share"] = (x1 - x0) * (y1 - y0) / (CHANNEL_LENGTH * CHANNEL_HEIGHT)
-    rows = []
-    for k, n in enumerate(args.resolutions):
-        out = run(n, args.um, args.t_end, args.ramp, args.sample, args.max_wall, box, args.average)
-        for key in ("cd", "cl", "dp", "cd_std", "cl_std", "dp_std", "t_reached", "status", "steady", "wall_per_time", "max_band_lack",
-                    "mass_drift", "per_particle_step_s", "sph_channel_wall_per_time", "surface_cd",
-                    "coupling_passes_per_step", "fv_steps"):
-            value = out[key]
-            results[f"st1_{key}_{n}"] = int(value) if isinstance(value, bool) else value
-        # the finest resolution's (the last)
-        results["st1_cost_ratio_vs_sph_channel"] = out["wall_per_time"] / out["sph_channel_wall_per_time"]
-        write_table(args.out, f"history_{n}", out["history"], title=f"2D-1 at D/dx = {n}: Cd, Cl, Delta p")
-        rows.append({k: out[k] for k in ("d_over_dx", "status", "t_reached", "cd", "cl", "dp", "steady",
-                                          "wall_per_time", "max_band_lack", "mass_drift")})
-    write_table(args.out, "cylinder_channel", rows, title="Schäfer-Turek 2D-1, coupled SPH-FV")
+    share = (x1 - x0) * (y1 - y0) / (CHANNEL_LENGTH * CHANNEL_HEIGHT)
+    results: dict[str, Any] = {}
+    figures: list[str] = []
+    if args.case in ("2d1", "both"):
+        results.update({f"st1_reference_{k}": REFERENCE_2D1[k] for k in REFERENCE_2D1})
+        results.update({f"st1_reference_interval_{k}": list(v) for k, v in INTERVALS_2D1.items()})
+        results["st1_sph_share"] = share
+        runs = []
+        for n in args.resolutions:
+            out = run(n, args.um, args.t_end, args.ramp, args.sample or SAMPLE["st1"], args.max_wall, box,
+                      args.average, figure=args.out / f"vorticity_st1_{n}.png")
+            figures.append(f"vorticity_st1_{n}.png")
+            _store(results, "st1", out, COMMON_KEYS + ST1_KEYS)
+            # the finest resolution's (the last)
+            results["st1_cost_ratio_vs_sph_channel"] = out["wall_per_time"] / out["sph_channel_wall_per_time"]
+            write_table(args.out, f"history_{n}", out["history"], title=f"2D-1 at D/dx = {n}: Cd, Cl, Delta p")
+            runs.append(out)
+        write_table(args.out, "cylinder_channel",
+                    [{k: r[k] for k in ("d_over_dx", "status", "t_reached", "cd", "cl", "dp", "steady",
+                                        "wall_per_time", "max_band_lack", "mass_drift", "seeded",
+                                        "mass_net_in")} for r in runs],
+                    title="Schäfer-Turek 2D-1, coupled SPH-FV")
+        figures += _figures(args.out, "st1", runs, INTERVALS_2D1, None)
+    if args.case in ("2d2", "both"):
+        results.update({f"st2_reference_interval_{k}": list(v) for k, v in INTERVALS_2D2.items()})
+        results.update(st2_sph_share=share, st2_settle=args.settle)
+        runs = []
+        for n in args.resolutions_2d2:
+            out = run(n, UM_2D2, args.t_end, args.ramp, args.sample or SAMPLE["st2"], args.max_wall, box,
+                      args.average, figure=args.out / f"vorticity_st2_{n}.png")
+            figures.append(f"vorticity_st2_{n}.png")
+            found, problem = shedding(out["history"], args.settle)
+            out.update(found)
+            if problem:
+                out["status"] += f"; {problem}"
+            _store(results, "st2", out, COMMON_KEYS + ST2_KEYS)
+            write_table(args.out, f"history_2d2_{n}", out["history"], title=f"2D-2 at D/dx = {n}: Cd, Cl, Delta p")
+            runs.append(out)
+        write_table(args.out, "cylinder_channel_2d2",
+                    [{k: r[k] for k in ("d_over_dx", "status", "t_reached", "cd_max", "cl_max", "strouhal", "dp",
+                                        "periods", "settled", "wall_per_time", "max_band_lack", "mass_drift",
+                                        "seeded", "mass_net_in")} for r in runs],
+                    title="Schäfer-Turek 2D-2, coupled SPH-FV")
+        figures += _figures(args.out, "st2", runs, INTERVALS_2D2, args.settle)
+    results["figures"] = figures
     write_results(args.out, results, command=" ".join(sys.argv))
-    print(results)
+    print({k: v for k, v in results.items() if not isinstance(v, list)})
     return 0
 
 

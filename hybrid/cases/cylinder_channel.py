@@ -1,5 +1,7 @@
-"""Schäfer-Turek 2D-1 (Re = 20): a cylinder in a channel, SPH around the cylinder, FV over
-the channel (issue 21; see docs/decisions.md, section "Cylinder in a channel").
+"""Schäfer-Turek 2D-1 (Re = 20) and 2D-2 (Re = 100, ``um=1.5``): a cylinder in a channel,
+SPH around the cylinder, FV over the channel (issue 21; see docs/decisions.md, section
+"Cylinder in a channel"); :func:`shedding_coefficients` reads the 2D-2 coefficients off the
+sampled Cd, Cl and Delta p.
 
 Geometry (Schäfer and Turek 1996, "Benchmark computations of laminar flow around a
 cylinder"): the channel ``[0, 2.2] x [0, 0.41]``, a cylinder of diameter ``D = 0.1`` at

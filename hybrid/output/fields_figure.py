@@ -40,11 +40,16 @@ def grid_values(record: Any, field: str, sph_shapes: list) -> np.ndarray:
     return np.where(shown, values, np.nan)
 
 
-def draw_fields(model: Any, path: str | os.PathLike, scene: Any = None, field: str = "speed") -> Path:
+def draw_fields(model: Any, path: str | os.PathLike, scene: Any = None, field: str = "speed", *,
+                limits: tuple[float, float] | None = None, cmap: str = "viridis") -> Path:
     """Write the figure of ``model``'s fields to ``path`` and return the path; ``field`` is
-    one of :data:`FIELDS`."""
+    one of :data:`FIELDS`. The colour range is the fields' own unless ``limits`` (low, high)
+    fixes it (e.g. a symmetric range for the vorticity, whose peaks at a wall would leave the
+    wake in one colour)."""
     if field not in FIELDS:
         raise ValueError(f"field={field!r} must be one of {FIELDS}")
+    if limits is not None and not (len(limits) == 2 and np.all(np.isfinite(limits)) and limits[0] < limits[1]):
+        raise ValueError(f"limits={limits!r} must be two finite values, low < high")
     outputs = model.output_fields()
     plt = pyplot()
     sph_shapes = [r.shape for r in _sph_regions(scene)]
@@ -62,6 +67,8 @@ def draw_fields(model: Any, path: str | os.PathLike, scene: Any = None, field: s
     high = max(float(v.max()) for v in finite) if finite else 1.0
     if high <= low:
         high = low + 1.0
+    if limits is not None:
+        low, high = float(limits[0]), float(limits[1])
     figure, axes = plt.subplots(figsize=(9.0, 4.5))
     mappable = None
     for name, record, values in grids:
@@ -71,10 +78,10 @@ def draw_fields(model: Any, path: str | os.PathLike, scene: Any = None, field: s
         edges_x = np.concatenate([x - 0.5 * dx, [x[-1] + 0.5 * dx]])
         edges_y = np.concatenate([y - 0.5 * dy, [y[-1] + 0.5 * dy]])
         mappable = axes.pcolormesh(edges_x, edges_y, np.ma.masked_invalid(values), vmin=low, vmax=high,
-                                   cmap="viridis", shading="flat")
+                                   cmap=cmap, shading="flat")
     size = 4.0
     for name, x, y, values in particles:
-        mappable = axes.scatter(x, y, c=values, s=size, vmin=low, vmax=high, cmap="viridis", linewidths=0)
+        mappable = axes.scatter(x, y, c=values, s=size, vmin=low, vmax=high, cmap=cmap, linewidths=0)
     for region in _sph_regions(scene):
         x0, x1, y0, y1 = region.shape.bounds()
         axes.plot([x0, x1, x1, x0, x0], [y0, y0, y1, y1, y0], "k-", linewidth=1.0)
