@@ -87,10 +87,13 @@ def test_shedding_coefficients_of_a_settled_synthetic_shedding():
 
 
 def test_a_still_growing_amplitude_shows_in_the_change():
+    # the amplitude 0.5 + 0.05 t: its change over the whole periods relative to its mean
     t = _times(6.0)
-    _, cl, _ = _signals(t, noise=0.0)
-    out = shedding_coefficients(t, cl, cl, cl, um=1.5, settle=0.2)
-    assert out["cl_max_change"] > 0.3
+    cl = (0.5 + 0.05 * t) * np.sin(2 * np.pi * F * t)
+    out = shedding_coefficients(t, cl, cl, cl, um=1.5, settle=0.0)
+    span = out["periods"] / F - 1 / F  # from the first to the last period's maximum
+    mean = 0.5 + 0.05 * 3.0
+    assert out["cl_max_change"] == pytest.approx(0.05 * span / mean, rel=0.03)
 
 
 def test_fewer_than_two_settled_periods_fail_loudly():

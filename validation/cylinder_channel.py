@@ -26,9 +26,10 @@ noise, crossing times interpolated linearly), over the whole periods between the
 the last crossing; St = D f / U. Over those periods the phase averages of Cd, Cl and Delta p
 (least-squares Fourier series of four harmonics of f): Cd max and Cl max their maxima, Delta
 p its value at t0 + 1 / (2 f), t0 the time of the largest lift (Schäfer and Turek's
-definition). Settled criterion: the Cl maximum of the last settled period (its own fit)
-differs from the first one's by less than 1 % (``st2_settled_<n>`` 1 if met, and at least
-10 periods). Fewer than two whole periods after ``--settle`` (a quick run): the coefficients
+definition). Settled criterion: the settled periods' Cl maxima (each period's own fit)
+change by less than 2 % of their mean over the settled time, by their least-squares line
+(``st2_cl_max_change_<n>``), and there are at least 10 of them (``st2_settled_<n>`` 1 if
+met). Fewer than two whole periods after ``--settle`` (a quick run): the coefficients
 NaN and the status says so.
 
 Band statistics, summed over the interfaces (:class:`hybrid.interfaces.bands.BandRecord`):
@@ -96,7 +97,7 @@ from hybrid.output.tables import write_results, write_table
 from hybrid.sph.particles import ParticleKind
 
 UM_2D2 = 1.5
-SETTLED_CHANGE, SETTLED_PERIODS = 0.01, 10
+SETTLED_CHANGE, SETTLED_PERIODS = 0.02, 10
 SAMPLE = {"st1": 0.02, "st2": 0.005}
 BAND_COUNTS = ("seeded", "to_fluid", "to_ghost", "removed")
 COMMON_KEYS = ("status", "t_reached", "wall_s", "wall_per_time", "max_band_lack", *BAND_COUNTS, "mass_in",

@@ -135,9 +135,10 @@ def shedding_coefficients(t: np.ndarray, cd: np.ndarray, cl: np.ndarray, dp: np.
     first and last crossing. Over those periods, the phase averages (Fourier series of ``f``)
     of the three signals: ``cl_max``, ``cd_max`` their maxima, ``dp`` Delta p at ``t0 + 1 /
     (2 f)``, ``t0`` the time of the largest lift (Schäfer and Turek's definition). Each
-    period's own fit gives the spreads: ``cl_max_std``, ``cd_max_std`` of its maxima,
-    ``cl_max_change`` the last period's Cl maximum over the first one's, less 1 (a growing
-    amplitude: not yet settled). A ValueError if the settled samples hold fewer than two whole
+    period's own fit gives the spreads: ``cl_max_std``, ``cd_max_std`` of its maxima, and
+    ``cl_max_change``, the change of the periods' Cl maxima over the settled time by their
+    least-squares line, relative to their mean (a growing amplitude: not yet settled; the line
+    keeps one period's noise from deciding). A ValueError if the settled samples hold fewer than two whole
     lift periods, or too few samples per period for the fits."""
     from hybrid.output.periodic_signal import FINE, evaluate_fit, frequency, period_fit, period_peaks
 
@@ -155,10 +156,11 @@ def shedding_coefficients(t: np.ndarray, cd: np.ndarray, cl: np.ndarray, dp: np.
     lift = evaluate_fit(averaged["cl"], start, period, grid)
     top = int(np.argmax(lift))
     dp_half_later = evaluate_fit(averaged["dp"], start, period, [grid[top] + 0.5 * period])[0]
-    _, lift_peaks = period_peaks(t, cl, crossings)
+    lift_times, lift_peaks = period_peaks(t, cl, crossings)
+    trend = np.polyfit(lift_times, lift_peaks, 1)[0] * (lift_times[-1] - lift_times[0])
     _, drag_peaks = period_peaks(t, cd, crossings)
     return {"frequency": f, "strouhal": DIAMETER * f / mean_speed(um), "periods": periods,
             "cd_max": float(np.max(evaluate_fit(averaged["cd"], start, period, grid))),
             "cl_max": float(lift[top]), "dp": float(dp_half_later),
             "cd_max_std": float(np.std(drag_peaks)), "cl_max_std": float(np.std(lift_peaks)),
-            "cl_max_change": float(lift_peaks[-1] / lift_peaks[0] - 1.0)}
+            "cl_max_change": float(trend / np.mean(lift_peaks))}
