@@ -327,6 +327,9 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--t-end, --max-wall and --sample must be > 0, --ramp >= 0")
     if not 0 <= args.settle < args.t_end and args.case != "2d1" and not args.quick:
         parser.error(f"--settle={args.settle:g} must be in [0, t-end = {args.t_end:g})")
+    used = (args.resolutions if args.case != "2d2" else []) + (args.resolutions_2d2 if args.case != "2d1" else [])
+    if any(n % 10 or not 10 <= n <= 200 for n in used):
+        parser.error(f"resolutions {used} must be multiples of 10 in [10, 200]")
     x0, y0, x1, y1 = box = tuple(args.box)
     share = (x1 - x0) * (y1 - y0) / (CHANNEL_LENGTH * CHANNEL_HEIGHT)
     results: dict[str, Any] = {}
