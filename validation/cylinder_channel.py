@@ -63,7 +63,10 @@ Keys (``<c>`` is ``st1`` or ``st2``, ``<n>`` the resolution D/dx):
   initial count), ``<c>_seeded_<n>``, ``<c>_to_fluid_<n>``, ``<c>_to_ghost_<n>``,
   ``<c>_removed_<n>``, ``<c>_mass_in_<n>``, ``<c>_mass_out_<n>``, ``<c>_mass_net_in_<n>``,
   ``<c>_mass_record_mismatch_<n>``, ``<c>_mass_drift_<n>`` (largest ``|M / M0 - 1|`` of the SPH
-  fluid), ``<c>_coupling_passes_per_step_<n>`` (mean passes of the iterated exchange per FV
+  fluid, at any step: the start-up's compression and the particles in transit across the bands
+  included), ``<c>_mass_window_drift_<n>`` (largest ``|mean M / M0 - 1|`` over successive
+  windows of ``--average`` time units after the ramp: the drift without the single particles'
+  count noise), ``<c>_coupling_passes_per_step_<n>`` (mean passes of the iterated exchange per FV
   step), ``<c>_fv_steps_<n>``, ``<c>_sph_share`` (SPH box over channel area), ``figures``.
 
 Figures: ``vorticity_<c>_<n>.png`` (the FV cells and SPH particles at the end, the SPH box
@@ -101,7 +104,8 @@ SETTLED_CHANGE, SETTLED_PERIODS = 0.02, 10
 SAMPLE = {"st1": 0.02, "st2": 0.005}
 BAND_COUNTS = ("seeded", "to_fluid", "to_ghost", "removed")
 COMMON_KEYS = ("status", "t_reached", "wall_s", "wall_per_time", "max_band_lack", *BAND_COUNTS, "mass_in",
-               "mass_out", "mass_net_in", "mass_record_mismatch", "mass_drift", "coupling_passes_per_step",
+               "mass_out", "mass_net_in", "mass_record_mismatch", "mass_drift", "mass_window_drift",
+               "coupling_passes_per_step",
                "fv_steps")
 ST1_KEYS = ("cd", "cl", "dp", "cd_std", "cl_std", "dp_std", "steady", "per_particle_step_s",
             "sph_channel_wall_per_time", "surface_cd")
@@ -144,6 +148,18 @@ def window_means(history: list[dict[str, float]], width: float) -> tuple[dict[st
     steady = bool(len(last) > 1 and len(before) > 1 and end >= 2 * width and
                   abs(out["cd"] - float(np.mean([h["cd"] for h in before]))) < 5e-3 * abs(out["cd"]))
     return out, steady
+
+
+def window_drift(history: list[dict[str, float]], mass0: float, start: float, width: float) -> float:
+    """The largest ``|mean M / M0 - 1|`` of the SPH mass over successive windows of ``width``
+    from ``start`` (NaN before a whole window)."""
+    if not history:
+        return math.nan
+    t = np.array([h["time"] for h in history])
+    mass = np.array([h["sph_mass"] for h in history])
+    drifts = [abs(float(np.mean(mass[(t > a) & (t <= a + width)])) / mass0 - 1.0)
+              for a in np.arange(start, t[-1] - width + 1e-9, width) if np.any((t > a) & (t <= a + width))]
+    return max(drifts) if drifts else math.nan
 
 
 def band_statistics(bands, mass0: float, mass_end: float) -> dict[str, float]:
@@ -205,6 +221,7 @@ def run(d_over_dx: int, um: float, t_end: float, ramp: float, sample: float, max
             "steady": steady, "wall_s": wall,
             "wall_per_time": wall / t_reached if t_reached > 0 else math.nan,
             **band_statistics(model.sph_bands, mass0, mass), "mass_drift": drift,
+            "mass_window_drift": window_drift(history, mass0, ramp, average),
             "per_particle_step_s": per_particle_step,
             "sph_steps": counter.steps, "sph_channel_particles": channel_particles,
             "sph_channel_wall_per_time": sph_channel_per_time, "surface_cd": surface_cd,

@@ -42,6 +42,10 @@ INTERVALS_2D1 = {"cd": (5.57, 5.59), "cl": (0.0104, 0.0110), "dp": (0.1172, 0.11
 INTERVALS_2D2 = {"cd_max": (3.22, 3.24), "cl_max": (0.99, 1.01), "strouhal": (0.295, 0.305), "dp": (2.46, 2.50)}
 """Schäfer and Turek's reference intervals for the periodic 2D-2 (Um = 1.5, Re = 100)."""
 PRESSURE_PROBES = ((0.15, 0.2), (0.25, 0.2))
+COUPLING_TOLERANCE = 1e-2
+"""The iterated exchange's tolerance for this case, looser than the coupling's default: the
+coefficients do not move with it beyond their noise, the passes per FV step fall to about
+two (see docs/decisions.md, "The cylinder's exchange tolerance")."""
 
 
 def mean_speed(um: float) -> float:
@@ -61,7 +65,8 @@ def inflow_profile(um: float, ramp_time: float = 0.0):
 
 def cylinder_scene(d_over_dx: int = 20, um: float = 0.3, box: tuple[float, float, float, float] = DEFAULT_BOX,
                    fv_cells_per_particle: int = 1, cfl: float = 0.2, ramp_time: float = 1.0,
-                   time_coupling: str | None = None, fv_max_dt: float | None = None):
+                   time_coupling: str | None = None, fv_max_dt: float | None = None,
+                   coupling_tolerance: float = COUPLING_TOLERANCE):
     """The coupled scene: particles of spacing ``D / d_over_dx`` in ``box``, FV cells of
     ``fv_cells_per_particle`` particle spacings elsewhere, started from rest with the inflow
     raised over ``ramp_time`` (an impulsive start sends a pressure shock through the weakly
@@ -84,6 +89,7 @@ def cylinder_scene(d_over_dx: int = 20, um: float = 0.3, box: tuple[float, float
     domain, sph_box = Rectangle((0.0, 0.0), (CHANNEL_LENGTH, CHANNEL_HEIGHT)), Rectangle((x0, y0), (x1, y1))
     return Scene(
         domain=domain, name="cylinder-channel", time_coupling=time_coupling,
+        coupling={"coupling_tolerance": coupling_tolerance},
         # velocity_scale sets c0 = 10 U: the largest speed, by the cylinder, is about 1.5 Um
         fluid=Fluid(rho0=RHO, nu=NU, velocity_scale=1.5 * um, length_scale=DIAMETER,
                     initial=InitialState(velocity=None, pressure=lambda x, y: 0.0 * x)),
@@ -99,10 +105,12 @@ def cylinder_scene(d_over_dx: int = 20, um: float = 0.3, box: tuple[float, float
 
 def make_cylinder_channel(d_over_dx: int = 20, um: float = 0.3, box: tuple[float, float, float, float] = DEFAULT_BOX,
                           fv_cells_per_particle: int = 1, cfl: float = 0.2, ramp_time: float = 1.0,
-                          time_coupling: str | None = None, fv_max_dt: float | None = None, stop_time: float | None = 8.0):
+                          time_coupling: str | None = None, fv_max_dt: float | None = None, stop_time: float | None = 8.0,
+                          coupling_tolerance: float = COUPLING_TOLERANCE):
     """The 2D-1 case (:func:`cylinder_scene`) built: a :class:`~hybrid.simulation.case.Case`
     whose model is the coupled SPH-FV model."""
-    scene = cylinder_scene(d_over_dx, um, box, fv_cells_per_particle, cfl, ramp_time, time_coupling, fv_max_dt)
+    scene = cylinder_scene(d_over_dx, um, box, fv_cells_per_particle, cfl, ramp_time, time_coupling, fv_max_dt,
+                           coupling_tolerance)
     return scene.build(parameters={"d_over_dx": d_over_dx, "um": um},
                        report=lambda run_dir, history, model: coefficients(model, um), stop_time=stop_time)
 

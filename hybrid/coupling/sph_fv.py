@@ -408,6 +408,7 @@ class CoupledSPHFV:
         sph_start = {k: np.array(v, copy=True) for k, v in self.sph.state_arrays().items()}
         sph_time, sph_steps = self.sph.time, self.sph.step_count
         fv_start = self.fv_state()
+        prediction = self._predicted_state(fv_start, dt)
         current = None
         residual = None
         omega = self.relaxation
@@ -418,13 +419,18 @@ class CoupledSPHFV:
             with self.timers.stage("fv"):
                 self.fv.load_state({n: v.copy() for n, v in fv_start.items()}, t_old, fv_steps)
                 self.fv.step(dt)
+                speed = self._speed_scale()
+                scale = self.fv.rho0 * speed
                 if current is None:
                     current = self.fv_state()
                     self.last_iterations = 1
+                    # the FV answers the field the SPH ran against: the fixed point at once
+                    guess = _exchange_vector(prediction, scale)
+                    if float(np.max(np.abs(_exchange_vector(current, scale) - guess))) \
+                            <= self.coupling_tolerance * speed:
+                        break
                     continue
                 new = self.fv_state()
-                speed = self._speed_scale()
-                scale = self.fv.rho0 * speed
                 new_residual = _exchange_vector(new, scale) - _exchange_vector(current, scale)
                 if residual is not None:
                     change = new_residual - residual
@@ -442,6 +448,20 @@ class CoupledSPHFV:
         # the next step starts from the relaxation this one needed (its loop is the same)
         self.relaxation = omega
         self.iterations_total += self.last_iterations
+
+    def _predicted_state(self, start: dict[str, np.ndarray], dt: float) -> dict[str, np.ndarray]:
+        """The FV field at t^{n+1} the first pass's ghosts read (:class:`_GhostView`): the
+        velocities extrapolated linearly from t^{n-1}, t^n, the step pressure held."""
+        dt_old = self.fv.dt_old
+        ratio = 0.0 if not dt_old else dt / dt_old
+        out = {}
+        for key, value in start.items():
+            if key.endswith(".u") or key.endswith(".v"):
+                old = start.get(key + "_old")
+                out[key] = value if old is None else value + ratio * (value - old)
+            elif key.endswith(".p"):
+                out[key] = value
+        return out
 
     def _speed_scale(self) -> float:
         """U of the iterated exchange's test: the FV's largest speed, at least the SPH's
