@@ -85,6 +85,7 @@ import os
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import argparse
+import json
 import math
 import sys
 import time
@@ -175,9 +176,10 @@ def band_statistics(bands, mass0: float, mass_end: float) -> dict[str, float]:
 
 def run(d_over_dx: int, um: float, t_end: float, ramp: float, sample: float, max_wall: float,
         box: tuple[float, float, float, float] = DEFAULT_BOX, average: float = 1.0,
-        figure: Path | None = None) -> dict[str, Any]:
-    """One resolution (module docstring); ``figure``: where the vorticity at the end goes."""
-    case = make_cylinder_channel(d_over_dx, um, box=box, ramp_time=ramp)
+        figure: Path | None = None, coupling: dict[str, Any] | None = None) -> dict[str, Any]:
+    """One resolution (module docstring); ``figure``: where the vorticity at the end goes;
+    ``coupling``: SPH-FV options over the case's."""
+    case = make_cylinder_channel(d_over_dx, um, box=box, ramp_time=ramp, coupling=coupling)
     model = case.model
     counter = _Counter(model.sph)
     fluid = lambda: model.sph.particles.kind == ParticleKind.FLUID  # noqa: E731
@@ -336,7 +338,19 @@ def main(argv: list[str] | None = None) -> int:
                         help="time units over which the steady coefficients are averaged")
     parser.add_argument("--box", type=float, nargs=4, default=list(DEFAULT_BOX),
                         help="the SPH region x0 y0 x1 y1 (default: across the channel's height)")
+    parser.add_argument("--coupling", nargs="+", default=[], metavar="KEY=VALUE",
+                        help="SPH-FV coupling options over the case's, e.g. coupling_tolerance=1e-3 "
+                             "relative_pressure=false (values read as JSON)")
     args = parser.parse_args(argv)
+    coupling = {}
+    for item in args.coupling:
+        key, sep, value = item.partition("=")
+        if not sep:
+            parser.error(f"--coupling {item!r} must be KEY=VALUE")
+        try:
+            coupling[key] = json.loads(value)
+        except json.JSONDecodeError:
+            coupling[key] = value
     if args.quick:
         args.resolutions, args.resolutions_2d2, args.t_end, args.max_wall = [10], [10], 0.02, 60.0
         args.sample = args.sample or 0.01
@@ -358,7 +372,7 @@ def main(argv: list[str] | None = None) -> int:
         runs = []
         for n in args.resolutions:
             out = run(n, args.um, args.t_end, args.ramp, args.sample or SAMPLE["st1"], args.max_wall, box,
-                      args.average, figure=args.out / f"vorticity_st1_{n}.png")
+                      args.average, figure=args.out / f"vorticity_st1_{n}.png", coupling=coupling)
             figures.append(f"vorticity_st1_{n}.png")
             _store(results, "st1", out, COMMON_KEYS + ST1_KEYS)
             # the finest resolution's (the last)
@@ -377,7 +391,7 @@ def main(argv: list[str] | None = None) -> int:
         runs = []
         for n in args.resolutions_2d2:
             out = run(n, UM_2D2, args.t_end, args.ramp, args.sample or SAMPLE["st2"], args.max_wall, box,
-                      args.average, figure=args.out / f"vorticity_st2_{n}.png")
+                      args.average, figure=args.out / f"vorticity_st2_{n}.png", coupling=coupling)
             figures.append(f"vorticity_st2_{n}.png")
             found, problem = shedding(out["history"], args.settle)
             out.update(found)

@@ -66,11 +66,12 @@ def inflow_profile(um: float, ramp_time: float = 0.0):
 def cylinder_scene(d_over_dx: int = 20, um: float = 0.3, box: tuple[float, float, float, float] = DEFAULT_BOX,
                    fv_cells_per_particle: int = 1, cfl: float = 0.2, ramp_time: float = 1.0,
                    time_coupling: str | None = None, fv_max_dt: float | None = None,
-                   coupling_tolerance: float = COUPLING_TOLERANCE):
+                   coupling: dict[str, Any] | None = None):
     """The coupled scene: particles of spacing ``D / d_over_dx`` in ``box``, FV cells of
     ``fv_cells_per_particle`` particle spacings elsewhere, started from rest with the inflow
     raised over ``ramp_time`` (an impulsive start sends a pressure shock through the weakly
-    compressible SPH)."""
+    compressible SPH). ``coupling``: options of the SPH-FV pair
+    (:data:`hybrid.setup.scene.SPH_FV_OPTIONS`) over the case's (:data:`COUPLING_TOLERANCE`)."""
     from hybrid.setup import FV, SPH, Body, BoundaryPart, Difference, Disc, Edge, Fluid, InitialState, NoSlip, Rectangle, Scene
     from hybrid.setup.scene import Outflow, Velocity
 
@@ -89,7 +90,7 @@ def cylinder_scene(d_over_dx: int = 20, um: float = 0.3, box: tuple[float, float
     domain, sph_box = Rectangle((0.0, 0.0), (CHANNEL_LENGTH, CHANNEL_HEIGHT)), Rectangle((x0, y0), (x1, y1))
     return Scene(
         domain=domain, name="cylinder-channel", time_coupling=time_coupling,
-        coupling={"coupling_tolerance": coupling_tolerance},
+        coupling={"coupling_tolerance": COUPLING_TOLERANCE, **(coupling or {})},
         # velocity_scale sets c0 = 10 U: the largest speed, by the cylinder, is about 1.5 Um
         fluid=Fluid(rho0=RHO, nu=NU, velocity_scale=1.5 * um, length_scale=DIAMETER,
                     initial=InitialState(velocity=None, pressure=lambda x, y: 0.0 * x)),
@@ -106,11 +107,11 @@ def cylinder_scene(d_over_dx: int = 20, um: float = 0.3, box: tuple[float, float
 def make_cylinder_channel(d_over_dx: int = 20, um: float = 0.3, box: tuple[float, float, float, float] = DEFAULT_BOX,
                           fv_cells_per_particle: int = 1, cfl: float = 0.2, ramp_time: float = 1.0,
                           time_coupling: str | None = None, fv_max_dt: float | None = None, stop_time: float | None = 8.0,
-                          coupling_tolerance: float = COUPLING_TOLERANCE):
+                          coupling: dict[str, Any] | None = None):
     """The 2D-1 case (:func:`cylinder_scene`) built: a :class:`~hybrid.simulation.case.Case`
     whose model is the coupled SPH-FV model."""
     scene = cylinder_scene(d_over_dx, um, box, fv_cells_per_particle, cfl, ramp_time, time_coupling, fv_max_dt,
-                           coupling_tolerance)
+                           coupling)
     return scene.build(parameters={"d_over_dx": d_over_dx, "um": um},
                        report=lambda run_dir, history, model: coefficients(model, um), stop_time=stop_time)
 

@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from hybrid.cases.channel_sph_fv import make_channel_sph_fv
+from hybrid.coupling.pressure import incompressible_pressure
 from hybrid.coupling.sph_fv import CoupledSPHFV
 from hybrid.simulation import InstabilityCheck, Simulation, SimulationUnstable
 from hybrid.sph.particles import ParticleKind
@@ -75,6 +76,34 @@ def test_a_split_level_or_a_region_is_needed_and_bad_orders_refused():
                      pressure_level="gauge")
     with pytest.raises(ValueError, match="mls_order=3"):
         make_channel_sph_fv(16, mls_order=3)
+    with pytest.raises(ValueError, match="relative_pressure=True needs pressure_level='fv'"):
+        make_channel_sph_fv(16, pressure_level="sph", relative_pressure=True)
+
+
+def test_the_ghosts_see_the_fv_pressure_less_its_band_mean_where_the_fv_owns_the_level():
+    """Without a free surface the FV's level is a gauge: the ghosts see the FV pressure less
+    its mean over the bands' lattice points, so the SPH holds no compression for it; asked
+    for, the absolute level."""
+    relative, absolute = make_channel_sph_fv(16), make_channel_sph_fv(16, relative_pressure=False)
+    assert relative.relative_pressure and not absolute.relative_pressure
+    for model in (relative, absolute):
+        model.fv.load_state({k: v + 0.3 if k.endswith(".p") else v for k, v in model.fv.state_arrays().items()},
+                            model.fv.time, model.fv.step_count)
+        if model.pressure_reference is not None:
+            model.pressure_reference.invalidate()  # the FV field changed at the same time
+        model.sph_bands.set_external_values(model.sph, model.time)
+    reference = relative.pressure_reference
+    level = reference.level(relative.time)
+    assert level == pytest.approx(0.3, abs=0.05)
+    seeds = np.concatenate([s[0] for s in relative.sph_bands.seed_points]), \
+        np.concatenate([s[1] for s in relative.sph_bands.seed_points])
+    assert float(np.mean(reference.sample(*seeds, relative.time).p)) == pytest.approx(0.0, abs=1e-12)
+    ghosts = relative.sph.particles.kind == ParticleKind.GHOST
+    rho0, c0 = relative.sph.params.rho0, relative.sph.params.c0
+    # the same FV pressure, less the level, through the state equation's map
+    np.testing.assert_allclose(incompressible_pressure(relative.sph.particles.p[ghosts], rho0, c0) + level,
+                               incompressible_pressure(absolute.sph.particles.p[ghosts], rho0, c0),
+                               rtol=0, atol=1e-12)
 
 
 def test_the_flow_through_default_holds_the_profile_and_the_pressure():
@@ -152,3 +181,17 @@ def test_the_iterated_exchange_steps_over_the_sounds_travel_to_the_fringe():
     explicit = make_channel_sph_fv(12, coupling_iterations=1)
     explicit.fv.cfl = 0.1
     assert explicit.stable_dt() <= explicit.fv.stable_dt() * (1 + 1e-9)
+
+
+def test_the_iterated_exchange_ends_after_one_pass_when_the_fv_answers_its_prediction():
+    """The first pass's SPH ran against the FV field extrapolated to t^{n+1}; when the FV
+    step answers that field within the tolerance the exchange has its fixed point and stops
+    (a second pass would only check it). Loose, every step stops there; tight, none does."""
+    loose = make_channel_sph_fv(12, coupling_tolerance=0.5)
+    tight = make_channel_sph_fv(12, coupling_tolerance=1e-6)
+    for _ in range(4):
+        loose.step(loose.stable_dt())
+        tight.step(tight.stable_dt())
+        assert loose.last_iterations == 1
+        assert tight.last_iterations > 1
+    assert loose.iterations_total == 4
