@@ -25,14 +25,13 @@ import numpy as np
 CHANNEL_LENGTH, CHANNEL_HEIGHT = 2.2, 0.41
 DIAMETER, CENTRE = 0.1, (0.2, 0.2)
 NU, RHO = 1e-3, 1.0
-DEFAULT_BOX = (0.08, 0.0, 0.50, CHANNEL_HEIGHT)
-"""The SPH region ``(x0, y0, x1, y1)``: 1.2 D upstream of the cylinder's front, 2.5 D behind
-its back, across the channel's height (two interfaces). The box closed by four interfaces,
-e.g. CLOSED_BOX, needs the FV's zero net flux through an enclosed hole and an FV step that
-covers the sound's travel from the interfaces to the fringe, and still carries a growing
-oscillation (docs/decisions.md, "An enclosed external hole takes no net flux" and "The
-iterated exchange's step covers the sound's travel to the fringe"; validation/RESULTS.md,
-"Cylinder in a channel")."""
+DEFAULT_BOX = (0.08, 0.0, 0.40, CHANNEL_HEIGHT)
+"""The SPH region ``(x0, y0, x1, y1)``: 0.7 D upstream of the cylinder's front, 1.5 D behind
+its back (past the recirculation, about 0.85 D long at Re = 20), across the channel's height
+(two interfaces; 14.5 % of the channel). The longer strip to 2.5 D behind gave the same
+coefficients at D/dx = 10 (docs/decisions.md, "The cylinder's SPH region"). The box closed
+by four interfaces (CLOSED_BOX) runs since the FV's floating regions join the SPH's pressure,
+but its SPH region loses mass (same section)."""
 CLOSED_BOX = (0.08, 0.06, 0.50, 0.35)
 """An SPH box clear of the walls by room for the FV overlap and fringe: four interfaces."""
 REFERENCE_2D1 = {"cd": 5.5795, "cl": 0.010619, "dp": 0.11752}
