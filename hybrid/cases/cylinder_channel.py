@@ -28,7 +28,7 @@ NU, RHO = 1e-3, 1.0
 DEFAULT_BOX = (0.08, 0.0, 0.40, CHANNEL_HEIGHT)
 """The SPH region ``(x0, y0, x1, y1)``: 0.7 D upstream of the cylinder's front, 1.5 D behind
 its back (past the recirculation, about 0.85 D long at Re = 20), across the channel's height
-(two interfaces; 14.5 % of the channel). The longer strip to 2.5 D behind gave the same
+(two interfaces). The longer strip to 2.5 D behind gave the same
 coefficients at D/dx = 10 (docs/decisions.md, "The cylinder's SPH region"). The box closed
 by four interfaces (CLOSED_BOX) runs since the FV's floating regions join the SPH's pressure,
 but its SPH region loses mass (same section)."""

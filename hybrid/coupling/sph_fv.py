@@ -82,6 +82,8 @@ from hybrid.fv.layout import CFL_LIMIT
 from hybrid.coupling.pressure import (AsIncompressible, AsWeaklyCompressible, RelativeToReference,
                                       weakly_compressible_pressure)
 from hybrid.protocol import GridOutput, ParticleOutput, Watched
+from hybrid.coupling.iterated_exchange import (INITIAL_RELAXATION, aitken_factor, exchange_vector,
+                                               predicted_state)
 from hybrid.coupling.sph_domain import SPHDomainSolution
 from hybrid.sph.particles import ParticleKind
 from hybrid.timing import StageTimers
@@ -117,12 +119,6 @@ SPH's declared speed scale (``SPHParameters.velocity_scale``): a flow started fr
 has no speed of its own to measure a change against (docs/decisions.md, "The iterated
 exchange measures its change against the declared speed")."""
 
-INITIAL_RELAXATION = 0.5
-"""Aitken's rule's first factor (later steps start from the previous step's)."""
-
-MIN_RELAXATION = 0.05
-"""Smallest under-relaxation factor Aitken's rule may choose in the iterated exchange."""
-
 ACOUSTIC_STEP_FACTOR = 1.5
 """The iterated exchange's FV step is at least this times the sound's travel time from the
 SPH interfaces to the FV fringe (:meth:`CoupledSPHFV.acoustic_delay`), within the FV's
@@ -133,20 +129,6 @@ covers the sound's travel to the fringe")."""
 
 SHARE_POINTS = 4
 """Sub-points per cell side with which the diagnostics split an FV cell cut by ``sph_region``."""
-
-
-def _exchange_vector(state: dict[str, np.ndarray], pressure_scale: float) -> np.ndarray:
-    """An FV state's velocities and pressure over ``pressure_scale`` (rho0 times a speed),
-    one vector: the iterated exchange's residual. The pressure enters because the loop
-    lives in it: a small change of the fringe velocity moves the FV pressure by the whole
-    FV region's inertia."""
-    parts = []
-    for key, value in sorted(state.items()):
-        if key.endswith(".u") or key.endswith(".v"):
-            parts.append(value.ravel())
-        elif key.endswith(".p"):
-            parts.append(value.ravel() / pressure_scale)
-    return np.concatenate(parts)
 
 
 class _GhostView:
@@ -408,7 +390,7 @@ class CoupledSPHFV:
         sph_start = {k: np.array(v, copy=True) for k, v in self.sph.state_arrays().items()}
         sph_time, sph_steps = self.sph.time, self.sph.step_count
         fv_start = self.fv_state()
-        prediction = self._predicted_state(fv_start, dt)
+        prediction = predicted_state(fv_start, dt, self.fv.dt_old)
         current = None
         residual = None
         omega = self.relaxation
@@ -425,19 +407,15 @@ class CoupledSPHFV:
                     current = self.fv_state()
                     self.last_iterations = 1
                     # the FV answers the field the SPH ran against: the fixed point at once
-                    guess = _exchange_vector(prediction, scale)
-                    if float(np.max(np.abs(_exchange_vector(current, scale) - guess))) \
+                    guess = exchange_vector(prediction, scale)
+                    if float(np.max(np.abs(exchange_vector(current, scale) - guess))) \
                             <= self.coupling_tolerance * speed:
                         break
                     continue
                 new = self.fv_state()
-                new_residual = _exchange_vector(new, scale) - _exchange_vector(current, scale)
+                new_residual = exchange_vector(new, scale) - exchange_vector(current, scale)
                 if residual is not None:
-                    change = new_residual - residual
-                    denominator = float(change @ change)
-                    if denominator > 0:
-                        omega = float(np.clip(-omega * float(residual @ change) / denominator,
-                                              MIN_RELAXATION, 1.0))
+                    omega = aitken_factor(omega, residual, new_residual)
                 residual = new_residual
                 current = {n: current[n] + omega * (new[n] - current[n])
                            if np.issubdtype(current[n].dtype, np.floating) else new[n] for n in new}
@@ -448,20 +426,6 @@ class CoupledSPHFV:
         # the next step starts from the relaxation this one needed (its loop is the same)
         self.relaxation = omega
         self.iterations_total += self.last_iterations
-
-    def _predicted_state(self, start: dict[str, np.ndarray], dt: float) -> dict[str, np.ndarray]:
-        """The FV field at t^{n+1} the first pass's ghosts read (:class:`_GhostView`): the
-        velocities extrapolated linearly from t^{n-1}, t^n, the step pressure held."""
-        dt_old = self.fv.dt_old
-        ratio = 0.0 if not dt_old else dt / dt_old
-        out = {}
-        for key, value in start.items():
-            if key.endswith(".u") or key.endswith(".v"):
-                old = start.get(key + "_old")
-                out[key] = value if old is None else value + ratio * (value - old)
-            elif key.endswith(".p"):
-                out[key] = value
-        return out
 
     def _speed_scale(self) -> float:
         """U of the iterated exchange's test: the FV's largest speed, at least the SPH's
