@@ -202,7 +202,9 @@ class CoupledSPHFV:
             raise ValueError(f"pressure_level={pressure_level!r} must be one of {PRESSURE_LEVELS}")
         self.pressure_level = pressure_level
         if relative_pressure is None:
-            relative_pressure = pressure_level == "fv"
+            # a level set by an outflow may lie far from the gauge the SPH starts at
+            relative_pressure = pressure_level == "fv" and any(
+                block.bc[side].kind == "outflow" for block in fv.blocks for side in block.bc)
         if relative_pressure and pressure_level != "fv":
             raise ValueError("relative_pressure=True needs pressure_level='fv': where the SPH sets "
                              "the level (its free surface) the FV must see it")

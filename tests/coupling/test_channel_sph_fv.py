@@ -80,11 +80,15 @@ def test_a_split_level_or_a_region_is_needed_and_bad_orders_refused():
         make_channel_sph_fv(16, pressure_level="sph", relative_pressure=True)
 
 
-def test_the_ghosts_see_the_fv_pressure_less_its_band_mean_where_the_fv_owns_the_level():
-    """Without a free surface the FV's level is a gauge: the ghosts see the FV pressure less
-    its mean over the bands' lattice points, so the SPH holds no compression for it; asked
-    for, the absolute level."""
-    relative, absolute = make_channel_sph_fv(16), make_channel_sph_fv(16, relative_pressure=False)
+def test_the_ghosts_see_the_fv_pressure_less_its_band_mean_where_an_outflow_sets_the_level():
+    """Where the FV's level is set by an outflow, far from the SPH, the ghosts see the FV
+    pressure less its mean over the bands' lattice points, so the SPH holds no compression
+    for it (the default there); the periodic channel's FV level is its gauge and the ghosts
+    see it as it is unless asked."""
+    from hybrid.cases.cylinder_channel import make_cylinder_channel
+
+    assert make_cylinder_channel(10).model.relative_pressure
+    relative, absolute = make_channel_sph_fv(16, relative_pressure=True), make_channel_sph_fv(16)
     assert relative.relative_pressure and not absolute.relative_pressure
     for model in (relative, absolute):
         model.fv.load_state({k: v + 0.3 if k.endswith(".p") else v for k, v in model.fv.state_arrays().items()},
