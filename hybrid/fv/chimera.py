@@ -140,10 +140,13 @@ class ChimeraCoupling:
                 offset = float(sums[reference].sum() / counts[reference].sum())
                 external_p[k] = external_p[k] - offset
             joining = ~reference & (counts > 0)
+            if rt.topo.follows_external_level and not cells.has_outflow and np.count_nonzero(counts) == 1:
+                joining[:] = False  # match_pressure_levels has brought its one bordering region there
             if joining.any():
                 shift = np.where(joining, sums / np.maximum(counts, 1.0) - offset, 0.0)
                 rt.p_new.ravel()[cells.active_flat] += shift[cells.component]
-            fill_pressure_ghosts(rt, rt.p_new, external_p[k])
+                # a finer block's fringe reads these ghosts
+                fill_pressure_ghosts(rt, rt.p_new, external_p[k])
 
     def match_pressure_levels(self, external_p: dict[int, np.ndarray]) -> None:
         """Shift each block's pressure to the level of its coarser donors or external source
