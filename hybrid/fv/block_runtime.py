@@ -43,6 +43,7 @@ class BlockRuntime:
     phi_new: np.ndarray | None = None
     explicit: dict[str, np.ndarray] = field(default_factory=dict)
     conv: dict[str, np.ndarray] = field(default_factory=dict)
+    convection_used: dict[str, np.ndarray] = field(default_factory=dict)
     fringe: dict[str, np.ndarray] = field(default_factory=dict)
     external_new: dict[str, np.ndarray] = field(default_factory=dict)
     external_old: dict[str, np.ndarray] = field(default_factory=dict)

@@ -9,6 +9,16 @@ per block, with ``c = nu dt / 2``::
     u^{n+1} = u* - dt G phi
     p^{n+1/2} = p^{n-1/2} + rho0 (phi - nu/2 D u*)
 
+AB2 with centred convection is unstable on the imaginary axis (a mode of convective CFL
+``s`` grows by about ``s^4 / 4`` per step, left only to the viscosity to damp). Where the
+step would amplify a mode of its linearised problem
+(:func:`~hybrid.fv.stepping.ab2_amplification` of the step's CFL and ``nu dt / dx^2``
+above 1: a long step at a high cell Reynolds number, as the coupling's steps lengthened
+up to ``CFL_LIMIT``), ``convection="auto"`` re-solves the step once with the trapezoidal
+mean ``(N(u^n) + N(u^{n+1}_p)) / 2`` of the convection at t^n and at the predicted level
+(AB2 predictor, trapezoidal corrector: second order, stable up to CFL 1.28 on the
+imaginary axis; docs/decisions.md, "The FV's convection corrector").
+
 The pressure is the total pressure (hydrostatic part included when ``gravity`` is on).
 It lives at half steps; :meth:`FVLayout.sample` and the outputs use its second-order
 extrapolation to the integer time levels.
@@ -52,17 +62,21 @@ from hybrid.fv.kinds import FACE_EXTERNAL
 from hybrid.fv.sampling import EXTRAPOLATION_STEPS, extrapolation_horizon, sample_blocks, time_weight
 from hybrid.fv.solvers import AMG_METHODS
 from hybrid.fv.stencils import INTERPOLATIONS
-from hybrid.fv.stepping import (advance_levels, explicit_terms, flux_stats, max_speeds,
-                                project_initial, solve_block, start_iterates)
+from hybrid.fv.stepping import (ab2_amplification, advance_levels, correct_convection, explicit_terms,
+                                flux_stats, max_speeds, project_initial, solve_block, start_iterates)
 from hybrid.fv.topology import BlockTopology, build_topologies
 from hybrid.timing import StageTimers
 
-__all__ = ["CFL_LIMIT", "EXTRAPOLATION_STEPS", "FVLayout"]
+__all__ = ["CFL_LIMIT", "CONVECTION_SCHEMES", "EXTRAPOLATION_STEPS", "FVLayout"]
 
 logger = logging.getLogger(__name__)
 
 CFL_LIMIT = 1.0
 """Largest convective CFL number ``dt max(|u|/dx + |v|/dy)`` a step accepts."""
+
+CONVECTION_SCHEMES = ("auto", "adams-bashforth", "predictor-corrector")
+"""``adams-bashforth``: AB2 alone; ``predictor-corrector``: AB2 then the trapezoidal
+corrector at every step; ``auto``: the corrector on the steps that AB2 alone would let amplify a mode."""
 
 VelocityField = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
 ScalarField = Callable[[np.ndarray, np.ndarray], np.ndarray]
@@ -108,6 +122,7 @@ class FVLayout:
         :data:`~hybrid.fv.solvers.DIRECT_MAX_UNKNOWNS` cells, AMG-preconditioned CG above),
         ``amg`` or ``direct``.
     max_dt: cap of :meth:`stable_dt` (used when the flow is at rest); None for none.
+    convection: one of :data:`CONVECTION_SCHEMES`, the convection's time integration.
     """
 
     def __init__(self, blocks: Sequence[FVBlock] | FVBlock, nu: float, rho0: float = 1.0,
@@ -117,7 +132,8 @@ class FVLayout:
                  schwarz_tol: float = 1e-7, max_schwarz_iterations: int = 50,
                  overlap_cells: float = 2.0, overlap_fraction: float = 0.25,
                  interpolation: str = "biquadratic", amg: str = "ruge_stuben",
-                 max_dt: float | None = None, poisson_method: str = "auto") -> None:
+                 max_dt: float | None = None, poisson_method: str = "auto",
+                 convection: str = "auto") -> None:
         if isinstance(blocks, FVBlock):
             blocks = [blocks]
         blocks = list(blocks)
@@ -151,6 +167,9 @@ class FVLayout:
             raise ValueError(f"poisson_method = {poisson_method!r} must be one of "
                              "('auto', 'amg', 'direct')")
         self.poisson_method = poisson_method
+        if convection not in CONVECTION_SCHEMES:
+            raise ValueError(f"convection = {convection!r} must be one of {CONVECTION_SCHEMES}")
+        self.convection = convection
         overlap_cells = float(overlap_cells)
         if not (math.isfinite(overlap_cells) and overlap_cells >= 1.0):
             raise ValueError(f"overlap_cells = {overlap_cells} must be >= 1")
@@ -345,10 +364,15 @@ class FVLayout:
         dt = float(dt)
         if not (math.isfinite(dt) and dt > 0.0):
             raise ValueError(f"dt = {dt} must be finite and > 0")
+        amplification = 0.0
         for rt, rate in zip(self._runtime, max_speeds(self._runtime, self.time)):
             if dt * rate > CFL_LIMIT * (1.0 + 1e-12):
                 raise ValueError(f"dt = {dt:.6g} gives CFL {dt * rate:.4g} in block {rt.block.name!r}, "
                                  f"above the limit {CFL_LIMIT}; use dt <= {CFL_LIMIT / rate:.6g}")
+            viscous_number = self.nu * dt / max(rt.block.dx, rt.block.dy) ** 2
+            amplification = max(amplification, ab2_amplification(dt * rate, viscous_number))
+        corrected = (self.convection == "predictor-corrector"
+                     or (self.convection == "auto" and amplification > 1.0 + 1e-12))
         t_new = self.time + dt
         with self.timers.stage("external"):
             if self.step_count == 0 or not all(rt.external_old for rt in self._runtime):
@@ -360,9 +384,16 @@ class FVLayout:
         start_iterates(self._runtime)
         stats = {"poisson_iterations": 0, "helmholtz_iterations": 0, "schwarz_iterations": 0,
                  "poisson_residual": 0.0, "helmholtz_residual": 0.0}
-        self._chimera.iterate(
-            lambda rt: solve_block(rt, dt, t_new, self.nu, self.rho0, stats, self.timers),
-            stats, self.timers)
+        def solve(rt: BlockRuntime) -> None:
+            solve_block(rt, dt, t_new, self.nu, self.rho0, stats, self.timers)
+
+        self._chimera.iterate(solve, stats, self.timers)
+        if corrected:
+            with self.timers.stage("predictor"):
+                for rt in self._runtime:
+                    correct_convection(rt, dt)
+            self._chimera.iterate(solve, stats, self.timers)
+        stats["convection_corrected"] = float(corrected)
         with self.timers.stage("exchange"):
             self._chimera.settle_pressure(self._pressure_gauge)
         advance_levels(self._runtime)
@@ -510,6 +541,7 @@ class FVLayout:
             "interpolation": self.interpolation,
             "amg": self.amg,
             "poisson_method": self.poisson_method,
+            "convection": self.convection,
             "max_dt": self.max_dt,
             "blocks": [b.describe() for b in self.blocks],
             "external_fringes": self._external.describe(self.blocks),

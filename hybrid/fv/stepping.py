@@ -37,6 +37,26 @@ def max_speeds(runtime: list[BlockRuntime], t: float) -> list[float]:
     return rates
 
 
+AMPLIFICATION_SAMPLES = 64
+"""Wavenumbers in (0, pi] at which :func:`ab2_amplification` evaluates the modes."""
+
+
+def ab2_amplification(cfl: float, viscous_number: float) -> float:
+    """Largest amplification per step of the AB2 / Crank-Nicolson step on the modes
+    ``exp(i theta x / dx)`` of the linearised, constant-coefficient problem:
+    ``g^2 (1 + a/2) - g (1 - a/2 + 3z/2) + z/2 = 0`` with the centred convection's
+    ``z = -i cfl sin(theta)`` and the five-point diffusion's ``a = 4 r sin^2(theta / 2)``,
+    ``r = nu dt / dx^2``. Above 1 the step amplifies some mode (AB2 alone does so for any
+    CFL > 0: ``|g| ~ 1 + (cfl sin theta)^4 / 4``) and only the corrector keeps it bounded."""
+    theta = np.linspace(0.0, np.pi, AMPLIFICATION_SAMPLES + 1)[1:]
+    z = -1j * cfl * np.sin(theta)
+    a = 4.0 * viscous_number * np.sin(0.5 * theta) ** 2
+    lead, middle, last = 1.0 + 0.5 * a, -(1.0 - 0.5 * a + 1.5 * z), 0.5 * z
+    root = np.sqrt(middle * middle - 4.0 * lead * last)
+    g = np.maximum(np.abs(-middle + root), np.abs(-middle - root)) / (2.0 * lead)
+    return float(g.max())
+
+
 def project_initial(rt: BlockRuntime, t: float) -> None:
     """Make the block's current velocity discretely divergence-free (fringe fluxes first)."""
     ub, vb = boundary_arrays(rt, t, use_current_fringe=True)
@@ -82,6 +102,7 @@ def explicit_terms(rt: BlockRuntime, dt: float, dt_old: float | None, nu: float,
             n_star = (1.0 + 0.5 * ratio) * n_conv - 0.5 * ratio * rt.conv_old[comp]
         else:
             n_star = n_conv
+        rt.convection_used[comp] = n_star
         grad_p = (rt.grad[comp] @ p_active + rt.grad_offset[comp]) / rho0
         if grad_p.size:
             scale = max(scale, dt * (abs(g) + float(np.abs(grad_p).max())))
@@ -90,6 +111,23 @@ def explicit_terms(rt: BlockRuntime, dt: float, dt_old: float | None, nu: float,
                              + c * lap.ravel()[fs.unknown_flat])
         rt.helmholtz[comp].set_coefficient(c)
     rt.explicit_scale = scale
+
+
+def correct_convection(rt: BlockRuntime, dt: float) -> None:
+    """Replace the predictor's Adams-Bashforth convection by the trapezoidal mean of the
+    convection at t^n and at the predicted t^{n+1} level (``rt.u_new``, ``rt.v_new``):
+    the AB2 predictor and trapezoidal corrector (PECE) of :mod:`hybrid.fv.layout`."""
+    blk = rt.block
+    conv_u = np.empty_like(rt.u_new)
+    conv_v = np.empty_like(rt.v_new)
+    sk.convection_u(rt.u_new, rt.v_new, blk.dx, blk.dy, conv_u)
+    sk.convection_v(rt.u_new, rt.v_new, blk.dx, blk.dy, conv_v)
+    for comp, conv in (("u", conv_u), ("v", conv_v)):
+        predicted = conv.ravel()[rt.topo.faces[comp].unknown_flat]
+        trapezoidal = 0.5 * (rt.conv[comp] + predicted)
+        rt.explicit[comp] += dt * (rt.convection_used[comp] - trapezoidal)
+        rt.convection_used[comp] = trapezoidal
+    rt.fringe = {}
 
 
 def start_iterates(runtime: list[BlockRuntime]) -> None:

@@ -41,14 +41,17 @@ def test_space_convergence_is_second_order():
     assert fitted_order(spacings, ep) >= EXPECTED_ORDER - ORDER_TOLERANCE
 
 
-def test_time_convergence_is_second_order():
+@pytest.mark.parametrize("convection", ["adams-bashforth", "predictor-corrector"])
+def test_time_convergence_is_second_order(convection):
     nu, t_end, n = 0.5, 1.0, 16
-    reference, _, _ = _run(n, nu, t_end, steps=320, poisson_tol=1e-13, helmholtz_tol=1e-13)
+    reference, _, _ = _run(n, nu, t_end, steps=320, poisson_tol=1e-13, helmholtz_tol=1e-13,
+                           convection=convection)
     u_ref = solved_velocities(reference)
     p_ref = reference.runtime(0).p_level.ravel()[reference.runtime(0).topo.cells.active_flat]
     dts, eu, ep = [], [], []
     for steps in (10, 20, 40):
-        layout, _, dt = _run(n, nu, t_end, steps=steps, poisson_tol=1e-13, helmholtz_tol=1e-13)
+        layout, _, dt = _run(n, nu, t_end, steps=steps, poisson_tol=1e-13, helmholtz_tol=1e-13,
+                             convection=convection)
         rt = layout.runtime(0)
         p = rt.p_level.ravel()[rt.topo.cells.active_flat]
         dts.append(dt)
