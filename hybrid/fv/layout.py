@@ -369,8 +369,9 @@ class FVLayout:
             if dt * rate > CFL_LIMIT * (1.0 + 1e-12):
                 raise ValueError(f"dt = {dt:.6g} gives CFL {dt * rate:.4g} in block {rt.block.name!r}, "
                                  f"above the limit {CFL_LIMIT}; use dt <= {CFL_LIMIT / rate:.6g}")
-            viscous_number = self.nu * dt / max(rt.block.dx, rt.block.dy) ** 2
-            amplification = max(amplification, ab2_amplification(dt * rate, viscous_number))
+            if self.convection == "auto":
+                viscous_number = self.nu * dt / max(rt.block.dx, rt.block.dy) ** 2
+                amplification = max(amplification, ab2_amplification(dt * rate, viscous_number))
         corrected = (self.convection == "predictor-corrector"
                      or (self.convection == "auto" and amplification > 1.0 + 1e-12))
         t_new = self.time + dt

@@ -76,15 +76,22 @@ def project_initial(rt: BlockRuntime, t: float) -> None:
         apply_reflections(rt, comp, arr, t)
 
 
+def convection(rt: BlockRuntime, u: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The centred convection of the velocity (u, v) at the u and v faces of the block."""
+    blk = rt.block
+    conv_u = np.empty_like(u)
+    conv_v = np.empty_like(v)
+    sk.convection_u(u, v, blk.dx, blk.dy, conv_u)
+    sk.convection_v(u, v, blk.dx, blk.dy, conv_v)
+    return conv_u, conv_v
+
+
 def explicit_terms(rt: BlockRuntime, dt: float, dt_old: float | None, nu: float, rho0: float,
                    gravity: tuple[float, float]) -> None:
     """Right-hand side of the predictor that does not depend on the t^{n+1} boundary."""
     blk = rt.block
     c = 0.5 * nu * dt
-    conv_u = np.empty_like(rt.u)
-    conv_v = np.empty_like(rt.v)
-    sk.convection_u(rt.u, rt.v, blk.dx, blk.dy, conv_u)
-    sk.convection_v(rt.u, rt.v, blk.dx, blk.dy, conv_v)
+    conv_u, conv_v = convection(rt, rt.u, rt.v)
     lap_u = np.empty_like(rt.u)
     lap_v = np.empty_like(rt.v)
     sk.laplacian(rt.u, blk.dx, blk.dy, lap_u)
@@ -117,12 +124,7 @@ def correct_convection(rt: BlockRuntime, dt: float) -> None:
     """Replace the predictor's Adams-Bashforth convection by the trapezoidal mean of the
     convection at t^n and at the predicted t^{n+1} level (``rt.u_new``, ``rt.v_new``):
     the AB2 predictor and trapezoidal corrector (PECE) of :mod:`hybrid.fv.layout`."""
-    blk = rt.block
-    conv_u = np.empty_like(rt.u_new)
-    conv_v = np.empty_like(rt.v_new)
-    sk.convection_u(rt.u_new, rt.v_new, blk.dx, blk.dy, conv_u)
-    sk.convection_v(rt.u_new, rt.v_new, blk.dx, blk.dy, conv_v)
-    for comp, conv in (("u", conv_u), ("v", conv_v)):
+    for comp, conv in zip(("u", "v"), convection(rt, rt.u_new, rt.v_new)):
         predicted = conv.ravel()[rt.topo.faces[comp].unknown_flat]
         trapezoidal = 0.5 * (rt.conv[comp] + predicted)
         rt.explicit[comp] += dt * (rt.convection_used[comp] - trapezoidal)
