@@ -20,6 +20,8 @@ Writes ``results.json`` with, for ``scheme`` in ``ab2``, ``auto`` and ``c`` the 
     tg_energy_excess_<scheme>_cfl<c>    (E - E_exact) / E_exact at t_end
     tg_ms_per_step_<scheme>_cfl<c>      wall time per step (ms)
     corrected_fraction_auto_cfl<c>      share of the auto run's steps that took the corrector
+    corrected_steps_cavity_re<Re>_<n>   steps of the standalone cavity (CFL 0.5) that took it
+    corrected_steps_taylor_green_<n>    the same for the standalone vortex (nu = 0.05, CFL 0.5)
 
 and ``convection.md/csv``, ``convection.png``.
 
@@ -44,6 +46,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from hybrid.cases.cavity import cavity_layout
 from hybrid.fv import FVBlock, FVLayout
 from hybrid.fv.analysis import velocity_errors
 from hybrid.output.tables import write_results, write_table
@@ -103,6 +106,33 @@ def translating_vortex(convection: str, cfl: float, n: int, t_end: float) -> dic
             "ms_per_step": 1e3 * wall / steps, "corrected_fraction": corrected / steps}
 
 
+def standalone_corrected_steps(quick: bool) -> dict[str, int]:
+    """How many steps of the standalone validation flows at their CFL 0.5 take the corrector
+    under ``auto`` (the cavity of validation/fv_cavity.py, the vortex of
+    validation/fv_taylor_green.py), over their first steps."""
+    counts: dict[str, int] = {}
+    cavities, vortices, steps = (((100, 32),), (32,), 50) if quick else (((100, 128), (1000, 128), (1000, 256)),
+                                                                          (32, 64, 128), 300)
+    for reynolds, n in cavities:
+        layout = cavity_layout(n, reynolds)
+        counts[f"corrected_steps_cavity_re{reynolds}_{n}"] = _corrected_steps(layout, steps, 0.5)
+    exact = TaylorGreenSolution.from_length_scale(1.0, nu=0.05)
+    length = 2.0 * math.pi
+    for n in vortices:
+        layout = FVLayout([FVBlock("box", (0.0, 0.0), (length, length), (n, n), PERIODIC)], nu=0.05)
+        layout.set_initial(velocity=lambda x, y: exact.velocity(x, y, 0.0))
+        counts[f"corrected_steps_taylor_green_{n}"] = _corrected_steps(layout, steps, 0.5)
+    return counts
+
+
+def _corrected_steps(layout: FVLayout, steps: int, cfl: float) -> int:
+    count = 0
+    for _ in range(steps):
+        layout.step(layout.stable_dt(cfl=cfl))
+        count += int(layout.last_stats["convection_corrected"])
+    return count
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("out/fv_convection"))
@@ -138,6 +168,9 @@ def main(argv: list[str] | None = None) -> int:
                          "ms/step": f"{vortex['ms_per_step']:.2f}",
                          "corrected": f"{vortex['corrected_fraction']:.2f}"})
             print(rows[-1], flush=True)
+    standalone = standalone_corrected_steps(args.quick)
+    print(standalone, flush=True)
+    results.update(standalone)
     out = args.out
     write_table(out, "convection", rows, title=(
         f"noise on (2, 1), {args.noise_grid}^2, nu 1e-6, {args.noise_steps} steps; translating vortex "
