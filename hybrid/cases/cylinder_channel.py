@@ -30,10 +30,11 @@ DEFAULT_BOX = (0.08, 0.0, 0.40, CHANNEL_HEIGHT)
 its back (past the recirculation, about 0.85 D long at Re = 20), across the channel's height
 (two interfaces). The longer strip to 2.5 D behind gave the same
 coefficients at D/dx = 10 (docs/decisions.md, "The cylinder's SPH region"). The box closed
-by four interfaces (CLOSED_BOX) runs since the FV's floating regions join the SPH's pressure,
-but its SPH region loses mass (same section)."""
-CLOSED_BOX = (0.08, 0.06, 0.50, 0.35)
-"""An SPH box clear of the walls by room for the FV overlap and fringe: four interfaces."""
+by four interfaces (CLOSED_BOX) holds its mass since its bands' frozen layers fit in the
+channel (same section)."""
+CLOSED_BOX = (0.08, 0.08, 0.50, 0.33)
+"""An SPH box clear of the walls by its bands and their frozen layers at D/dx = 10 (docs/decisions.md,
+"The band and its frozen layer fit in the domain"): four interfaces."""
 REFERENCE_2D1 = {"cd": 5.5795, "cl": 0.010619, "dp": 0.11752}
 """The high-precision 2D-1 values (Schäfer and Turek 1996, and later refinements)."""
 RECIRCULATION_2D1 = (0.0842, 0.0852)
