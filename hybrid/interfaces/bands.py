@@ -312,9 +312,12 @@ class InterfaceBands:
                                 self.packing)
         moved = near[movable]
         # a ghost that packing would push onto the fluid side stays where it was: held
-        # fluid particles repel, but a band edge with few fluid neighbours may not
+        # fluid particles repel, but a band edge with few fluid neighbours may not; nor
+        # past the band's far side, where it would be removed and seeded again at once
+        # (where the domain's outline cuts off the frozen layer that holds that side,
+        # docs/decisions.md, "A packed ghost stays inside its band")
         phi_after = self.boundary_set.signed_distances(x[movable], y[movable])[:, k]
-        crossed = phi_after > 0
+        crossed = (phi_after > 0) | (phi_after <= -self.band_widths[k])
         x[np.flatnonzero(movable)[crossed]] = pa.x[moved[crossed]]
         y[np.flatnonzero(movable)[crossed]] = pa.y[moved[crossed]]
         region = self.interfaces[k].seed_region

@@ -284,8 +284,6 @@ def check_sph_region(scene: Scene, region: SPH) -> None:
         if thickness < radius * (1 - 1e-9):
             raise SceneError(f"SPH region {region.name!r} is {thickness:.4g} thick across its interface {name!r} with "
                              f"{edge.neighbour!r}, less than the kernel radius ({radius:.4g})")
-        if edge.hole is None:
-            _frozen_layer_room(scene, region, edge, band, radius)
         # the band lies in the neighbour's water, its far side too (or it ends at a wall)
         ox, oy = plan.OUTWARD[edge.side]
         for fraction in (0.01, 0.5, 0.99):
@@ -297,35 +295,6 @@ def check_sph_region(scene: Scene, region: SPH) -> None:
             if in_domain and edge.neighbour not in plan.region_at(scene, px, py, region.name):
                 raise SceneError(f"SPH region {region.name!r}: the band of interface {name!r} (width {band:.4g}) "
                                  f"reaches {normal} = {far:.4g}, outside its donor {edge.neighbour!r}'s computed region")
-
-
-def _frozen_layer_room(scene: Scene, region: SPH, edge: plan.RegionEdge, band: float, radius: float) -> None:
-    """An interface's band and the frozen layer a kernel radius behind it lie inside the
-    domain (or across a periodic seam). The frozen particles are what the seeding's kernel
-    sums and the band's packing see beyond the band's far side; where the domain's outline
-    cuts them off, the packing pushes the band's particles out of it, they are removed, the
-    band is seeded again, and the region drains (docs/decisions.md, "The band and its
-    frozen layer fit in the domain")."""
-    normal = "x" if edge.side in ("left", "right") else "y"
-    managed = region.manage_filling if region.manage_filling is not None else not plan.spans_period(scene, edge)
-    if normal in scene.periodic or not managed:
-        return  # a band left unmanaged is never seeded nor packed
-    box = scene.box
-    reach = band + radius
-    sign = plan.OUTWARD[edge.side][0 if normal == "x" else 1]
-    far = edge.value + sign * reach
-    limit = plan.side_value(box, edge.side)
-    tolerance = plan.TOLERANCE * plan.scale_of(scene)
-    if sign * (far - limit) <= tolerance:
-        return
-    part = plan.domain_side_parts(scene, edge.side)
-    bound = f"{'>=' if sign < 0 else '<='} {limit - sign * reach:.6g}"
-    raise SceneError(f"SPH region {region.name!r}: its interface {plan.INTERFACE_NAMES[edge.side]!r} at "
-                     f"{normal} = {edge.value:.6g} needs its band (band_width {band:.4g}) and the frozen layer "
-                     f"behind it (a kernel radius, {radius:.4g}) inside the domain, {reach:.4g} in all, but the "
-                     f"domain ends at {normal} = {limit:g}"
-                     f"{f' ({part[0].name!r})' if part else ''}: place that side at {normal} {bound}, or "
-                     "narrow band_width or the kernel")
 
 
 def check_fv_cells(scene: Scene, region: FV) -> None:

@@ -76,22 +76,6 @@ def test_a_band_outside_its_donors_region():
     wave(sph=SPH("sph", Rectangle((0.0, -0.3), (1.0, 0.0)), 1 / 25, band_width=0.3)).check()
 
 
-def test_a_managed_band_whose_frozen_layer_leaves_the_domain():
-    """The packing of a seeded band needs the frozen layer a kernel radius behind it: cut off
-    by the domain's outline it pushes the band's particles out to be removed and seeded
-    again. At D/dx = 10 the cylinder's band and frozen layer are 0.08 deep: the box may
-    start at x = 0.08, not at 0.05. A band never seeded (spanning the period) may reach."""
-    from hybrid.cases.cylinder_channel import cylinder_scene
-
-    refused(cylinder_scene(10, box=(0.05, 0.0, 0.40, 0.41)), "SPH region 'sph'", "interface 'left'",
-            "band_width 0.04", "kernel radius, 0.04", "0.08 in all", "x = 0 ('inflow')", "x >= 0.08")
-    cylinder_scene(10, box=(0.08, 0.0, 0.40, 0.41)).check()
-    deep = dict(band_width=0.3)
-    wave(sph=SPH("sph", Rectangle((0.0, -0.3), (1.0, 0.0)), 1 / 25, **deep)).check()
-    refused(wave(sph=SPH("sph", Rectangle((0.0, -0.3), (1.0, 0.0)), 1 / 25, manage_filling=True, **deep)),
-            "interface 'lower'", "frozen layer", "0.46 in all", "y = -0.5 ('bottom')", "y >= -0.04")
-
-
 def test_an_overlap_below_the_stable_minimum():
     refused(wave(fv=FV("fv", Rectangle((0.0, -0.5), (1.0, -0.3)), 1 / 25, overlap=0.05)),
             "FV region 'fv'", "overlap 0.08", "SPH region 'sph'", "stable minimum 0.13")

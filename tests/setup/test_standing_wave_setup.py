@@ -12,7 +12,7 @@ from _legacy_standing_wave_pair import legacy_make_standing_wave_pair
 
 CASES = [
     dict(lambda_over_dx=25),
-    dict(lambda_over_dx=30, y_range=(-0.15, 0.0), manage_filling=True, h_over_dx=2.5, kernel="wendland_c4"),
+    dict(lambda_over_dx=30, y_range=(-0.25, 0.0), manage_filling=True, h_over_dx=2.5, kernel="wendland_c4"),
     dict(lambda_over_dx=20, y_range=(-0.5, -0.2), hydrostatic="linear", cfl=1.0, shifting=True),
     dict(lambda_over_dx=20, y_range=(-0.4, -0.1), amplitude=0.0, settle_time=0.5),
 ]
@@ -49,7 +49,7 @@ def test_one_standing_wave_domain_is_rebuilt_unchanged(options):
     _same(old.model, new.model)
 
 
-PAIRS = [dict(upper=30, lower=60, manage_filling=True, interface_level=-0.2),
+PAIRS = [dict(upper=20, lower=40, manage_filling=True),
          dict(upper=40, lower=20, interface_level=-0.3, amplitude=0.02, cfl=1.0, settle_time=0.5),
          dict(upper=24, lower=24, kernel="wendland_c4", h_over_dx=2.5, hydrostatic="linear", settle_time=0.5)]
 
