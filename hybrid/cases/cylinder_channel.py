@@ -34,7 +34,7 @@ by four interfaces (CLOSED_BOX) holds its mass since its bands' frozen layers fi
 channel (same section)."""
 CLOSED_BOX = (0.08, 0.08, 0.50, 0.33)
 """An SPH box clear of the walls by its bands and their frozen layers at D/dx = 10 (docs/decisions.md,
-"The band and its frozen layer fit in the domain"): four interfaces."""
+"A packed ghost stays inside its band"): four interfaces."""
 REFERENCE_2D1 = {"cd": 5.5795, "cl": 0.010619, "dp": 0.11752}
 """The high-precision 2D-1 values (Schäfer and Turek 1996, and later refinements)."""
 RECIRCULATION_2D1 = (0.0842, 0.0852)
