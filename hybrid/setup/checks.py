@@ -284,6 +284,8 @@ def check_sph_region(scene: Scene, region: SPH) -> None:
         if thickness < radius * (1 - 1e-9):
             raise SceneError(f"SPH region {region.name!r} is {thickness:.4g} thick across its interface {name!r} with "
                              f"{edge.neighbour!r}, less than the kernel radius ({radius:.4g})")
+        if edge.hole is None:
+            _frozen_layer_room(scene, region, edge, band, radius)
         # the band lies in the neighbour's water, its far side too (or it ends at a wall)
         ox, oy = plan.OUTWARD[edge.side]
         for fraction in (0.01, 0.5, 0.99):
@@ -295,6 +297,37 @@ def check_sph_region(scene: Scene, region: SPH) -> None:
             if in_domain and edge.neighbour not in plan.region_at(scene, px, py, region.name):
                 raise SceneError(f"SPH region {region.name!r}: the band of interface {name!r} (width {band:.4g}) "
                                  f"reaches {normal} = {far:.4g}, outside its donor {edge.neighbour!r}'s computed region")
+
+
+def _frozen_layer_room(scene: Scene, region: SPH, edge: plan.RegionEdge, band: float, radius: float) -> None:
+    """A seeded band and the frozen layer a kernel radius behind it do not reach an inflow
+    or outflow side of the domain. The frozen particles are what the seeding's kernel sums
+    and the band's packing see beyond the band's far side; cut off by a side the flow
+    crosses, the band is seeded at its far side while the flux into the fluid leaves from
+    its near side, and the region drains (docs/decisions.md, "A packed ghost stays inside
+    its band"). Against a wall, or a band never seeded, the cut is allowed."""
+    normal = "x" if edge.side in ("left", "right") else "y"
+    managed = region.manage_filling if region.manage_filling is not None else not plan.spans_period(scene, edge)
+    if normal in scene.periodic or not managed:
+        return  # a band left unmanaged is never seeded nor packed
+    box = scene.box
+    reach = band + radius
+    sign = plan.OUTWARD[edge.side][0 if normal == "x" else 1]
+    far = edge.value + sign * reach
+    limit = plan.side_value(box, edge.side)
+    tolerance = plan.TOLERANCE * plan.scale_of(scene)
+    if sign * (far - limit) <= tolerance:
+        return
+    part = plan.domain_side_parts(scene, edge.side)
+    if not part or not isinstance(part[0].condition, (Velocity, Outflow)):
+        return
+    bound = f"{'>=' if sign < 0 else '<='} {limit - sign * reach:.6g}"
+    raise SceneError(f"SPH region {region.name!r}: its interface {plan.INTERFACE_NAMES[edge.side]!r} at "
+                     f"{normal} = {edge.value:.6g} needs its band (band_width {band:.4g}) and the frozen layer "
+                     f"behind it (a kernel radius, {radius:.4g}) clear of the flow's way in or out, {reach:.4g} in "
+                     f"all, but the domain ends at {normal} = {limit:g}"
+                     f"{f' ({part[0].name!r})' if part else ''}: place that side at {normal} {bound}, or "
+                     "narrow band_width or the kernel")
 
 
 def check_fv_cells(scene: Scene, region: FV) -> None:

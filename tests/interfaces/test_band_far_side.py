@@ -10,15 +10,15 @@ from hybrid.sph.particles import ParticleKind
 
 
 def test_a_band_whose_frozen_layer_is_cut_packs_without_pushing_ghosts_out():
-    # D/dx = 10: band 0.04 deep, frozen layer another 0.04; from x0 = 0.05 the inflow at
-    # x = 0 leaves 0.01 of it, a quarter of its particles
-    model = make_cylinder_channel(10, 1.5, box=(0.05, 0.0, 0.40, 0.41)).model
+    # D/dx = 10: band 0.04 deep, frozen layer another 0.04; from y0 = 0.06 the channel's
+    # bottom wall leaves 0.02 of it, and no wall particles stand there
+    model = make_cylinder_channel(10, 1.5, box=(0.08, 0.06, 0.40, 0.35)).model
     sph, bands = model.sph, model.sph_bands
-    k = [i.name for i in bands.interfaces].index("left")
+    k = [i.name for i in bands.interfaces].index("lower")
     pa = sph.particles
     frozen = (pa.kind == ParticleKind.FROZEN) & (pa.owner == k)
     ghost = (pa.kind == ParticleKind.GHOST) & (pa.owner == k)
-    assert 0 < frozen.sum() < 0.5 * ghost.sum()
+    assert 0 < frozen.sum() < ghost.sum()  # uncut, the frozen layer holds more (its corners)
     # a lack of a fifth of the band, seeded and packed as the filling check does
     rng = np.random.default_rng(3)
     lost = np.zeros(pa.n, bool)

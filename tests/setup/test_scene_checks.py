@@ -76,6 +76,19 @@ def test_a_band_outside_its_donors_region():
     wave(sph=SPH("sph", Rectangle((0.0, -0.3), (1.0, 0.0)), 1 / 25, band_width=0.3)).check()
 
 
+def test_a_seeded_band_whose_frozen_layer_reaches_the_inflow():
+    """A seeded band needs the frozen layer a kernel radius behind it where flow crosses:
+    at D/dx = 10 the cylinder's band and frozen layer are 0.08 deep, so the box may start at
+    x = 0.08 from the inflow, not at 0.05. Against a wall the cut is allowed."""
+    from hybrid.cases.cylinder_channel import cylinder_scene
+
+    refused(cylinder_scene(10, box=(0.05, 0.0, 0.40, 0.41)), "SPH region 'sph'", "interface 'left'",
+            "band_width 0.04", "kernel radius, 0.04", "0.08 in all", "x = 0 ('inflow')", "x >= 0.08")
+    cylinder_scene(10, box=(0.08, 0.0, 0.40, 0.41)).check()
+    cylinder_scene(10, box=(0.08, 0.06, 0.40, 0.35)).check()
+    wave(sph=SPH("sph", Rectangle((0.0, -0.3), (1.0, 0.0)), 1 / 25, band_width=0.3, manage_filling=True)).check()
+
+
 def test_an_overlap_below_the_stable_minimum():
     refused(wave(fv=FV("fv", Rectangle((0.0, -0.5), (1.0, -0.3)), 1 / 25, overlap=0.05)),
             "FV region 'fv'", "overlap 0.08", "SPH region 'sph'", "stable minimum 0.13")
