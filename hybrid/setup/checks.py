@@ -307,8 +307,7 @@ def _frozen_layer_room(scene: Scene, region: SPH, edge: plan.RegionEdge, band: f
     its near side, and the region drains (docs/decisions.md, "A packed ghost stays inside
     its band"). Against a wall, or a band never seeded, the cut is allowed."""
     normal = "x" if edge.side in ("left", "right") else "y"
-    managed = region.manage_filling if region.manage_filling is not None else not plan.spans_period(scene, edge)
-    if normal in scene.periodic or not managed:
+    if normal in scene.periodic or not plan.band_is_seeded(scene, region, edge):
         return  # a band left unmanaged is never seeded nor packed
     box = scene.box
     reach = band + radius
@@ -326,7 +325,7 @@ def _frozen_layer_room(scene: Scene, region: SPH, edge: plan.RegionEdge, band: f
                      f"{normal} = {edge.value:.6g} needs its band (band_width {band:.4g}) and the frozen layer "
                      f"behind it (a kernel radius, {radius:.4g}) clear of the flow's way in or out, {reach:.4g} in "
                      f"all, but the domain ends at {normal} = {limit:g}"
-                     f"{f' ({part[0].name!r})' if part else ''}: place that side at {normal} {bound}, or "
+                     f" ({part[0].name!r}): place that side at {normal} {bound}, or "
                      "narrow band_width or the kernel")
 
 

@@ -277,6 +277,14 @@ def spans_period(scene: Scene, edge: RegionEdge) -> bool:
     return edge.span[0] == lo and edge.span[1] == hi
 
 
+def band_is_seeded(scene: Scene, region: SPH, edge: RegionEdge) -> bool:
+    """Whether the band of an interface is seeded and packed (``manage_filling``): as the
+    region declares, else unless the interface spans the period."""
+    if region.manage_filling is not None:
+        return bool(region.manage_filling)
+    return not spans_period(scene, edge)
+
+
 def overlap_cells(fv: FV, sph: SPH, scene: Scene, edge: RegionEdge | None = None) -> int:
     """FV cells between an SPH interface and the FV fringe: the declared ``overlap`` in
     whole cells, else a kernel radius plus one cell (the fringe where the SPH no longer

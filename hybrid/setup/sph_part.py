@@ -14,7 +14,7 @@ from hybrid.interfaces.geometry import Boundary
 from hybrid.setup.hydrostatic import settled_tank
 from hybrid.setup.plan import bodies as plan_bodies
 from hybrid.setup.plan import OPPOSITE as plan_opposite
-from hybrid.setup.plan import spans_period as plan_spans_period
+from hybrid.setup.plan import band_is_seeded
 from hybrid.setup.plan import polygon_of
 from hybrid.setup.plan import INTERFACE_NAMES, SIDE_AXIS, SIDES, Lattice, RegionEdge, free_surface_level, lattice_of, rectangle_of, region_edges, side_condition, snapped_rectangle
 from hybrid.setup.scene import SPH, WALL_CONDITIONS, Analytic, FreeSlip, Scene
@@ -315,9 +315,7 @@ def _bands(scene: Scene, region: SPH, model: SPHModel, rect: Rectangle, edges: l
     for edge in interfaces:
         neighbour = scene.region(edge.neighbour)
         source = neighbour.solution if isinstance(neighbour, Analytic) else placeholder
-        manage = region.manage_filling
-        if manage is None:
-            manage = not plan_spans_period(scene, edge)
+        manage = band_is_seeded(scene, region, edge)
         # named after the analytic region that feeds it, else after the SPH region's side
         name = neighbour.name if isinstance(neighbour, Analytic) else INTERFACE_NAMES[edge.side]
         seeds = seed_region
