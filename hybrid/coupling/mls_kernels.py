@@ -293,7 +293,8 @@ def mls_interpolate_cells(
             method[i] = MLS_USED if fitted else SHEPARD_USED
         basis = 6 if quadratic[i] == 1 else 3
         if want_gradient:
-            _value_and_gradient(i, xi, yi, c, xs, ys, volume_s, values_s, seg_start, seg_end,
+            # prange's index is unsigned in the parallel body: one signature, not two
+            _value_and_gradient(np.int64(i), xi, yi, c, xs, ys, volume_s, values_s, seg_start, seg_end,
                                 seg_shift_x, seg_shift_y, h, kernel_kind, r2max, inverse, basis,
                                 out, gradient_out)
             continue

@@ -71,8 +71,8 @@ def biquadratic_stencil(block: FVBlock, kind: str, x: np.ndarray,
 
 def wrap_into_block(block: FVBlock, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Flat copies of the points with their periodic coordinates wrapped into the block."""
-    x = np.asarray(x, dtype=float).ravel()
-    y = np.asarray(y, dtype=float).ravel()
+    x = np.array(x, dtype=float).ravel()
+    y = np.array(y, dtype=float).ravel()
     if block.periodic_x:
         x = block.x0 + np.mod(x - block.x0, block.size[0])
     if block.periodic_y:

@@ -41,6 +41,12 @@ class Box:
     periodic_y: bool = False
 
     def __post_init__(self) -> None:
+        # float bounds, so the kernels that take them compile once (an int bound is another
+        # numba signature)
+        for name in ("x_min", "x_max", "y_min", "y_max"):
+            value = getattr(self, name)
+            if value is not None:
+                object.__setattr__(self, name, float(value))
         for axis, periodic, lo, hi in (
             ("x", self.periodic_x, self.x_min, self.x_max),
             ("y", self.periodic_y, self.y_min, self.y_max),
