@@ -12,10 +12,15 @@ import pytest
 VALIDATION = Path(__file__).resolve().parents[1] / "validation"
 
 
-def _run(script: str, out: Path, *extra: str) -> dict:
-    spec = importlib.util.spec_from_file_location(script.replace(".py", ""), VALIDATION / script)
+def _script(name: str):
+    spec = importlib.util.spec_from_file_location(name.replace(".py", ""), VALIDATION / name)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
+    return module
+
+
+def _run(script: str, out: Path, *extra: str) -> dict:
+    module = _script(script)
     assert module.main(["--quick", "--out", str(out), *extra]) == 0
     return json.loads((out / "results.json").read_text())
 
@@ -150,3 +155,27 @@ def test_cylinder_channel_quick(tmp_path):
     for name in ("cylinder_channel.md", "cylinder_channel_2d2.md", *results["figures"]):
         assert (tmp_path / name).is_file(), name
     assert {"vorticity_st1_10.png", "coefficients_time_st2.png", "coefficients_resolution_st2.png"} <= set(results["figures"])
+
+
+def test_cylinder_channel_resumes_a_run_from_its_state_and_history(tmp_path):
+    """A run continued by --resume keeps the earlier samples and goes on from the state's
+    time (the coupled model's bit-for-bit restart is tests/test_checkpoint.py's); a resume
+    with other case options or to a time already reached is refused before any work."""
+    module = _script("cylinder_channel.py")
+    common = ["--resolutions", "10", "--sample", "0.01", "--max-wall", "60"]
+    first, second = tmp_path / "first", tmp_path / "second"
+    assert module.main([*common, "--t-end", "0.02", "--out", str(first)]) == 0
+    assert module.main([*common, "--t-end", "0.04", "--resume", str(first), "--out", str(second)]) == 0
+    before = (first / "history_10.csv").read_text().splitlines()
+    after = (second / "history_10.csv").read_text().splitlines()
+    assert after[:len(before)] == before and len(after) > len(before)
+    times = [float(line.split(",")[0]) for line in after[1:]]
+    assert all(b > a for a, b in zip(times, times[1:])) and 0.02 < times[len(before) - 1] <= 0.04
+    results = json.loads((second / "results.json").read_text())
+    assert results["st1_t_reached_10"] == pytest.approx(0.04)
+    assert results["st1_wall_s_10"] > json.loads((first / "results.json").read_text())["st1_wall_s_10"]
+    with pytest.raises(SystemExit, match="other options"):
+        module.main([*common, "--t-end", "0.04", "--c0-over-um", "20", "--resume", str(first),
+                     "--out", str(tmp_path / "third")])
+    with pytest.raises(SystemExit):
+        module.main([*common, "--t-end", "0.02", "--resume", str(first), "--out", str(tmp_path / "fourth")])

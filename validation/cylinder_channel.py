@@ -72,7 +72,12 @@ Keys (``<c>`` is ``st1`` or ``st2``, ``<n>`` the resolution D/dx):
   step), ``<c>_fv_steps_<n>``, ``<c>_sph_share`` (SPH box over channel area), ``figures``.
 
 The final state of each run: ``state_<c>_<n>.h5`` (a checkpoint of the coupled model,
-:func:`hybrid.output.hdf5.read_checkpoint`), for analyses of the flow after the run.
+:func:`hybrid.output.hdf5.read_checkpoint`), for analyses of the flow after the run and for
+``--resume DIR``: each run then continues from ``DIR``'s state and history (``DIR`` may be
+``--out``), to the new ``--t-end``, with the same case options (checked against the state's).
+The coupled model restarts bit for bit; the wall times add up; ``mass_drift`` is the largest
+over the steps of both parts (over the earlier part's samples where its state does not hold
+it); ``per_particle_step_s`` is the continued part's.
 
 Figures: ``vorticity_<c>_<n>.png`` (the FV cells and SPH particles at the end, the SPH box
 outlined: its sides in the channel are the interfaces), ``coefficients_time_<c>.png`` (Cd and
@@ -82,6 +87,7 @@ D/dx, the reference interval shaded).
     python validation/cylinder_channel.py --out out/cylinder_channel
     python validation/cylinder_channel.py --case 2d2 --out out/cylinder_channel_2d2
     python validation/cylinder_channel.py --quick --case both --out out/cylinder_channel_quick
+    python validation/cylinder_channel.py --case 2d2 --t-end 12 --resume out/cylinder_channel_2d2 --out out/cylinder_channel_2d2
 """
 from __future__ import annotations
 
@@ -90,6 +96,8 @@ import os
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import argparse
+import csv
+import json
 import math
 import sys
 import time
@@ -103,7 +111,7 @@ from hybrid.cases.cylinder_channel import (CHANNEL_HEIGHT, CHANNEL_LENGTH, DEFAU
                                            make_cylinder_channel, mean_speed, recirculation_length,
                                            shedding_coefficients)
 from hybrid.key_values import parse_key_values
-from hybrid.output.hdf5 import write_checkpoint
+from hybrid.output.hdf5 import read_checkpoint, write_checkpoint
 from hybrid.output.tables import write_results, write_table
 from hybrid.sph.particles import ParticleKind
 
@@ -182,23 +190,65 @@ def band_statistics(bands, mass0: float, mass_end: float) -> dict[str, float]:
             "mass_record_mismatch": (mass_end - mass0 - (mass_in - mass_out)) / mass0}
 
 
+def _resumed(model, state: Path, options: dict[str, Any], tag: str, sample: float,
+             mass0: float) -> tuple[list[dict[str, float]], float, float, float]:
+    """Load a run's final state into ``model`` and read its history ``history_<tag>.csv``
+    beside it: (history, the next sample time, the largest mass drift so far, the wall time
+    so far). Refused where the case options differ from the state's or the run did not end
+    cleanly. ``tag``: ``st1_<n>`` or ``st2_<n>``."""
+    if not state.is_file():
+        raise SystemExit(f"--resume: no state {state} to continue from")
+    checkpoint = read_checkpoint(state)
+    meta = checkpoint.metadata
+    differing = {k: (meta.get(k), v) for k, v in options.items() if meta.get(k) != v}
+    if differing:
+        raise SystemExit(f"--resume: {state} was run with other options (saved, now): {differing}")
+    if not (meta.get("status") == "reached t-end" or str(meta.get("status", "")).startswith("wall-time")):
+        raise SystemExit(f"--resume: {state} ended as {meta.get('status')!r}; only a run that reached its "
+                         "t-end or its wall-time limit continues")
+    model.load_state(checkpoint.model_states[0], checkpoint.model_times[0], checkpoint.model_steps[0])
+    history_name = f"history_{tag[4:]}" if tag.startswith("st1") else f"history_2d2_{tag[4:]}"
+    with (state.parent / f"{history_name}.csv").open(newline="") as handle:
+        history = [{k: float(v) for k, v in row.items()} for row in csv.DictReader(handle)]
+    for row in history:
+        row["coupling_passes"] = int(row["coupling_passes"])
+    next_sample = 0.0
+    for _ in history:  # the same sums as the uninterrupted run's
+        next_sample += sample
+    drift = meta.get("mass_drift")
+    if drift is None:
+        drift = max((abs(h["sph_mass"] / mass0 - 1.0) for h in history), default=0.0)
+    wall = meta.get("wall_s")
+    if wall is None:  # a state written before the metadata held it: the results' figure
+        results_path = state.parent / "results.json"
+        key = f"{tag[:3]}_wall_s_{tag[4:]}"
+        wall = json.loads(results_path.read_text()).get(key, 0.0) if results_path.is_file() else 0.0
+    return history, next_sample, float(drift), float(wall)
+
+
 def run(d_over_dx: int, um: float, t_end: float, ramp: float, sample: float, max_wall: float,
         box: tuple[float, float, float, float] = DEFAULT_BOX, average: float = 1.0,
         figure: Path | None = None, coupling: dict[str, Any] | None = None,
         c0_over_um: float | None = None, sph: dict[str, Any] | None = None,
-        state: Path | None = None) -> dict[str, Any]:
+        state: Path | None = None, resume: Path | None = None, tag: str = "") -> dict[str, Any]:
     """One resolution (module docstring); ``figure``: where the vorticity at the end goes,
     ``state``: where the final state goes (a checkpoint, for analyses after the run);
     ``coupling``: SPH-FV options over the case's, ``sph`` the SPH region's; ``c0_over_um``:
-    the SPH's sound speed in units of Um (None: the case's, 15)."""
+    the SPH's sound speed in units of Um (None: the case's, 15); ``resume``: a state to
+    continue from (:func:`_resumed`, ``tag`` ``st1_<n>`` or ``st2_<n>``)."""
     c0 = None if c0_over_um is None else c0_over_um * um
     case = make_cylinder_channel(d_over_dx, um, box=box, ramp_time=ramp, coupling=coupling, c0=c0, sph=sph)
     model = case.model
     counter = _Counter(model.sph)
     fluid = lambda: model.sph.particles.kind == ParticleKind.FLUID  # noqa: E731
     mass0 = float(np.sum(model.sph.particles.m[fluid()]))
+    options = {"case": "cylinder-channel", "d_over_dx": d_over_dx, "um": um, "box": list(box),
+               "coupling": coupling or {}, "sph": sph or {}, "c0_over_um": c0_over_um}
     history: list[dict[str, float]] = []
-    status, start, next_sample, drift, mass = "reached t-end", time.perf_counter(), 0.0, 0.0, mass0
+    next_sample, drift, wall_before = 0.0, 0.0, 0.0
+    if resume is not None:
+        history, next_sample, drift, wall_before = _resumed(model, resume, options, tag, sample, mass0)
+    status, start, mass = "reached t-end", time.perf_counter(), mass0
     try:
         while model.time < t_end - 1e-12:
             model.step(min(model.stable_dt(), t_end - model.time))
@@ -220,7 +270,7 @@ def run(d_over_dx: int, um: float, t_end: float, ramp: float, sample: float, max
                 break
     except ValueError as error:
         status = f"raised: {str(error)[:160]}"
-    wall = time.perf_counter() - start
+    wall = wall_before + time.perf_counter() - start
     surface_cd = recirculation = math.nan
     if history and (status == "reached t-end" or status.startswith("wall-time")):
         surface_cd, recirculation = _control_surface_cd(model, um), recirculation_length(model)
@@ -228,9 +278,7 @@ def run(d_over_dx: int, um: float, t_end: float, ramp: float, sample: float, max
         _vorticity_figure(case, figure, um)
     if state is not None:
         write_checkpoint(state, [model.state_arrays()], [model.time], [model.step_count], [model.parameters()],
-                         {}, metadata={"case": "cylinder-channel", "d_over_dx": d_over_dx, "um": um,
-                                       "box": list(box), "coupling": coupling or {}, "sph": sph or {},
-                                       "c0_over_um": c0_over_um, "status": status})
+                         {}, metadata={**options, "status": status, "mass_drift": drift, "wall_s": wall})
     means, steady = window_means(history, average)
     dx = DIAMETER / d_over_dx
     per_particle_step = counter.seconds / max(counter.particle_steps, 1)
@@ -364,6 +412,8 @@ def main(argv: list[str] | None = None) -> int:
                         help="SPH region options over the case's, e.g. h_over_dx=1.5 shifting=false")
     parser.add_argument("--c0-over-um", type=float, default=None,
                         help="the SPH's sound speed in units of Um (default: the case's, 15 = 10 x 1.5 Um)")
+    parser.add_argument("--resume", type=Path, default=None, metavar="DIR",
+                        help="continue each run from DIR's final state and history (DIR may be --out)")
     args = parser.parse_args(argv)
     try:
         coupling, sph = parse_key_values(args.coupling, "--coupling"), parse_key_values(args.sph, "--sph")
@@ -379,6 +429,17 @@ def main(argv: list[str] | None = None) -> int:
     used = (args.resolutions if args.case != "2d2" else []) + (args.resolutions_2d2 if args.case != "2d1" else [])
     if any(n % 10 or not 10 <= n <= 200 for n in used):
         parser.error(f"resolutions {used} must be multiples of 10 in [10, 200]")
+    tags = ([f"st1_{n}" for n in args.resolutions] if args.case != "2d2" else []) + \
+        ([f"st2_{n}" for n in args.resolutions_2d2] if args.case != "2d1" else [])
+    if args.resume is not None:
+        for tag in tags:
+            state = args.resume / f"state_{tag}.h5"
+            if not state.is_file():
+                parser.error(f"--resume {args.resume}: no state {state.name} for the run {tag}")
+            reached = read_checkpoint(state).time
+            if not reached < args.t_end:
+                parser.error(f"--t-end={args.t_end:g} must exceed the time {state.name} reached, {reached:g}")
+    resume = (lambda tag: args.resume / f"state_{tag}.h5") if args.resume is not None else (lambda tag: None)
     x0, y0, x1, y1 = box = tuple(args.box)
     share = (x1 - x0) * (y1 - y0) / (CHANNEL_LENGTH * CHANNEL_HEIGHT)
     results: dict[str, Any] = {}
@@ -392,7 +453,8 @@ def main(argv: list[str] | None = None) -> int:
         for n in args.resolutions:
             out = run(n, args.um, args.t_end, args.ramp, args.sample or SAMPLE["st1"], args.max_wall, box,
                       args.average, figure=args.out / f"vorticity_st1_{n}.png", coupling=coupling,
-                      c0_over_um=args.c0_over_um, sph=sph, state=args.out / f"state_st1_{n}.h5")
+                      c0_over_um=args.c0_over_um, sph=sph, state=args.out / f"state_st1_{n}.h5",
+                      resume=resume(f"st1_{n}"), tag=f"st1_{n}")
             figures.append(f"vorticity_st1_{n}.png")
             _store(results, "st1", out, COMMON_KEYS + ST1_KEYS)
             # the finest resolution's (the last)
@@ -412,7 +474,8 @@ def main(argv: list[str] | None = None) -> int:
         for n in args.resolutions_2d2:
             out = run(n, UM_2D2, args.t_end, args.ramp, args.sample or SAMPLE["st2"], args.max_wall, box,
                       args.average, figure=args.out / f"vorticity_st2_{n}.png", coupling=coupling,
-                      c0_over_um=args.c0_over_um, sph=sph, state=args.out / f"state_st2_{n}.h5")
+                      c0_over_um=args.c0_over_um, sph=sph, state=args.out / f"state_st2_{n}.h5",
+                      resume=resume(f"st2_{n}"), tag=f"st2_{n}")
             figures.append(f"vorticity_st2_{n}.png")
             found, problem = shedding(out["history"], args.settle)
             out.update(found)
