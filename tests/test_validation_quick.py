@@ -144,6 +144,7 @@ def test_cylinder_channel_quick(tmp_path):
                 "st1_mass_drift_10", "st1_surface_cd_10", "st1_cost_ratio_vs_sph_channel"):
         assert math.isfinite(results[key]), key
     assert results["st1_max_band_lack_10"] <= 0.03
+    assert results["st1_stage_seconds_10"]["sph.rhs"] > 0 and results["st1_stage_seconds_10"]["fv.poisson"] > 0
     for tag in ("st1", "st2"):
         for key in ("seeded", "mass_in", "mass_out", "mass_net_in", "mass_record_mismatch", "wall_s"):
             assert math.isfinite(results[f"{tag}_{key}_10"]), (tag, key)

@@ -69,7 +69,9 @@ Keys (``<c>`` is ``st1`` or ``st2``, ``<n>`` the resolution D/dx):
   included), ``<c>_mass_window_drift_<n>`` (largest ``|mean M / M0 - 1|`` over successive
   windows of ``--average`` time units after the ramp: the drift without the single particles'
   count noise), ``<c>_coupling_passes_per_step_<n>`` (mean passes of the iterated exchange per FV
-  step), ``<c>_fv_steps_<n>``, ``<c>_sph_share`` (SPH box over channel area), ``figures``.
+  step), ``<c>_fv_steps_<n>``, ``<c>_stage_seconds_<n>`` (wall seconds by solver stage, the
+  coupled model's timers: ``sph.rhs``, ``fv.poisson``, ...; of the continued part after a
+  ``--resume``), ``<c>_sph_share`` (SPH box over channel area), ``figures``.
 
 The final state of each run: ``state_<c>_<n>.h5`` (a checkpoint of the coupled model,
 :func:`hybrid.output.hdf5.read_checkpoint`), for analyses of the flow after the run and for
@@ -122,7 +124,7 @@ BAND_COUNTS = ("seeded", "to_fluid", "to_ghost", "removed")
 COMMON_KEYS = ("status", "t_reached", "wall_s", "wall_per_time", "max_band_lack", *BAND_COUNTS, "mass_in",
                "mass_out", "mass_net_in", "mass_record_mismatch", "mass_drift", "mass_window_drift",
                "coupling_passes_per_step",
-               "fv_steps")
+               "fv_steps", "stage_seconds")
 ST1_KEYS = ("cd", "cl", "dp", "cd_viscous", "cd_std", "cl_std", "dp_std", "steady", "per_particle_step_s",
             "sph_channel_wall_per_time", "surface_cd", "recirculation_length")
 ST2_KEYS = ("cd_max", "cl_max", "strouhal", "dp", "frequency", "periods", "cd_max_std", "cl_max_std",
@@ -295,7 +297,9 @@ def run(d_over_dx: int, um: float, t_end: float, ramp: float, sample: float, max
             "sph_channel_wall_per_time": sph_channel_per_time, "surface_cd": surface_cd,
             "recirculation_length": recirculation,
             "coupling_passes_per_step": model.iterations_total / max(model.step_count, 1),
-            "fv_steps": model.step_count, "history": history}
+            "fv_steps": model.step_count,
+            "stage_seconds": {name: record["seconds"] for name, record in model.all_timers().as_dict().items()},
+            "history": history}
 
 
 def _control_surface_cd(model, um: float) -> float:
