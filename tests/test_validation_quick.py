@@ -158,25 +158,24 @@ def test_cylinder_channel_quick(tmp_path):
     assert {"vorticity_st1_10.png", "coefficients_time_st2.png", "coefficients_resolution_st2.png"} <= set(results["figures"])
 
 
-def test_cylinder_channel_resumes_a_run_from_its_state_and_history(tmp_path):
-    """A run continued by --resume keeps the earlier samples and goes on from the state's
-    time (the coupled model's bit-for-bit restart is tests/test_checkpoint.py's); a resume
-    with other case options or to a time already reached is refused before any work."""
+def test_cylinder_channel_resumes_a_run_as_if_uninterrupted(tmp_path):
+    """A run to t = 0.02 continued by --resume to 0.05 gives the history of one run to 0.05,
+    sample for sample, bit for bit; a resume with other case options or to a time already
+    reached is refused before any work."""
     module = _script("cylinder_channel.py")
-    common = ["--resolutions", "10", "--sample", "0.01", "--max-wall", "60"]
-    first, second = tmp_path / "first", tmp_path / "second"
+    common = ["--resolutions", "10", "--um", "0.1", "--sample", "0.01", "--max-wall", "60"]
+    first, resumed, whole = tmp_path / "first", tmp_path / "resumed", tmp_path / "whole"
     assert module.main([*common, "--t-end", "0.02", "--out", str(first)]) == 0
-    assert module.main([*common, "--t-end", "0.04", "--resume", str(first), "--out", str(second)]) == 0
+    assert module.main([*common, "--t-end", "0.05", "--resume", str(first), "--out", str(resumed)]) == 0
+    assert module.main([*common, "--t-end", "0.05", "--out", str(whole)]) == 0
     before = (first / "history_10.csv").read_text().splitlines()
-    after = (second / "history_10.csv").read_text().splitlines()
-    assert after[:len(before)] == before and len(after) > len(before)
-    times = [float(line.split(",")[0]) for line in after[1:]]
-    assert all(b > a for a, b in zip(times, times[1:])) and 0.02 < times[len(before) - 1] <= 0.04
-    results = json.loads((second / "results.json").read_text())
-    assert results["st1_t_reached_10"] == pytest.approx(0.04)
+    after = (resumed / "history_10.csv").read_text().splitlines()
+    assert len(after) > len(before) >= 2
+    assert after == (whole / "history_10.csv").read_text().splitlines()
+    results = json.loads((resumed / "results.json").read_text())
     assert results["st1_wall_s_10"] > json.loads((first / "results.json").read_text())["st1_wall_s_10"]
     with pytest.raises(SystemExit, match="other options"):
-        module.main([*common, "--t-end", "0.04", "--c0-over-um", "20", "--resume", str(first),
+        module.main([*common, "--t-end", "0.05", "--c0-over-um", "20", "--resume", str(first),
                      "--out", str(tmp_path / "third")])
     with pytest.raises(SystemExit):
         module.main([*common, "--t-end", "0.02", "--resume", str(first), "--out", str(tmp_path / "fourth")])

@@ -6,7 +6,8 @@ for 2D-1, ``--resolutions-2d2`` for 2D-2) runs from rest, the inflow raised over
 time units, to ``--t-end`` or until ``--max-wall`` seconds of wall time, whichever comes
 first; a run that leaves the flow's range (largest particle speed above 10 Um), turns
 non-finite or raises is stopped and reported as such, with the time it reached. 2D-1 has
-Um = ``--um`` (0.3), 2D-2 Um = 1.5 (U = 2 Um / 3 = 1). Every ``--sample`` time units (by
+Um = ``--um`` (0.3), 2D-2 Um = 1.5 (U = 2 Um / 3 = 1). The last step is a whole one, so a run
+ends within one FV step after ``--t-end``. Every ``--sample`` time units (by
 default 0.02 for 2D-1, 0.005 for 2D-2, some 60 samples per shedding period) a history row:
 Cd, Cl from the wall particles' force on the cylinder (``force_x_cylinder``,
 ``force_y_cylinder``), Delta p from the SPH pressure at (0.15, 0.2) and (0.25, 0.2) (MLS),
@@ -77,7 +78,8 @@ The final state of each run: ``state_<c>_<n>.h5`` (a checkpoint of the coupled m
 :func:`hybrid.output.hdf5.read_checkpoint`), for analyses of the flow after the run and for
 ``--resume DIR``: each run then continues from ``DIR``'s state and history (``DIR`` may be
 ``--out``), to the new ``--t-end``, with the same case options (checked against the state's).
-The coupled model restarts bit for bit; the wall times add up; ``mass_drift`` is the largest
+The coupled model restarts bit for bit, and the continued run takes the steps and samples
+the uninterrupted one would have taken; the wall times add up; ``mass_drift`` is the largest
 over the steps of both parts (over the earlier part's samples where its state does not hold
 it); ``per_particle_step_s`` is the continued part's.
 
@@ -253,7 +255,9 @@ def run(d_over_dx: int, um: float, t_end: float, ramp: float, sample: float, max
     status, start, mass = "reached t-end", time.perf_counter(), mass0
     try:
         while model.time < t_end - 1e-12:
-            model.step(min(model.stable_dt(), t_end - model.time))
+            # the last step is not shortened onto t_end: a shortened step would also cap the next
+            # ones (the FV's extrapolation horizon), and a --resume would not go on as this run would
+            model.step(model.stable_dt())
             pa = model.sph.particles
             speed = float(np.max(np.hypot(pa.u[fluid()], pa.v[fluid()])))
             mass = float(np.sum(pa.m[fluid()]))
