@@ -158,7 +158,7 @@ def test_cylinder_channel_quick(tmp_path):
     assert {"vorticity_st1_10.png", "coefficients_time_st2.png", "coefficients_resolution_st2.png"} <= set(results["figures"])
 
 
-def test_cylinder_channel_resumes_a_run_as_if_uninterrupted(tmp_path):
+def test_cylinder_channel_resumes_a_run_as_if_uninterrupted(tmp_path, capsys):
     """A run to t = 0.02 continued by --resume to 0.05 gives the history of one run to 0.05,
     sample for sample, bit for bit; a resume with other case options or to a time already
     reached is refused before any work."""
@@ -174,8 +174,12 @@ def test_cylinder_channel_resumes_a_run_as_if_uninterrupted(tmp_path):
     assert after == (whole / "history_10.csv").read_text().splitlines()
     results = json.loads((resumed / "results.json").read_text())
     assert results["st1_wall_s_10"] > json.loads((first / "results.json").read_text())["st1_wall_s_10"]
-    with pytest.raises(SystemExit, match="other options"):
+    capsys.readouterr()
+    with pytest.raises(SystemExit):
         module.main([*common, "--t-end", "0.05", "--c0-over-um", "20", "--resume", str(first),
                      "--out", str(tmp_path / "third")])
+    assert "other options" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         module.main([*common, "--t-end", "0.02", "--resume", str(first), "--out", str(tmp_path / "fourth")])
+    assert "must exceed the time" in capsys.readouterr().err
+    assert not (tmp_path / "third").exists() and not (tmp_path / "fourth").exists()

@@ -194,25 +194,43 @@ def band_statistics(bands, mass0: float, mass_end: float) -> dict[str, float]:
             "mass_record_mismatch": (mass_end - mass0 - (mass_in - mass_out)) / mass0}
 
 
-def _resumed(model, state: Path, options: dict[str, Any], tag: str, sample: float,
-             mass0: float) -> tuple[list[dict[str, float]], float, float, float]:
-    """Load a run's final state into ``model`` and read its history ``history_<tag>.csv``
-    beside it: (history, the next sample time, the largest mass drift so far, the wall time
-    so far). Refused where the case options differ from the state's or the run did not end
-    cleanly. ``tag``: ``st1_<n>`` or ``st2_<n>``."""
+def case_options(d_over_dx: int, um: float, box: tuple[float, float, float, float],
+                 coupling: dict[str, Any] | None, sph: dict[str, Any] | None,
+                 c0_over_um: float | None) -> dict[str, Any]:
+    """What defines a run's case, as its final state's metadata holds it: a ``--resume``
+    must give the same."""
+    return {"case": "cylinder-channel", "d_over_dx": d_over_dx, "um": um, "box": [float(v) for v in box],
+            "coupling": coupling or {}, "sph": sph or {}, "c0_over_um": c0_over_um}
+
+
+def resumable(state: Path, options: dict[str, Any], t_end: float) -> str:
+    """Why ``state`` cannot be continued to ``t_end`` with ``options`` (empty if it can):
+    missing, run with other case options, ended otherwise than at its t-end or its wall-time
+    limit, or already at ``t_end``."""
     if not state.is_file():
-        raise SystemExit(f"--resume: no state {state} to continue from")
+        return f"no state {state}"
     checkpoint = read_checkpoint(state)
     meta = checkpoint.metadata
     differing = {k: (meta.get(k), v) for k, v in options.items() if meta.get(k) != v}
     if differing:
-        raise SystemExit(f"--resume: {state} was run with other options (saved, now): {differing}")
-    if not (meta.get("status") == "reached t-end" or str(meta.get("status", "")).startswith("wall-time")):
-        raise SystemExit(f"--resume: {state} ended as {meta.get('status')!r}; only a run that reached its "
-                         "t-end or its wall-time limit continues")
+        return f"{state} was run with other options (saved, now): {differing}"
+    status = str(meta.get("status", ""))
+    if not (status == "reached t-end" or status.startswith("wall-time")):
+        return f"{state} ended as {status!r}; only a run that reached its t-end or its wall-time limit continues"
+    if not checkpoint.time < t_end:
+        return f"--t-end={t_end:g} must exceed the time {state.name} reached, {checkpoint.time:g}"
+    return ""
+
+
+def _resumed(model, state: Path, history_csv: Path, sample: float, mass0: float,
+             wall_key: str) -> tuple[list[dict[str, float]], float, float, float]:
+    """Load a run's final state (checked by :func:`resumable`) into ``model`` and read its
+    history: (history, the next sample time, the largest mass drift so far, the wall time so
+    far; ``wall_key`` names the latter in the results beside a state that does not hold it)."""
+    checkpoint = read_checkpoint(state)
+    meta = checkpoint.metadata
     model.load_state(checkpoint.model_states[0], checkpoint.model_times[0], checkpoint.model_steps[0])
-    history_name = f"history_{tag[4:]}" if tag.startswith("st1") else f"history_2d2_{tag[4:]}"
-    with (state.parent / f"{history_name}.csv").open(newline="") as handle:
+    with history_csv.open(newline="") as handle:
         history = [{k: float(v) for k, v in row.items()} for row in csv.DictReader(handle)]
     for row in history:
         row["coupling_passes"] = int(row["coupling_passes"])
@@ -225,8 +243,7 @@ def _resumed(model, state: Path, options: dict[str, Any], tag: str, sample: floa
     wall = meta.get("wall_s")
     if wall is None:  # a state written before the metadata held it: the results' figure
         results_path = state.parent / "results.json"
-        key = f"{tag[:3]}_wall_s_{tag[4:]}"
-        wall = json.loads(results_path.read_text()).get(key, 0.0) if results_path.is_file() else 0.0
+        wall = json.loads(results_path.read_text()).get(wall_key, 0.0) if results_path.is_file() else 0.0
     return history, next_sample, float(drift), float(wall)
 
 
@@ -234,24 +251,25 @@ def run(d_over_dx: int, um: float, t_end: float, ramp: float, sample: float, max
         box: tuple[float, float, float, float] = DEFAULT_BOX, average: float = 1.0,
         figure: Path | None = None, coupling: dict[str, Any] | None = None,
         c0_over_um: float | None = None, sph: dict[str, Any] | None = None,
-        state: Path | None = None, resume: Path | None = None, tag: str = "") -> dict[str, Any]:
+        state: Path | None = None, resume: Path | None = None, history_name: str = "",
+        wall_key: str = "") -> dict[str, Any]:
     """One resolution (module docstring); ``figure``: where the vorticity at the end goes,
     ``state``: where the final state goes (a checkpoint, for analyses after the run);
     ``coupling``: SPH-FV options over the case's, ``sph`` the SPH region's; ``c0_over_um``:
     the SPH's sound speed in units of Um (None: the case's, 15); ``resume``: a state to
-    continue from (:func:`_resumed`, ``tag`` ``st1_<n>`` or ``st2_<n>``)."""
+    continue from, its history ``history_name.csv`` beside it (:func:`_resumed`)."""
     c0 = None if c0_over_um is None else c0_over_um * um
     case = make_cylinder_channel(d_over_dx, um, box=box, ramp_time=ramp, coupling=coupling, c0=c0, sph=sph)
     model = case.model
     counter = _Counter(model.sph)
     fluid = lambda: model.sph.particles.kind == ParticleKind.FLUID  # noqa: E731
     mass0 = float(np.sum(model.sph.particles.m[fluid()]))
-    options = {"case": "cylinder-channel", "d_over_dx": d_over_dx, "um": um, "box": list(box),
-               "coupling": coupling or {}, "sph": sph or {}, "c0_over_um": c0_over_um}
+    options = case_options(d_over_dx, um, box, coupling, sph, c0_over_um)
     history: list[dict[str, float]] = []
     next_sample, drift, wall_before = 0.0, 0.0, 0.0
     if resume is not None:
-        history, next_sample, drift, wall_before = _resumed(model, resume, options, tag, sample, mass0)
+        history, next_sample, drift, wall_before = _resumed(model, resume, resume.parent / f"{history_name}.csv",
+                                                            sample, mass0, wall_key)
     status, start, mass = "reached t-end", time.perf_counter(), mass0
     try:
         while model.time < t_end - 1e-12:
@@ -437,18 +455,16 @@ def main(argv: list[str] | None = None) -> int:
     used = (args.resolutions if args.case != "2d2" else []) + (args.resolutions_2d2 if args.case != "2d1" else [])
     if any(n % 10 or not 10 <= n <= 200 for n in used):
         parser.error(f"resolutions {used} must be multiples of 10 in [10, 200]")
-    tags = ([f"st1_{n}" for n in args.resolutions] if args.case != "2d2" else []) + \
-        ([f"st2_{n}" for n in args.resolutions_2d2] if args.case != "2d1" else [])
-    if args.resume is not None:
-        for tag in tags:
-            state = args.resume / f"state_{tag}.h5"
-            if not state.is_file():
-                parser.error(f"--resume {args.resume}: no state {state.name} for the run {tag}")
-            reached = read_checkpoint(state).time
-            if not reached < args.t_end:
-                parser.error(f"--t-end={args.t_end:g} must exceed the time {state.name} reached, {reached:g}")
-    resume = (lambda tag: args.resume / f"state_{tag}.h5") if args.resume is not None else (lambda tag: None)
     x0, y0, x1, y1 = box = tuple(args.box)
+    if args.resume is not None:
+        runs_asked = ([("st1", n, args.um) for n in args.resolutions] if args.case != "2d2" else []) + \
+            ([("st2", n, UM_2D2) for n in args.resolutions_2d2] if args.case != "2d1" else [])
+        for tag, n, um in runs_asked:
+            problem = resumable(args.resume / f"state_{tag}_{n}.h5",
+                                case_options(n, um, box, coupling, sph, args.c0_over_um), args.t_end)
+            if problem:
+                parser.error(f"--resume {args.resume}: {problem}")
+    resume = (lambda tag: args.resume / f"state_{tag}.h5") if args.resume is not None else (lambda tag: None)
     share = (x1 - x0) * (y1 - y0) / (CHANNEL_LENGTH * CHANNEL_HEIGHT)
     results: dict[str, Any] = {}
     figures: list[str] = []
@@ -462,7 +478,7 @@ def main(argv: list[str] | None = None) -> int:
             out = run(n, args.um, args.t_end, args.ramp, args.sample or SAMPLE["st1"], args.max_wall, box,
                       args.average, figure=args.out / f"vorticity_st1_{n}.png", coupling=coupling,
                       c0_over_um=args.c0_over_um, sph=sph, state=args.out / f"state_st1_{n}.h5",
-                      resume=resume(f"st1_{n}"), tag=f"st1_{n}")
+                      resume=resume(f"st1_{n}"), history_name=f"history_{n}", wall_key=f"st1_wall_s_{n}")
             figures.append(f"vorticity_st1_{n}.png")
             _store(results, "st1", out, COMMON_KEYS + ST1_KEYS)
             # the finest resolution's (the last)
@@ -483,7 +499,7 @@ def main(argv: list[str] | None = None) -> int:
             out = run(n, UM_2D2, args.t_end, args.ramp, args.sample or SAMPLE["st2"], args.max_wall, box,
                       args.average, figure=args.out / f"vorticity_st2_{n}.png", coupling=coupling,
                       c0_over_um=args.c0_over_um, sph=sph, state=args.out / f"state_st2_{n}.h5",
-                      resume=resume(f"st2_{n}"), tag=f"st2_{n}")
+                      resume=resume(f"st2_{n}"), history_name=f"history_2d2_{n}", wall_key=f"st2_wall_s_{n}")
             figures.append(f"vorticity_st2_{n}.png")
             found, problem = shedding(out["history"], args.settle)
             out.update(found)
