@@ -73,7 +73,7 @@ def cylinder_scene(d_over_dx: int = 20, um: float = 0.3, box: tuple[float, float
                    fv_cells_per_particle: int = 1, cfl: float = 0.2, ramp_time: float = 1.0,
                    time_coupling: str | None = None, fv_max_dt: float | None = None,
                    coupling: dict[str, Any] | None = None, c0: float | None = None,
-                   sph: dict[str, Any] | None = None):
+                   sph: dict[str, Any] | None = None, fv_overlap: float | None = None):
     """The coupled scene: particles of spacing ``D / d_over_dx`` in ``box``, FV cells of
     ``fv_cells_per_particle`` particle spacings elsewhere, started from rest with the inflow
     raised over ``ramp_time`` (an impulsive start sends a pressure shock through the weakly
@@ -84,7 +84,9 @@ def cylinder_scene(d_over_dx: int = 20, um: float = 0.3, box: tuple[float, float
     cylinder); a larger one lowers the weak compressibility's error at the price of a
     proportionally smaller SPH step. ``sph``: the SPH region's options over the case's
     (:class:`~hybrid.setup.scene.SPH`: ``h_over_dx``, ``kernel``, ``tangential_shifting``,
-    ``body_walls``, or the model's options such as ``shifting``, ``viscosity_form``)."""
+    ``body_walls``, or the model's options such as ``shifting``, ``viscosity_form``).
+    ``fv_overlap``: the FV region's overlap with the SPH region (:class:`~hybrid.setup.scene.FV`;
+    None: a kernel radius plus one cell)."""
     from hybrid.setup import FV, SPH, Body, BoundaryPart, Difference, Disc, Edge, Fluid, InitialState, NoSlip, Rectangle, Scene
     from hybrid.setup.scene import Outflow, Velocity
 
@@ -123,18 +125,19 @@ def cylinder_scene(d_over_dx: int = 20, um: float = 0.3, box: tuple[float, float
                     BoundaryPart("outflow", Edge(x=CHANNEL_LENGTH), Outflow()),
                     BoundaryPart("cylinder", Body(Disc(CENTRE, r)), NoSlip())],
         regions=[SPH("sph", sph_box, dx, c0=c0, **fields, options=options),
-                 FV("fv", Difference(domain, sph_box), dx * fv_cells_per_particle, max_dt=fv_max_dt)])
+                 FV("fv", Difference(domain, sph_box), dx * fv_cells_per_particle, max_dt=fv_max_dt,
+                    overlap=fv_overlap)])
 
 
 def make_cylinder_channel(d_over_dx: int = 20, um: float = 0.3, box: tuple[float, float, float, float] = DEFAULT_BOX,
                           fv_cells_per_particle: int = 1, cfl: float = 0.2, ramp_time: float = 1.0,
                           time_coupling: str | None = None, fv_max_dt: float | None = None, stop_time: float | None = 8.0,
                           coupling: dict[str, Any] | None = None, c0: float | None = None,
-                          sph: dict[str, Any] | None = None):
+                          sph: dict[str, Any] | None = None, fv_overlap: float | None = None):
     """The 2D-1 case (:func:`cylinder_scene`) built: a :class:`~hybrid.simulation.case.Case`
     whose model is the coupled SPH-FV model."""
     scene = cylinder_scene(d_over_dx, um, box, fv_cells_per_particle, cfl, ramp_time, time_coupling, fv_max_dt,
-                           coupling, c0, sph)
+                           coupling, c0, sph, fv_overlap)
     return scene.build(parameters={"d_over_dx": d_over_dx, "um": um},
                        report=lambda run_dir, history, model: coefficients(model, um), stop_time=stop_time)
 
