@@ -80,8 +80,7 @@ The final state of each run: ``state_<c>_<n>.h5`` (a checkpoint of the coupled m
 ``--out``), to the new ``--t-end``, with the same case options (checked against the state's).
 The coupled model restarts bit for bit, and the continued run takes the steps and samples
 the uninterrupted one would have taken; the wall times add up; ``mass_drift`` is the largest
-over the steps of both parts (over the earlier part's samples where its state does not hold
-it); ``per_particle_step_s`` is the continued part's.
+over the steps of both parts; ``per_particle_step_s`` is the continued part's.
 
 Figures: ``vorticity_<c>_<n>.png`` (the FV cells and SPH particles at the end, the SPH box
 outlined: its sides in the channel are the interfaces), ``coefficients_time_<c>.png`` (Cd and
@@ -101,7 +100,6 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import argparse
 import csv
-import json
 import math
 import sys
 import time
@@ -215,6 +213,8 @@ def resumable(state: Path, options: dict[str, Any], t_end: float) -> str:
     differing = {k: (meta.get(k), v) for k, v in options.items() if meta.get(k) != v}
     if differing:
         return f"{state} was run with other options (saved, now): {differing}"
+    if "wall_s" not in meta or "mass_drift" not in meta:
+        return f"{state} holds no wall time and mass drift (written before --resume existed)"
     status = str(meta.get("status", ""))
     if not (status == "reached t-end" or status.startswith("wall-time")):
         return f"{state} ended as {status!r}; only a run that reached its t-end or its wall-time limit continues"
@@ -223,11 +223,11 @@ def resumable(state: Path, options: dict[str, Any], t_end: float) -> str:
     return ""
 
 
-def _resumed(model, state: Path, history_csv: Path, sample: float, mass0: float,
-             wall_key: str) -> tuple[list[dict[str, float]], float, float, float]:
+def _resumed(model, state: Path, history_csv: Path,
+             sample: float) -> tuple[list[dict[str, float]], float, float, float]:
     """Load a run's final state (checked by :func:`resumable`) into ``model`` and read its
     history: (history, the next sample time, the largest mass drift so far, the wall time so
-    far; ``wall_key`` names the latter in the results beside a state that does not hold it)."""
+    far)."""
     checkpoint = read_checkpoint(state)
     meta = checkpoint.metadata
     model.load_state(checkpoint.model_states[0], checkpoint.model_times[0], checkpoint.model_steps[0])
@@ -238,14 +238,7 @@ def _resumed(model, state: Path, history_csv: Path, sample: float, mass0: float,
     next_sample = 0.0
     for _ in history:  # the same sums as the uninterrupted run's
         next_sample += sample
-    drift = meta.get("mass_drift")
-    if drift is None:
-        drift = max((abs(h["sph_mass"] / mass0 - 1.0) for h in history), default=0.0)
-    wall = meta.get("wall_s")
-    if wall is None:  # a state written before the metadata held it: the results' figure
-        results_path = state.parent / "results.json"
-        wall = json.loads(results_path.read_text()).get(wall_key, 0.0) if results_path.is_file() else 0.0
-    return history, next_sample, float(drift), float(wall)
+    return history, next_sample, float(meta["mass_drift"]), float(meta["wall_s"])
 
 
 def run(d_over_dx: int, um: float, t_end: float, ramp: float, sample: float, max_wall: float,
@@ -253,7 +246,7 @@ def run(d_over_dx: int, um: float, t_end: float, ramp: float, sample: float, max
         figure: Path | None = None, coupling: dict[str, Any] | None = None,
         c0_over_um: float | None = None, sph: dict[str, Any] | None = None,
         state: Path | None = None, resume: Path | None = None, history_name: str = "",
-        wall_key: str = "", fv_overlap: float | None = None) -> dict[str, Any]:
+        fv_overlap: float | None = None) -> dict[str, Any]:
     """One resolution (module docstring); ``figure``: where the vorticity at the end goes,
     ``state``: where the final state goes (a checkpoint, for analyses after the run);
     ``coupling``: SPH-FV options over the case's, ``sph`` the SPH region's; ``c0_over_um``:
@@ -271,7 +264,7 @@ def run(d_over_dx: int, um: float, t_end: float, ramp: float, sample: float, max
     next_sample, drift, wall_before = 0.0, 0.0, 0.0
     if resume is not None:
         history, next_sample, drift, wall_before = _resumed(model, resume, resume.parent / f"{history_name}.csv",
-                                                            sample, mass0, wall_key)
+                                                            sample)
     status, start, mass = "reached t-end", time.perf_counter(), mass0
     try:
         while model.time < t_end - 1e-12:
@@ -483,7 +476,7 @@ def main(argv: list[str] | None = None) -> int:
             out = run(n, args.um, args.t_end, args.ramp, args.sample or SAMPLE["st1"], args.max_wall, box,
                       args.average, figure=args.out / f"vorticity_st1_{n}.png", coupling=coupling,
                       c0_over_um=args.c0_over_um, sph=sph, state=args.out / f"state_st1_{n}.h5",
-                      resume=resume(f"st1_{n}"), history_name=f"history_{n}", wall_key=f"st1_wall_s_{n}",
+                      resume=resume(f"st1_{n}"), history_name=f"history_{n}",
                       fv_overlap=args.fv_overlap)
             figures.append(f"vorticity_st1_{n}.png")
             _store(results, "st1", out, COMMON_KEYS + ST1_KEYS)
@@ -505,7 +498,7 @@ def main(argv: list[str] | None = None) -> int:
             out = run(n, UM_2D2, args.t_end, args.ramp, args.sample or SAMPLE["st2"], args.max_wall, box,
                       args.average, figure=args.out / f"vorticity_st2_{n}.png", coupling=coupling,
                       c0_over_um=args.c0_over_um, sph=sph, state=args.out / f"state_st2_{n}.h5",
-                      resume=resume(f"st2_{n}"), history_name=f"history_2d2_{n}", wall_key=f"st2_wall_s_{n}",
+                      resume=resume(f"st2_{n}"), history_name=f"history_2d2_{n}",
                       fv_overlap=args.fv_overlap)
             figures.append(f"vorticity_st2_{n}.png")
             found, problem = shedding(out["history"], args.settle)
