@@ -183,3 +183,19 @@ def test_cylinder_channel_resumes_a_run_as_if_uninterrupted(tmp_path, capsys):
         module.main([*common, "--t-end", "0.02", "--resume", str(first), "--out", str(tmp_path / "fourth")])
     assert "must exceed the time" in capsys.readouterr().err
     assert not (tmp_path / "third").exists() and not (tmp_path / "fourth").exists()
+
+
+@pytest.mark.parametrize("bad, message", [
+    (["--fv", "overlap=0.04", "fringe=2"], "unknown option(s) ['fringe']"),
+    (["--fv", "max_dt=0"], "max_dt=0 must be a finite number > 0"),
+    (["--box", "0.3", "0.0", "0.4", "0.41"], "must hold the cylinder"),
+    (["--sph", "h_over_dx=0.5"], "h_over_dx=0.5 is outside"),
+])
+def test_cylinder_channel_refuses_a_bad_scene_before_any_work(tmp_path, capsys, bad, message):
+    """The scene of every run asked is declared (not built) before the first run starts, so a
+    bad option names itself without an output directory appearing."""
+    with pytest.raises(SystemExit):
+        _script("cylinder_channel.py").main(["--resolutions", "10", "--t-end", "0.05", *bad,
+                                             "--out", str(tmp_path / "run")])
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "run").exists()

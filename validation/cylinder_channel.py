@@ -110,7 +110,7 @@ import numpy as np
 
 from hybrid.cases.cylinder_channel import (CHANNEL_HEIGHT, CHANNEL_LENGTH, DEFAULT_BOX, DIAMETER, INTERVALS_2D1,
                                            INTERVALS_2D2, RECIRCULATION_2D1, REFERENCE_2D1, coefficients,
-                                           make_cylinder_channel, mean_speed, recirculation_length,
+                                           cylinder_scene, make_cylinder_channel, mean_speed, recirculation_length,
                                            shedding_coefficients)
 from hybrid.key_values import parse_key_values
 from hybrid.output.hdf5 import read_checkpoint, write_checkpoint
@@ -194,12 +194,12 @@ def band_statistics(bands, mass0: float, mass_end: float) -> dict[str, float]:
 
 def case_options(d_over_dx: int, um: float, box: tuple[float, float, float, float],
                  coupling: dict[str, Any] | None, sph: dict[str, Any] | None,
-                 c0_over_um: float | None, fv_overlap: float | None = None) -> dict[str, Any]:
+                 c0_over_um: float | None, fv: dict[str, Any] | None = None) -> dict[str, Any]:
     """What defines a run's case, as its final state's metadata holds it: a ``--resume``
     must give the same."""
     return {"case": "cylinder-channel", "d_over_dx": d_over_dx, "um": um, "box": [float(v) for v in box],
             "coupling": coupling or {}, "sph": sph or {}, "c0_over_um": c0_over_um,
-            **({"fv_overlap": fv_overlap} if fv_overlap is not None else {})}
+            **({"fv": fv} if fv else {})}
 
 
 def resumable(state: Path, options: dict[str, Any], t_end: float) -> str:
@@ -246,7 +246,7 @@ def run(d_over_dx: int, um: float, t_end: float, ramp: float, sample: float, max
         figure: Path | None = None, coupling: dict[str, Any] | None = None,
         c0_over_um: float | None = None, sph: dict[str, Any] | None = None,
         state: Path | None = None, resume: Path | None = None, history_name: str = "",
-        fv_overlap: float | None = None) -> dict[str, Any]:
+        fv: dict[str, Any] | None = None) -> dict[str, Any]:
     """One resolution (module docstring); ``figure``: where the vorticity at the end goes,
     ``state``: where the final state goes (a checkpoint, for analyses after the run);
     ``coupling``: SPH-FV options over the case's, ``sph`` the SPH region's; ``c0_over_um``:
@@ -254,12 +254,12 @@ def run(d_over_dx: int, um: float, t_end: float, ramp: float, sample: float, max
     continue from, its history ``history_name.csv`` beside it (:func:`_resumed`)."""
     c0 = None if c0_over_um is None else c0_over_um * um
     case = make_cylinder_channel(d_over_dx, um, box=box, ramp_time=ramp, coupling=coupling, c0=c0, sph=sph,
-                                 fv_overlap=fv_overlap)
+                                 fv=fv)
     model = case.model
     counter = _Counter(model.sph)
     fluid = lambda: model.sph.particles.kind == ParticleKind.FLUID  # noqa: E731
     mass0 = float(np.sum(model.sph.particles.m[fluid()]))
-    options = case_options(d_over_dx, um, box, coupling, sph, c0_over_um, fv_overlap)
+    options = case_options(d_over_dx, um, box, coupling, sph, c0_over_um, fv)
     history: list[dict[str, float]] = []
     next_sample, drift, wall_before = 0.0, 0.0, 0.0
     if resume is not None:
@@ -433,13 +433,15 @@ def main(argv: list[str] | None = None) -> int:
                         help="SPH region options over the case's, e.g. h_over_dx=1.5 shifting=false")
     parser.add_argument("--c0-over-um", type=float, default=None,
                         help="the SPH's sound speed in units of Um (default: the case's, 15 = 10 x 1.5 Um)")
-    parser.add_argument("--fv-overlap", type=float, default=None,
-                        help="the FV region's overlap with the SPH region (default: a kernel radius plus one cell)")
+    parser.add_argument("--fv", nargs="+", default=[], metavar="KEY=VALUE",
+                        help="FV region options over the case's, e.g. overlap=0.04 (default: a kernel radius "
+                             "plus one cell) max_dt=5e-4")
     parser.add_argument("--resume", type=Path, default=None, metavar="DIR",
                         help="continue each run from DIR's final state and history (DIR may be --out)")
     args = parser.parse_args(argv)
     try:
         coupling, sph = parse_key_values(args.coupling, "--coupling"), parse_key_values(args.sph, "--sph")
+        fv = parse_key_values(args.fv, "--fv")
     except ValueError as error:
         parser.error(str(error))
     if args.quick:
@@ -453,12 +455,18 @@ def main(argv: list[str] | None = None) -> int:
     if any(n % 10 or not 10 <= n <= 200 for n in used):
         parser.error(f"resolutions {used} must be multiples of 10 in [10, 200]")
     x0, y0, x1, y1 = box = tuple(args.box)
+    runs_asked = ([("st1", n, args.um) for n in args.resolutions] if args.case != "2d2" else []) + \
+        ([("st2", n, UM_2D2) for n in args.resolutions_2d2] if args.case != "2d1" else [])
+    for tag, n, um in runs_asked:  # the scenes declared (not built): their errors before any work
+        try:
+            cylinder_scene(n, um, box, ramp_time=args.ramp, coupling=coupling, sph=sph, fv=fv,
+                           c0=None if args.c0_over_um is None else args.c0_over_um * um)
+        except (ValueError, TypeError) as error:  # a SceneError is a ValueError
+            parser.error(f"{tag} at D/dx = {n}: {error}")
     if args.resume is not None:
-        runs_asked = ([("st1", n, args.um) for n in args.resolutions] if args.case != "2d2" else []) + \
-            ([("st2", n, UM_2D2) for n in args.resolutions_2d2] if args.case != "2d1" else [])
         for tag, n, um in runs_asked:
             problem = resumable(args.resume / f"state_{tag}_{n}.h5",
-                                case_options(n, um, box, coupling, sph, args.c0_over_um, args.fv_overlap),
+                                case_options(n, um, box, coupling, sph, args.c0_over_um, fv),
                                 args.t_end)
             if problem:
                 parser.error(f"--resume {args.resume}: {problem}")
@@ -477,7 +485,7 @@ def main(argv: list[str] | None = None) -> int:
                       args.average, figure=args.out / f"vorticity_st1_{n}.png", coupling=coupling,
                       c0_over_um=args.c0_over_um, sph=sph, state=args.out / f"state_st1_{n}.h5",
                       resume=resume(f"st1_{n}"), history_name=f"history_{n}",
-                      fv_overlap=args.fv_overlap)
+                      fv=fv)
             figures.append(f"vorticity_st1_{n}.png")
             _store(results, "st1", out, COMMON_KEYS + ST1_KEYS)
             # the finest resolution's (the last)
@@ -499,7 +507,7 @@ def main(argv: list[str] | None = None) -> int:
                       args.average, figure=args.out / f"vorticity_st2_{n}.png", coupling=coupling,
                       c0_over_um=args.c0_over_um, sph=sph, state=args.out / f"state_st2_{n}.h5",
                       resume=resume(f"st2_{n}"), history_name=f"history_2d2_{n}",
-                      fv_overlap=args.fv_overlap)
+                      fv=fv)
             figures.append(f"vorticity_st2_{n}.png")
             found, problem = shedding(out["history"], args.settle)
             out.update(found)

@@ -17,6 +17,7 @@ FV), the FV hole fed by the SPH, and the coupling.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Any
 
@@ -71,9 +72,8 @@ def inflow_profile(um: float, ramp_time: float = 0.0):
 
 def cylinder_scene(d_over_dx: int = 20, um: float = 0.3, box: tuple[float, float, float, float] = DEFAULT_BOX,
                    fv_cells_per_particle: int = 1, cfl: float = 0.2, ramp_time: float = 1.0,
-                   time_coupling: str | None = None, fv_max_dt: float | None = None,
-                   coupling: dict[str, Any] | None = None, c0: float | None = None,
-                   sph: dict[str, Any] | None = None, fv_overlap: float | None = None):
+                   time_coupling: str | None = None, coupling: dict[str, Any] | None = None,
+                   c0: float | None = None, sph: dict[str, Any] | None = None, fv: dict[str, Any] | None = None):
     """The coupled scene: particles of spacing ``D / d_over_dx`` in ``box``, FV cells of
     ``fv_cells_per_particle`` particle spacings elsewhere, started from rest with the inflow
     raised over ``ramp_time`` (an impulsive start sends a pressure shock through the weakly
@@ -85,8 +85,8 @@ def cylinder_scene(d_over_dx: int = 20, um: float = 0.3, box: tuple[float, float
     proportionally smaller SPH step. ``sph``: the SPH region's options over the case's
     (:class:`~hybrid.setup.scene.SPH`: ``h_over_dx``, ``kernel``, ``tangential_shifting``,
     ``body_walls``, or the model's options such as ``shifting``, ``viscosity_form``).
-    ``fv_overlap``: the FV region's overlap with the SPH region (:class:`~hybrid.setup.scene.FV`;
-    None: a kernel radius plus one cell)."""
+    ``fv``: the FV region's options (:class:`~hybrid.setup.scene.FV`: ``overlap`` with the SPH
+    region, by default a kernel radius plus one cell; ``max_dt``, ``cfl``, ``fringe_rows``)."""
     from hybrid.setup import FV, SPH, Body, BoundaryPart, Difference, Disc, Edge, Fluid, InitialState, NoSlip, Rectangle, Scene
     from hybrid.setup.scene import Outflow, Velocity
 
@@ -102,6 +102,9 @@ def cylinder_scene(d_over_dx: int = 20, um: float = 0.3, box: tuple[float, float
         raise ValueError(f"box={box!r} must hold the cylinder, inside the channel (it may span its height)")
     if c0 is not None and not (math.isfinite(c0) and c0 >= 15.0 * um):
         raise ValueError(f"c0={c0!r} must be at least 10 times the largest speed, 15 Um = {15.0 * um:g}")
+    fv_fields = {f.name for f in dataclasses.fields(FV)} - {"name", "shape", "cell_size"}
+    if set(fv or {}) - fv_fields:
+        raise ValueError(f"fv={fv!r}: unknown option(s) {sorted(set(fv) - fv_fields)}; allowed: {sorted(fv_fields)}")
     dx = DIAMETER / d_over_dx
     # shifting along the interfaces: neutral on the strip, half the closed box's particle loss
     # (docs/decisions.md, "Shifting along the interfaces")
@@ -125,19 +128,18 @@ def cylinder_scene(d_over_dx: int = 20, um: float = 0.3, box: tuple[float, float
                     BoundaryPart("outflow", Edge(x=CHANNEL_LENGTH), Outflow()),
                     BoundaryPart("cylinder", Body(Disc(CENTRE, r)), NoSlip())],
         regions=[SPH("sph", sph_box, dx, c0=c0, **fields, options=options),
-                 FV("fv", Difference(domain, sph_box), dx * fv_cells_per_particle, max_dt=fv_max_dt,
-                    overlap=fv_overlap)])
+                 FV("fv", Difference(domain, sph_box), dx * fv_cells_per_particle, **(fv or {}))])
 
 
 def make_cylinder_channel(d_over_dx: int = 20, um: float = 0.3, box: tuple[float, float, float, float] = DEFAULT_BOX,
                           fv_cells_per_particle: int = 1, cfl: float = 0.2, ramp_time: float = 1.0,
-                          time_coupling: str | None = None, fv_max_dt: float | None = None, stop_time: float | None = 8.0,
+                          time_coupling: str | None = None, stop_time: float | None = 8.0,
                           coupling: dict[str, Any] | None = None, c0: float | None = None,
-                          sph: dict[str, Any] | None = None, fv_overlap: float | None = None):
+                          sph: dict[str, Any] | None = None, fv: dict[str, Any] | None = None):
     """The 2D-1 case (:func:`cylinder_scene`) built: a :class:`~hybrid.simulation.case.Case`
     whose model is the coupled SPH-FV model."""
-    scene = cylinder_scene(d_over_dx, um, box, fv_cells_per_particle, cfl, ramp_time, time_coupling, fv_max_dt,
-                           coupling, c0, sph, fv_overlap)
+    scene = cylinder_scene(d_over_dx, um, box, fv_cells_per_particle, cfl, ramp_time, time_coupling,
+                           coupling, c0, sph, fv)
     return scene.build(parameters={"d_over_dx": d_over_dx, "um": um},
                        report=lambda run_dir, history, model: coefficients(model, um), stop_time=stop_time)
 

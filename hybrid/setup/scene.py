@@ -354,6 +354,10 @@ class FV:
             raise SceneError(f"FV region {self.name!r}: refinement={self.refinement!r} must be an integer in [1, 4]")
         if self.overlap is not None and not (math.isfinite(self.overlap) and self.overlap > 0):
             raise SceneError(f"FV region {self.name!r}: overlap={self.overlap!r} must be a finite number > 0")
+        if self.max_dt is not None and not (math.isfinite(self.max_dt) and self.max_dt > 0):
+            raise SceneError(f"FV region {self.name!r}: max_dt={self.max_dt!r} must be a finite number > 0")
+        if not (math.isfinite(self.cfl) and 0 < self.cfl <= 1):
+            raise SceneError(f"FV region {self.name!r}: cfl={self.cfl!r} must be in (0, 1]")
 
 
 @dataclass(frozen=True)
