@@ -233,8 +233,10 @@ class SPHModel:
         divergence = work.div_s[:count] if p.continuity_form == "renormalised" else _EMPTY
         if p.delta > 0 or normalise or p.bulk_viscosity > 0 or divergence.shape[0] > 0:
             with self.timers.stage("renormalisation"):
+                # a wall's sums are read only through its moment (rhs_pass)
                 rk.renormalisation_pass(cells.x_sorted, cells.y_sorted, work.u_s, work.v_s,
-                                        work.rho_s, work.vol_s, self._segments(), count, p.h,
+                                        work.rho_s, work.vol_s, work.kind_s, not normalise,
+                                        self._segments(), count, p.h,
                                         p.kernel_id, p.radius, p.delta > 0, work.l_s,
                                         work.grad_rho_s, lambda_s, moment, p.bulk_viscosity, bulk,
                                         divergence)

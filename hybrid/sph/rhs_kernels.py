@@ -136,6 +136,8 @@ def renormalisation_pass(
     v_s: np.ndarray,
     rho_s: np.ndarray,
     vol_s: np.ndarray,
+    kind_s: np.ndarray,
+    skip_walls: bool,
     neighbourhood: tuple,
     count: int,
     h: float,
@@ -163,7 +165,9 @@ def renormalisation_pass(
     singular), for the renormalised continuity equation.
 
     ``lambda_s`` may have length 0 (not wanted); ``with_density_gradient`` False skips
-    G (a scene without the delta term).
+    G (a scene without the delta term). ``skip_walls``: WALL particles get L = I, G = 0,
+    lambda = 1, D = q = 0 without a sum, for a caller that reads none of their values
+    (:func:`rhs_pass` reads only ``moment_s`` of a wall).
     """
     cell_s, seg_start, seg_end, seg_shift_x, seg_shift_y = neighbourhood
     r2max, inv_h, value_norm, gradient_norm = pass_constants(h, kernel_kind, radius)
@@ -174,6 +178,20 @@ def renormalisation_pass(
     want_div = div_s.shape[0] > 0
     want_velocity = want_bulk or want_div
     for i in prange(count):
+        if skip_walls and kind_s[i] == WALL:
+            l_s[i, 0] = 1.0
+            l_s[i, 1] = 0.0
+            l_s[i, 2] = 1.0
+            if with_density_gradient:
+                grad_rho_s[i, 0] = 0.0
+                grad_rho_s[i, 1] = 0.0
+            if want_lambda:
+                lambda_s[i] = 1.0
+            if want_bulk:
+                bulk_s[i] = 0.0
+            if want_div:
+                div_s[i] = 0.0
+            continue
         c = cell_s[i]
         xi = xs[i]
         yi = ys[i]
