@@ -113,3 +113,30 @@ def test_bad_input_is_refused():
         up_crossings(t[::-1], np.sin(t))
     with pytest.raises(ValueError, match="one length"):
         up_crossings(t, np.sin(t[:-1]))
+
+
+def test_window_summary_separates_a_growing_swing_from_fast_noise():
+    """A lift of growing amplitude plus an oscillation at the sampling rate, larger than the
+    slow signal's change per sample: each window's range follows the envelope, and the
+    mean sample-to-sample change is the fast oscillation's, 2 a (|d + 2a| + |d - 2a| = 4a
+    for |d| < 2a)."""
+    from hybrid.output.periodic_signal import window_summary
+
+    dt, f, fast = 0.005, 3.0, 0.1
+    t = np.arange(0.0, 2.0, dt) + 0.5 * dt
+    envelope = 0.5 + 0.5 * t
+    slow = envelope * np.sin(2 * np.pi * f * t)
+    noisy = slow + fast * (-1.0) ** np.arange(t.size)
+    rows = window_summary(t, {"cl": noisy, "smooth": slow}, 0.5)
+    assert [r["t0"] for r in rows] == [0.0, 0.5, 1.0, 1.5] and all(r["samples"] == 100 for r in rows)
+    for row in rows:
+        crests = (np.arange(10) + 0.25) / f  # where sin = 1
+        crests = crests[(crests >= row["t0"]) & (crests < row["t1"])]
+        peak = 0.5 + 0.5 * crests[-1]
+        assert row["smooth_max"] == pytest.approx(peak, abs=0.01 * peak)
+        assert row["cl_step"] == pytest.approx(2 * fast, rel=0.02)
+        # the slow signal alone changes by about 4 f A dt per sample on average
+        assert row["smooth_step"] == pytest.approx(4 * f * np.mean(envelope[(t >= row["t0"]) & (t < row["t1"])]) * dt,
+                                                   rel=0.05)
+    with pytest.raises(ValueError, match="width=0"):
+        window_summary(t, {"cl": slow}, 0.0)

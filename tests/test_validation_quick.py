@@ -153,6 +153,7 @@ def test_cylinder_channel_quick(tmp_path):
     for key in ("st2_cd_max_10", "st2_cl_max_10", "st2_strouhal_10", "st2_dp_10"):
         assert math.isnan(float(results[key])), key  # results.json writes NaN as "nan"
     assert results["st2_periods_10"] == 0
+    assert results["st2_windows_10"] == []  # its one sample (t = 0.05) makes no window
     for name in ("cylinder_channel.md", "cylinder_channel_2d2.md", *results["figures"]):
         assert (tmp_path / name).is_file(), name
     assert {"vorticity_st1_10.png", "coefficients_time_st2.png", "coefficients_resolution_st2.png"} <= set(results["figures"])

@@ -60,7 +60,10 @@ Keys (``<c>`` is ``st1`` or ``st2``, ``<n>`` the resolution D/dx):
 - 2D-2: ``st2_cd_max_<n>``, ``st2_cl_max_<n>``, ``st2_strouhal_<n>``, ``st2_dp_<n>``,
   ``st2_frequency_<n>``, ``st2_periods_<n>`` (whole settled periods), ``st2_cd_max_std_<n>``,
   ``st2_cl_max_std_<n>`` (spreads of the periods' maxima), ``st2_cl_max_change_<n>``,
-  ``st2_settled_<n>``, ``st2_settle``, ``st2_reference_interval_{cd_max,cl_max,strouhal,dp}``.
+  ``st2_settled_<n>``, ``st2_settle``, ``st2_reference_interval_{cd_max,cl_max,strouhal,dp}``;
+  ``st2_windows_<n>`` (and the table ``windows_2d2_<n>``): per quarter time unit, each
+  coefficient's range, mean and mean change from one sample to the next (``cl_min``,
+  ``cl_max``, ``cd_mean``, ``cd_step``, ...), for a shedding that has not settled.
 - both: ``<c>_status_<n>``, ``<c>_t_reached_<n>``, ``<c>_wall_s_<n>``, ``<c>_wall_per_time_<n>``,
   ``<c>_max_band_lack_<n>`` (largest lack of a band after a correction, relative to its
   initial count), ``<c>_seeded_<n>``, ``<c>_to_fluid_<n>``, ``<c>_to_ghost_<n>``,
@@ -114,12 +117,16 @@ from hybrid.cases.cylinder_channel import (CHANNEL_HEIGHT, CHANNEL_LENGTH, DEFAU
                                            shedding_coefficients)
 from hybrid.key_values import parse_key_values
 from hybrid.output.hdf5 import read_checkpoint, write_checkpoint
+from hybrid.output.periodic_signal import window_summary
 from hybrid.output.tables import write_results, write_table
 from hybrid.sph.particles import ParticleKind
 
 UM_2D2 = 1.5
 SETTLED_CHANGE, SETTLED_PERIODS = 0.02, 10
 SAMPLE = {"st1": 0.02, "st2": 0.005}
+WINDOW_2D2 = 0.25
+"""Width of the 2D-2 history's summary windows (``st2_windows_<n>``): under a shedding period
+(about 0.33) by less than a period's fraction, so a growing swing shows window by window."""
 BAND_COUNTS = ("seeded", "to_fluid", "to_ghost", "removed")
 COMMON_KEYS = ("status", "t_reached", "wall_s", "wall_per_time", "max_band_lack", *BAND_COUNTS, "mass_in",
                "mass_out", "mass_net_in", "mass_record_mismatch", "mass_drift", "mass_window_drift",
@@ -361,6 +368,16 @@ def shedding(history: list[dict[str, float]], settle: float) -> tuple[dict[str, 
     return out, ""
 
 
+def _windows(history: list[dict[str, float]]) -> list[dict[str, float]]:
+    """The history's range, mean and mean sample-to-sample change of Cd, Cl and Delta p over
+    windows of :data:`WINDOW_2D2` (:func:`hybrid.output.periodic_signal.window_summary`): how
+    the shedding grows, and the fast oscillation beside it, where no period has settled."""
+    if len(history) < 2:
+        return []
+    return window_summary(np.array([h["time"] for h in history]),
+                          {k: np.array([h[k] for h in history]) for k in ("cd", "cl", "dp")}, WINDOW_2D2)
+
+
 def _figures(out: Path, tag: str, runs: list[dict[str, Any]], references: dict[str, tuple[float, float]],
              settle: float | None) -> list[str]:
     """Cd, Cl against time and the coefficients against resolution (module docstring)."""
@@ -515,6 +532,11 @@ def main(argv: list[str] | None = None) -> int:
                 out["status"] += f"; {problem}"
             _store(results, "st2", out, COMMON_KEYS + ST2_KEYS)
             write_table(args.out, f"history_2d2_{n}", out["history"], title=f"2D-2 at D/dx = {n}: Cd, Cl, Delta p")
+            windows = _windows(out["history"])
+            results[f"st2_windows_{n}"] = windows
+            if windows:
+                write_table(args.out, f"windows_2d2_{n}", windows,
+                            title=f"2D-2 at D/dx = {n}: Cd, Cl, Delta p by {WINDOW_2D2:g} time units")
             runs.append(out)
         write_table(args.out, "cylinder_channel_2d2",
                     [{k: r[k] for k in ("d_over_dx", "status", "t_reached", "cd_max", "cl_max", "strouhal", "dp",

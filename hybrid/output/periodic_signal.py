@@ -135,3 +135,27 @@ def period_peaks(t: np.ndarray, signal: np.ndarray, crossings: np.ndarray,
         times.append(float(grid[top]))
         values.append(float(fitted[top]))
     return np.array(times), np.array(values)
+
+
+def window_summary(t: np.ndarray, signals: dict[str, np.ndarray], width: float) -> list[dict[str, float]]:
+    """Each signal's range, mean and mean sample-to-sample change over the windows
+    ``[k width, (k + 1) width)`` that hold at least two samples: how a signal that has not
+    settled (a growing shedding, a growing fast oscillation) evolves, where the period
+    analysis above needs a settled one. The mean change picks out oscillations near the
+    sampling rate, which a window's range mixes with the slow signal."""
+    if not (np.isfinite(width) and width > 0):
+        raise ValueError(f"width={width!r} must be a finite number > 0")
+    checked = {name: _checked(t, signal)[1] for name, signal in signals.items()}
+    t = np.asarray(t, dtype=float)
+    rows = []
+    for k in range(int(np.floor(t[0] / width)), int(np.floor(t[-1] / width)) + 1) if t.size else ():
+        inside = (t >= k * width) & (t < (k + 1) * width)
+        if np.count_nonzero(inside) < 2:
+            continue
+        row = {"t0": k * width, "t1": (k + 1) * width, "samples": int(np.count_nonzero(inside))}
+        for name, signal in checked.items():
+            part = signal[inside]
+            row.update({f"{name}_min": float(part.min()), f"{name}_max": float(part.max()),
+                        f"{name}_mean": float(part.mean()), f"{name}_step": float(np.mean(np.abs(np.diff(part))))})
+        rows.append(row)
+    return rows
