@@ -191,6 +191,7 @@ def test_cylinder_channel_resumes_a_run_as_if_uninterrupted(tmp_path, capsys):
     (["--fv", "max_dt=0"], "max_dt=0 must be a finite number > 0"),
     (["--box", "0.3", "0.0", "0.4", "0.41"], "must hold the cylinder"),
     (["--sph", "h_over_dx=0.5"], "h_over_dx=0.5 is outside"),
+    (["--fv-cell-over-dx", "0.7"], "a whole number of cells"),
 ])
 def test_cylinder_channel_refuses_a_bad_scene_before_any_work(tmp_path, capsys, bad, message):
     """The scene of every run asked is declared (not built) before the first run starts, so a

@@ -201,12 +201,14 @@ def band_statistics(bands, mass0: float, mass_end: float) -> dict[str, float]:
 
 def case_options(d_over_dx: int, um: float, box: tuple[float, float, float, float],
                  coupling: dict[str, Any] | None, sph: dict[str, Any] | None,
-                 c0_over_um: float | None, fv: dict[str, Any] | None = None) -> dict[str, Any]:
+                 c0_over_um: float | None, fv: dict[str, Any] | None = None,
+                 fv_cell_over_dx: float = 1.0) -> dict[str, Any]:
     """What defines a run's case, as its final state's metadata holds it: a ``--resume``
     must give the same."""
     return {"case": "cylinder-channel", "d_over_dx": d_over_dx, "um": um, "box": [float(v) for v in box],
             "coupling": coupling or {}, "sph": sph or {}, "c0_over_um": c0_over_um,
-            **({"fv": fv} if fv else {})}
+            **({"fv": fv} if fv else {}),
+            **({"fv_cell_over_dx": fv_cell_over_dx} if fv_cell_over_dx != 1.0 else {})}
 
 
 def resumable(state: Path, options: dict[str, Any], t_end: float) -> str:
@@ -253,20 +255,21 @@ def run(d_over_dx: int, um: float, t_end: float, ramp: float, sample: float, max
         figure: Path | None = None, coupling: dict[str, Any] | None = None,
         c0_over_um: float | None = None, sph: dict[str, Any] | None = None,
         state: Path | None = None, resume: Path | None = None, history_name: str = "",
-        fv: dict[str, Any] | None = None) -> dict[str, Any]:
+        fv: dict[str, Any] | None = None, fv_cell_over_dx: float = 1.0) -> dict[str, Any]:
     """One resolution (module docstring); ``figure``: where the vorticity at the end goes,
     ``state``: where the final state goes (a checkpoint, for analyses after the run);
     ``coupling``: SPH-FV options over the case's, ``sph`` the SPH region's; ``c0_over_um``:
-    the SPH's sound speed in units of Um (None: the case's, 15); ``resume``: a state to
+    the SPH's sound speed in units of Um (None: the case's, 15); ``fv`` the FV region's options,
+    ``fv_cell_over_dx`` its cell size in particle spacings; ``resume``: a state to
     continue from, its history ``history_name.csv`` beside it (:func:`_resumed`)."""
     c0 = None if c0_over_um is None else c0_over_um * um
     case = make_cylinder_channel(d_over_dx, um, box=box, ramp_time=ramp, coupling=coupling, c0=c0, sph=sph,
-                                 fv=fv)
+                                 fv=fv, fv_cell_over_dx=fv_cell_over_dx)
     model = case.model
     counter = _Counter(model.sph)
     fluid = lambda: model.sph.particles.kind == ParticleKind.FLUID  # noqa: E731
     mass0 = float(np.sum(model.sph.particles.m[fluid()]))
-    options = case_options(d_over_dx, um, box, coupling, sph, c0_over_um, fv)
+    options = case_options(d_over_dx, um, box, coupling, sph, c0_over_um, fv, fv_cell_over_dx)
     history: list[dict[str, float]] = []
     next_sample, drift, wall_before = 0.0, 0.0, 0.0
     if resume is not None:
@@ -453,6 +456,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--fv", nargs="+", default=[], metavar="KEY=VALUE",
                         help="FV region options over the case's, e.g. overlap=0.04 (default: a kernel radius "
                              "plus one cell) max_dt=5e-4")
+    parser.add_argument("--fv-cell-over-dx", type=float, default=1.0,
+                        help="the FV cell size in particle spacings (default 1; the channel's height a whole number "
+                             "of cells)")
     parser.add_argument("--resume", type=Path, default=None, metavar="DIR",
                         help="continue each run from DIR's final state and history (DIR may be --out)")
     args = parser.parse_args(argv)
@@ -476,14 +482,14 @@ def main(argv: list[str] | None = None) -> int:
         ([("st2", n, UM_2D2) for n in args.resolutions_2d2] if args.case != "2d1" else [])
     for tag, n, um in runs_asked:  # the scenes declared (not built): their errors before any work
         try:
-            cylinder_scene(n, um, box, ramp_time=args.ramp, coupling=coupling, sph=sph, fv=fv,
-                           c0=None if args.c0_over_um is None else args.c0_over_um * um)
+            cylinder_scene(n, um, box, args.fv_cell_over_dx, ramp_time=args.ramp, coupling=coupling, sph=sph,
+                           fv=fv, c0=None if args.c0_over_um is None else args.c0_over_um * um)
         except (ValueError, TypeError) as error:  # a SceneError is a ValueError
             parser.error(f"{tag} at D/dx = {n}: {error}")
     if args.resume is not None:
         for tag, n, um in runs_asked:
             problem = resumable(args.resume / f"state_{tag}_{n}.h5",
-                                case_options(n, um, box, coupling, sph, args.c0_over_um, fv),
+                                case_options(n, um, box, coupling, sph, args.c0_over_um, fv, args.fv_cell_over_dx),
                                 args.t_end)
             if problem:
                 parser.error(f"--resume {args.resume}: {problem}")
@@ -502,7 +508,7 @@ def main(argv: list[str] | None = None) -> int:
                       args.average, figure=args.out / f"vorticity_st1_{n}.png", coupling=coupling,
                       c0_over_um=args.c0_over_um, sph=sph, state=args.out / f"state_st1_{n}.h5",
                       resume=resume(f"st1_{n}"), history_name=f"history_{n}",
-                      fv=fv)
+                      fv=fv, fv_cell_over_dx=args.fv_cell_over_dx)
             figures.append(f"vorticity_st1_{n}.png")
             _store(results, "st1", out, COMMON_KEYS + ST1_KEYS)
             # the finest resolution's (the last)
@@ -524,7 +530,7 @@ def main(argv: list[str] | None = None) -> int:
                       args.average, figure=args.out / f"vorticity_st2_{n}.png", coupling=coupling,
                       c0_over_um=args.c0_over_um, sph=sph, state=args.out / f"state_st2_{n}.h5",
                       resume=resume(f"st2_{n}"), history_name=f"history_2d2_{n}",
-                      fv=fv)
+                      fv=fv, fv_cell_over_dx=args.fv_cell_over_dx)
             figures.append(f"vorticity_st2_{n}.png")
             found, problem = shedding(out["history"], args.settle)
             out.update(found)

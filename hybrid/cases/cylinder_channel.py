@@ -71,11 +71,11 @@ def inflow_profile(um: float, ramp_time: float = 0.0):
 
 
 def cylinder_scene(d_over_dx: int = 20, um: float = 0.3, box: tuple[float, float, float, float] = DEFAULT_BOX,
-                   fv_cells_per_particle: int = 1, cfl: float = 0.2, ramp_time: float = 1.0,
+                   fv_cell_over_dx: float = 1.0, cfl: float = 0.2, ramp_time: float = 1.0,
                    time_coupling: str | None = None, coupling: dict[str, Any] | None = None,
                    c0: float | None = None, sph: dict[str, Any] | None = None, fv: dict[str, Any] | None = None):
     """The coupled scene: particles of spacing ``D / d_over_dx`` in ``box``, FV cells of
-    ``fv_cells_per_particle`` particle spacings elsewhere, started from rest with the inflow
+    ``fv_cell_over_dx`` particle spacings elsewhere, started from rest with the inflow
     raised over ``ramp_time`` (an impulsive start sends a pressure shock through the weakly
     compressible SPH). ``coupling``: options of the SPH-FV pair
     (:data:`hybrid.setup.scene.SPH_FV_OPTIONS`) over the case's (:data:`COUPLING_TOLERANCE`,
@@ -105,6 +105,11 @@ def cylinder_scene(d_over_dx: int = 20, um: float = 0.3, box: tuple[float, float
     fv_fields = {f.name for f in dataclasses.fields(FV)} - {"name", "shape", "cell_size"}
     if set(fv or {}) - fv_fields:
         raise ValueError(f"fv={fv!r}: unknown option(s) {sorted(set(fv) - fv_fields)}; allowed: {sorted(fv_fields)}")
+    cells_high = CHANNEL_HEIGHT / (DIAMETER / d_over_dx * fv_cell_over_dx)
+    if not (math.isfinite(fv_cell_over_dx) and 0.25 <= fv_cell_over_dx <= 4.0
+            and abs(cells_high - round(cells_high)) < 1e-6):
+        raise ValueError(f"fv_cell_over_dx={fv_cell_over_dx!r} must be in [0.25, 4] and make the channel's height "
+                         f"a whole number of cells (it makes {cells_high:.6g})")
     dx = DIAMETER / d_over_dx
     # shifting along the interfaces: neutral on the strip, half the closed box's particle loss
     # (docs/decisions.md, "Shifting along the interfaces")
@@ -128,17 +133,17 @@ def cylinder_scene(d_over_dx: int = 20, um: float = 0.3, box: tuple[float, float
                     BoundaryPart("outflow", Edge(x=CHANNEL_LENGTH), Outflow()),
                     BoundaryPart("cylinder", Body(Disc(CENTRE, r)), NoSlip())],
         regions=[SPH("sph", sph_box, dx, c0=c0, **fields, options=options),
-                 FV("fv", Difference(domain, sph_box), dx * fv_cells_per_particle, **(fv or {}))])
+                 FV("fv", Difference(domain, sph_box), dx * fv_cell_over_dx, **(fv or {}))])
 
 
 def make_cylinder_channel(d_over_dx: int = 20, um: float = 0.3, box: tuple[float, float, float, float] = DEFAULT_BOX,
-                          fv_cells_per_particle: int = 1, cfl: float = 0.2, ramp_time: float = 1.0,
+                          fv_cell_over_dx: float = 1.0, cfl: float = 0.2, ramp_time: float = 1.0,
                           time_coupling: str | None = None, stop_time: float | None = 8.0,
                           coupling: dict[str, Any] | None = None, c0: float | None = None,
                           sph: dict[str, Any] | None = None, fv: dict[str, Any] | None = None):
     """The 2D-1 case (:func:`cylinder_scene`) built: a :class:`~hybrid.simulation.case.Case`
     whose model is the coupled SPH-FV model."""
-    scene = cylinder_scene(d_over_dx, um, box, fv_cells_per_particle, cfl, ramp_time, time_coupling,
+    scene = cylinder_scene(d_over_dx, um, box, fv_cell_over_dx, cfl, ramp_time, time_coupling,
                            coupling, c0, sph, fv)
     return scene.build(parameters={"d_over_dx": d_over_dx, "um": um},
                        report=lambda run_dir, history, model: coefficients(model, um), stop_time=stop_time)
