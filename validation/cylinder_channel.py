@@ -375,8 +375,6 @@ def _windows(history: list[dict[str, float]]) -> list[dict[str, float]]:
     """The history's range, mean and mean sample-to-sample change of Cd, Cl and Delta p over
     windows of :data:`WINDOW_2D2` (:func:`hybrid.output.periodic_signal.window_summary`): how
     the shedding grows, and the fast oscillation beside it, where no period has settled."""
-    if len(history) < 2:
-        return []
     return window_summary(np.array([h["time"] for h in history]),
                           {k: np.array([h[k] for h in history]) for k in ("cd", "cl", "dp")}, WINDOW_2D2)
 
