@@ -71,10 +71,73 @@ problem ill-conditioned."""
 QUASI_NEWTON_MAX_COLUMNS = 24
 
 
-def check_exchange_options(iterations: int, tolerance: float, acceleration: str, reuse: int) -> None:
+COUPLING_NORMS = ("max", "rms")
+"""How the iterated exchange sizes its residual against the tolerance: its largest entry
+over the whole FV field, or its root mean square over the entries the SPH read in the pass
+(:class:`ReadEntries`), the interface data, as partitioned codes measure their coupling
+residual (preCICE's convergence measures take its L2 norm). The largest entry sits next to
+the SPH fringe, where the particles' noise lives (docs/decisions.md, "The exchange's
+residual over the entries the SPH reads")."""
+
+READ_MARGIN = 2
+"""Entries on each side of a sampled point's cell that count as read: the biquadratic stencil
+reaches one past the nearest entry, the bilinear fallback one past the cell's corner."""
+
+
+class ReadEntries:
+    """The FV state's entries the SPH read during a pass: every point the ghosts sampled
+    (:meth:`record`), marked on each block's u, v and p arrays with :data:`READ_MARGIN`
+    entries around it; :meth:`mask` gives them in :func:`exchange_vector`'s order."""
+
+    def __init__(self, blocks) -> None:
+        self.blocks = {block.name: block for block in blocks}
+        self.clear()
+
+    def clear(self) -> None:
+        self.marks = {(name, kind): np.zeros(block.array_shape(kind), dtype=bool)
+                      for name, block in self.blocks.items() for kind in ("u", "v", "p")}
+        self.count = 0
+
+    def record(self, x: np.ndarray, y: np.ndarray) -> None:
+        x, y = np.ravel(np.asarray(x, dtype=float)), np.ravel(np.asarray(y, dtype=float))
+        self.count += x.size
+        offsets = range(-READ_MARGIN, READ_MARGIN + 2)
+        for (name, kind), marks in self.marks.items():
+            block = self.blocks[name]
+            a, b = block.index_offsets(kind)
+            column = np.floor((x - block.x0) / block.dx + a).astype(np.int64)
+            row = np.floor((y - block.y0) / block.dy + b).astype(np.int64)
+            for dj in offsets:
+                for di in offsets:
+                    j, i = row + dj, column + di
+                    inside = (j >= 0) & (j < marks.shape[0]) & (i >= 0) & (i < marks.shape[1])
+                    marks[j[inside], i[inside]] = True
+
+    def mask(self, state: dict[str, np.ndarray]) -> np.ndarray:
+        parts = []
+        for key in sorted(state):
+            if key.endswith((".u", ".v", ".p")):
+                parts.append(self.marks[(key[:-2], key[-1])].ravel())
+        return np.concatenate(parts)
+
+
+def residual_size(residual: np.ndarray, norm: str, read: np.ndarray | None = None) -> float:
+    """The size of a scaled residual vector the tolerance is held against: its largest entry
+    (``"max"``) or the root mean square of the ``read`` entries (``"rms"``, 0 if none were
+    read: the SPH then did not depend on the FV field)."""
+    if norm == "max":
+        return float(np.max(np.abs(residual))) if residual.size else 0.0
+    if norm != "rms":
+        raise ValueError(f"coupling_norm={norm!r} must be one of {COUPLING_NORMS}")
+    part = residual if read is None else residual[read]
+    return float(np.sqrt(np.mean(part * part))) if part.size else 0.0
+
+
+def check_exchange_options(iterations: int, tolerance: float, acceleration: str, reuse: int,
+                           norm: str = "max") -> None:
     """ValueError naming the option unless the passes are an integer in [1, 100], the
-    tolerance in (0, 1), the acceleration one of :data:`ACCELERATIONS` and the reused steps
-    an integer in [0, 100]."""
+    tolerance in (0, 1), the acceleration one of :data:`ACCELERATIONS`, the reused steps
+    an integer in [0, 100] and the norm one of :data:`COUPLING_NORMS`."""
     if isinstance(iterations, bool) or int(iterations) != iterations or not 1 <= iterations <= 100:
         raise ValueError(f"coupling_iterations={iterations!r} must be an integer in [1, 100]")
     if not (math.isfinite(tolerance) and 0 < tolerance < 1):
@@ -83,6 +146,8 @@ def check_exchange_options(iterations: int, tolerance: float, acceleration: str,
         raise ValueError(f"coupling_acceleration={acceleration!r} must be one of {ACCELERATIONS}")
     if isinstance(reuse, bool) or int(reuse) != reuse or not 0 <= reuse <= 100:
         raise ValueError(f"coupling_reuse={reuse!r} must be an integer in [0, 100]")
+    if norm not in COUPLING_NORMS:
+        raise ValueError(f"coupling_norm={norm!r} must be one of {COUPLING_NORMS}")
 
 
 def exchange_weights(state: dict[str, np.ndarray], pressure_scale: float) -> np.ndarray:

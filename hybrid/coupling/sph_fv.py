@@ -19,13 +19,11 @@ flux through the interface ``"step-pressure"`` iterated within the step
 
 ``"extrapolated"``:
 
-1. **SPH sub-cycles** from t^n to t^{n+1} in k = ceil(dt / dt_SPH) equal steps. At every
-   RK4 stage its ghosts take u, v from the FV field extrapolated linearly in time from its
-   states at t^{n-1} and t^n (:meth:`FVLayout.sample`; the first step holds the initial
-   state) and move with that velocity; their pressure is the FV's at t^n, held through
-   the step. Extrapolating the pressure as well raises the gain of the loop described
-   below (see docs/decisions.md, "The SPH-FV time coupling extrapolates the FV velocity
-   where the flux is periodic").
+1. **SPH sub-cycles** from t^n to t^{n+1} in k = ceil(dt / dt_SPH) equal steps, its ghosts
+   moving with the FV velocity extrapolated linearly from t^{n-1}, t^n (the first step holds
+   the initial state), their pressure the FV's at t^n, held: extrapolated too, it raises the
+   gain of the loop below (docs/decisions.md, "The SPH-FV time coupling extrapolates the
+   FV velocity where the flux is periodic").
 2. **Capture** the SPH state at t^{n+1}.
 3. **FV step** from t^n to t^{n+1} with its fringe at the SPH state at t^{n+1}, as the
    paper's scheme has it.
@@ -36,22 +34,19 @@ that step (:meth:`FVLayout.sample` with ``step_pressure``), not the FV pressure
 extrapolated to an integer time level. With ``coupling_iterations`` > 1 the exchange is
 repeated from t^n (the SPH against the FV iterate at t^{n+1}, interpolated in time, then
 the FV step against the new SPH state) and relaxed by Aitken's rule until the FV iterate
-settles (:meth:`CoupledSPHFV._iterated_step`): the two solvers then share the pressure that
+settles (:meth:`CoupledSPHFV._iterated_step`; its residual's size ``coupling_norm``, one of
+:data:`~hybrid.coupling.iterated_exchange.COUPLING_NORMS`): the two solvers then share the pressure that
 moves them both, which the flow through the interface needs (its FV region's whole
 inertia answers every change of the fringe's flow rate: the added-mass loop below).
 
 ``"predictor-corrector"`` (the scheme before it, kept for comparison): an FV predictor step
 with the fringe held at the SPH state of t^n, the SPH sub-cycles against the predicted field
 interpolated between t^n and t^{n+1}, then the FV step is taken again from t^n with the
-fringe at t^{n+1} (``"lagged"``: without that corrector step). Why it is not the default:
-holding the fringe velocity makes the predicted fringe acceleration zero, and the pressure
-of an incompressible solver is the answer to that acceleration, so the ghosts' wave
-pressure swings from its value at t^n to about -1.25 times it at t^{n+1}: on average they
-carry almost none of it. That error damps the wave and, by luck, also a coupling
-instability (below); the figures: docs/decisions.md, "The SPH-FV time coupling
-extrapolates the FV velocity where the flux is periodic". The extrapolated scheme gives the ghosts the FV velocity to second
-order in time and the FV pressure of t^n (half an FV step behind on average), and takes one
-FV step per coupled step instead of two.
+fringe at t^{n+1} (``"lagged"``: without that corrector step). It is not the default: the
+held fringe velocity makes the predicted fringe acceleration, and so the incompressible
+pressure that answers it, wrong, and the ghosts carry almost none of the wave's pressure
+(docs/decisions.md, "The SPH-FV time coupling extrapolates the FV velocity where the flux
+is periodic").
 
 The loop that can go unstable: the FV pressure in the band answers the acceleration of
 the fringe velocity, the ghosts hand it to the SPH next to the band, and the SPH's answer
@@ -65,10 +60,7 @@ docs/decisions.md, "The SPH interface and the FV fringe are at least 0.13 wavele
 apart"). With a flux through the interface the loop runs through the flow rate of the
 whole FV region, its gain the ratio of the FV region's inertia to the SPH's, which no
 overlap lowers: the iterated step-pressure exchange is for that loop (docs/decisions.md,
-"SPH-FV time coupling").
-
-The FV time step is limited by its convective CFL only (capped by ``max_dt``), so one FV
-step spans many SPH steps at fine SPH resolution.
+"SPH-FV time coupling"). The FV step (:meth:`CoupledSPHFV.stable_dt`) spans many SPH steps.
 """
 from __future__ import annotations
 
@@ -81,9 +73,10 @@ import numpy as np
 from hybrid.fv.layout import CFL_LIMIT
 from hybrid.coupling.pressure import AsIncompressible, AsWeaklyCompressible, RelativeToReference, weakly_compressible_pressure
 from hybrid.protocol import GridOutput, ParticleOutput, Watched
-from hybrid.coupling.iterated_exchange import (INITIAL_RELAXATION, QUASI_NEWTON_REUSE, QuasiNewton,
+from hybrid.coupling.iterated_exchange import (INITIAL_RELAXATION, QUASI_NEWTON_REUSE, QuasiNewton, ReadEntries,
                                                aitken_factor, check_exchange_options, exchange_vector,
-                                               exchange_weights, predicted_state, with_exchange_vector)
+                                               exchange_weights, predicted_state, residual_size,
+                                               with_exchange_vector)
 from hybrid.coupling.sph_domain import SPHDomainSolution
 from hybrid.sph.particles import ParticleKind
 from hybrid.timing import StageTimers
@@ -137,12 +130,12 @@ class _GhostView:
     last step, the one that accelerated its field over that step (``"step-pressure"``);
     interpolated in space at ``order`` (1 bilinear, 2 biquadratic)."""
 
-    def __init__(self, fv, step_pressure: bool = False, order: int = 1) -> None:
-        self.fv = fv
-        self.step_pressure = bool(step_pressure)
-        self.order = int(order)
+    def __init__(self, fv, step_pressure: bool = False, order: int = 1, read: ReadEntries | None = None) -> None:
+        self.fv, self.step_pressure, self.order, self.read = fv, bool(step_pressure), int(order), read
 
     def sample(self, x: np.ndarray, y: np.ndarray, t: float):
+        if self.read is not None:
+            self.read.record(x, y)
         if self.step_pressure:
             return self.fv.sample(x, y, t, step_pressure=True, order=self.order)
         return self.fv.sample(x, y, t, pressure_time=min(float(t), self.fv.time), order=self.order)
@@ -151,14 +144,12 @@ class _GhostView:
 class CoupledSPHFV:
     """One SPH domain and one FV layout advanced together (see the module docstring).
 
-    ``sph_bands`` are the SPH domain's interface bands; ``interfaces`` selects which of
-    them the FV field feeds (default all). ``fringe_block`` / ``fringe_region`` mark the FV
-    cells fed by the SPH (see :meth:`FVLayout.set_external_fringe`). ``sph_region(x, y) ->
-    bool array`` is True where the SPH domain, and False where the FV layout, counts in the
-    combined kinetic energy and enstrophy (the SPH side of its interface lines);
-    ``split_level`` is the shortcut for ``y >= split_level``. Given both, ``sph_region``
-    picks the SPH particles and ``split_level`` the FV cells' share (exact for a horizontal
-    split).
+    ``sph_bands`` are the SPH domain's interface bands; ``interfaces`` selects which of them
+    the FV field feeds (default all). ``fringe_block`` / ``fringe_region`` mark the FV cells
+    fed by the SPH (:meth:`FVLayout.set_external_fringe`). ``sph_region(x, y) -> bool`` is
+    True where the SPH, False where the FV counts in the combined energy and enstrophy;
+    ``split_level`` is the shortcut for ``y >= split_level`` (given both, it sets the FV
+    cells' share, exact for a horizontal split).
     ``fv_velocity(x, y)`` and ``fv_pressure(x, y)`` give the FV initial state (see
     :meth:`FVLayout.set_initial`). ``time_coupling`` is one of :data:`TIME_COUPLINGS` (see
     the module docstring). ``mls_order`` (1 or 2) is the order of the MLS fit of the SPH
@@ -166,7 +157,8 @@ class CoupledSPHFV:
     ``pressure_level`` (one of :data:`PRESSURE_LEVELS`; default ``"sph"`` if the SPH has a
     free surface, else ``"fv"``) says whose pressure level the other follows.
     ``ghost_order`` (1 or 2) is the order of the interpolation of the FV field on the
-    ghosts (grid to particle: bilinear or biquadratic).
+    ghosts (grid to particle: bilinear or biquadratic). ``coupling_*``: the iterated exchange
+    (:mod:`hybrid.coupling.iterated_exchange`).
     """
 
     def __init__(self, sph, sph_bands, fv, fringe_block: int | str, fringe_region: Any,
@@ -178,7 +170,7 @@ class CoupledSPHFV:
                  coupling_tolerance: float = DEFAULT_COUPLING_TOLERANCE,
                  pressure_level: str | None = None, ghost_order: int | None = None,
                  relative_pressure: bool | None = None, coupling_acceleration: str = "aitken",
-                 coupling_reuse: int = QUASI_NEWTON_REUSE) -> None:
+                 coupling_reuse: int = QUASI_NEWTON_REUSE, coupling_norm: str = "max") -> None:
         if sph_bands is None:
             raise ValueError("sph_bands: the SPH domain needs an interface band fed by the FV layout")
         # flux through a band (it seeds and removes ghosts) or a periodic one: the scheme
@@ -221,8 +213,11 @@ class CoupledSPHFV:
             raise ValueError(f"time_coupling={time_coupling!r} must be one of {TIME_COUPLINGS}")
         if mls_order not in (1, 2):
             raise ValueError(f"mls_order={mls_order!r} must be 1 or 2")
-        check_exchange_options(coupling_iterations, coupling_tolerance, coupling_acceleration, coupling_reuse)
-        self.acceleration, self.reuse = coupling_acceleration, int(coupling_reuse)
+        check_exchange_options(coupling_iterations, coupling_tolerance, coupling_acceleration, coupling_reuse,
+                               coupling_norm)
+        # the entries the ghosts read, for a residual over them alone
+        self.read = ReadEntries(fv.blocks) if coupling_norm == "rms" and coupling_iterations > 1 else None
+        self.acceleration, self.reuse, self.norm = coupling_acceleration, int(coupling_reuse), coupling_norm
         self.quasi_newton = QuasiNewton(self.reuse) if coupling_acceleration == "iqn-ils" else None
         self.iterations = int(coupling_iterations)
         self.coupling_tolerance = float(coupling_tolerance)
@@ -245,8 +240,9 @@ class CoupledSPHFV:
         self.step_count = 0
         self.sph_substeps = 0
         indices = range(len(sph_bands.interfaces)) if interfaces is None else interfaces
-        ghost_view = _GhostView(fv, step_pressure=time_coupling == "step-pressure", order=self.ghost_order) \
-            if time_coupling in AHEAD_COUPLINGS or self.ghost_order != 1 else fv
+        ghost_view = _GhostView(fv, step_pressure=time_coupling == "step-pressure", order=self.ghost_order,
+                                read=self.read) \
+            if time_coupling in AHEAD_COUPLINGS or self.ghost_order != 1 or self.read else fv
         for k in indices:
             if not 0 <= k < len(sph_bands.interfaces):
                 raise ValueError(f"interfaces: index {k} is not in [0, {len(sph_bands.interfaces) - 1}]")
@@ -395,6 +391,7 @@ class CoupledSPHFV:
         for k in range(self.iterations):
             if k > 0:
                 self.sph.load_state({n: v.copy() for n, v in sph_start.items()}, sph_time, sph_steps)
+            self.read and self.read.clear()
             self._sph_substeps(t_new, substeps)
             with self.timers.stage("fv"):
                 self.fv.load_state({n: v.copy() for n, v in fv_start.items()}, t_old, fv_steps)
@@ -411,9 +408,8 @@ class CoupledSPHFV:
                     current = self.fv_state()
                     self.last_iterations = 1
                     # the FV answers the field the SPH ran against: the fixed point at once
-                    guess = exchange_vector(prediction, scale)
-                    if float(np.max(np.abs(exchange_vector(current, scale) - guess))) \
-                            <= self.coupling_tolerance * speed:
+                    if self._residual(exchange_vector(current, scale) - exchange_vector(prediction, scale),
+                                      current) <= self.coupling_tolerance * speed:
                         break
                     continue
                 new = self.fv_state()
@@ -425,7 +421,7 @@ class CoupledSPHFV:
                            if np.issubdtype(current[n].dtype, np.floating) else new[n] for n in new}
                 self.fv.load_state({n: v.copy() for n, v in current.items()}, t_new, fv_steps + 1)
                 self.last_iterations = k + 1
-                if float(np.max(np.abs(new_residual))) <= self.coupling_tolerance * speed:
+                if self._residual(new_residual, new) <= self.coupling_tolerance * speed:
                     break
         # the next step starts from the relaxation this one needed (its loop is the same)
         self.relaxation = omega
@@ -440,11 +436,15 @@ class CoupledSPHFV:
         x, out = exchange_vector(read, 1.0), exchange_vector(new, 1.0)
         weights = exchange_weights(new, scale)
         self.last_iterations = k + 1
-        if float(np.max(np.abs((out - x) * weights))) <= self.coupling_tolerance * speed or k + 1 == self.iterations:
+        if self._residual((out - x) * weights, new) <= self.coupling_tolerance * speed or k + 1 == self.iterations:
             return None
         following = with_exchange_vector(new, self.quasi_newton.next_input(x, out, weights))
         self.fv.load_state(following, t_new, fv_steps + 1)
         return following
+
+    def _residual(self, residual: np.ndarray, state: dict[str, np.ndarray]) -> float:
+        """The scaled residual's size in the exchange's norm (:func:`residual_size`)."""
+        return residual_size(residual, self.norm, None if self.read is None else self.read.mask(state))
 
     def _speed_scale(self) -> float:
         """U of the iterated exchange's test: the FV's largest speed, at least the SPH's
@@ -592,7 +592,7 @@ class CoupledSPHFV:
                 "coupling_iterations": self.iterations, "coupling_tolerance": self.coupling_tolerance,
                 "pressure_level": self.pressure_level, "ghost_order": self.ghost_order,
                 "relative_pressure": self.relative_pressure, "coupling_acceleration": self.acceleration,
-                "coupling_reuse": self.reuse, "sph": self.sph.parameters(), "fv": self.fv.parameters()}
+                "coupling_reuse": self.reuse, "coupling_norm": self.norm, "sph": self.sph.parameters(), "fv": self.fv.parameters()}
 
     def output_fields(self) -> dict[str, ParticleOutput | GridOutput]:
         out = dict(self.sph.output_fields())

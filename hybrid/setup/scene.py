@@ -385,7 +385,7 @@ SPH_PAIR_OPTIONS = ("max_substeps", "extrapolate_fine", "mls_order", "refit_shif
 """The options of two coupled SPH regions a scene may set (``Scene.coupling``)."""
 
 SPH_FV_OPTIONS = ("mls_order", "coupling_iterations", "coupling_tolerance", "pressure_level", "ghost_order",
-                  "relative_pressure", "coupling_acceleration", "coupling_reuse")
+                  "relative_pressure", "coupling_acceleration", "coupling_reuse", "coupling_norm")
 """The options of an SPH-FV pair a scene may set (``Scene.coupling``, given to
 :class:`~hybrid.coupling.sph_fv.CoupledSPHFV`; unset, the coupling chooses them)."""
 
