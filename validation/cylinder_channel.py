@@ -111,8 +111,8 @@ from typing import Any
 
 import numpy as np
 
-from hybrid.cases.cylinder_channel import (CHANNEL_HEIGHT, CHANNEL_LENGTH, DEFAULT_BOX, DIAMETER, INTERVALS_2D1,
-                                           INTERVALS_2D2, RECIRCULATION_2D1, REFERENCE_2D1, coefficients,
+from hybrid.cases.cylinder_channel import (CASE_COUPLING, CHANNEL_HEIGHT, CHANNEL_LENGTH, DEFAULT_BOX, DIAMETER,
+                                           INTERVALS_2D1, INTERVALS_2D2, RECIRCULATION_2D1, REFERENCE_2D1, coefficients,
                                            cylinder_scene, make_cylinder_channel, mean_speed, recirculation_length,
                                            shedding_coefficients)
 from hybrid.key_values import parse_key_values
@@ -202,13 +202,15 @@ def band_statistics(bands, mass0: float, mass_end: float) -> dict[str, float]:
 def case_options(d_over_dx: int, um: float, box: tuple[float, float, float, float],
                  coupling: dict[str, Any] | None, sph: dict[str, Any] | None,
                  c0_over_um: float | None, fv: dict[str, Any] | None = None,
-                 fv_cell_over_dx: float = 1.0) -> dict[str, Any]:
+                 fv_cell_over_dx: float = 1.0, channel_length: float = CHANNEL_LENGTH) -> dict[str, Any]:
     """What defines a run's case, as its final state's metadata holds it: a ``--resume``
-    must give the same."""
+    must give the same. The coupling's options are the effective ones, the case's included, so
+    that a state run before a change of the case's defaults is not continued under the new ones."""
     return {"case": "cylinder-channel", "d_over_dx": d_over_dx, "um": um, "box": [float(v) for v in box],
-            "coupling": coupling or {}, "sph": sph or {}, "c0_over_um": c0_over_um,
+            "coupling": {**CASE_COUPLING, **(coupling or {})}, "sph": sph or {}, "c0_over_um": c0_over_um,
             **({"fv": fv} if fv else {}),
-            **({"fv_cell_over_dx": fv_cell_over_dx} if fv_cell_over_dx != 1.0 else {})}
+            **({"fv_cell_over_dx": fv_cell_over_dx} if fv_cell_over_dx != 1.0 else {}),
+            **({"channel_length": channel_length} if channel_length != CHANNEL_LENGTH else {})}
 
 
 def resumable(state: Path, options: dict[str, Any], t_end: float) -> str:
@@ -255,7 +257,8 @@ def run(d_over_dx: int, um: float, t_end: float, ramp: float, sample: float, max
         figure: Path | None = None, coupling: dict[str, Any] | None = None,
         c0_over_um: float | None = None, sph: dict[str, Any] | None = None,
         state: Path | None = None, resume: Path | None = None, history_name: str = "",
-        fv: dict[str, Any] | None = None, fv_cell_over_dx: float = 1.0) -> dict[str, Any]:
+        fv: dict[str, Any] | None = None, fv_cell_over_dx: float = 1.0,
+        channel_length: float = CHANNEL_LENGTH) -> dict[str, Any]:
     """One resolution (module docstring); ``figure``: where the vorticity at the end goes,
     ``state``: where the final state goes (a checkpoint, for analyses after the run);
     ``coupling``: SPH-FV options over the case's, ``sph`` the SPH region's; ``c0_over_um``:
@@ -264,12 +267,12 @@ def run(d_over_dx: int, um: float, t_end: float, ramp: float, sample: float, max
     continue from, its history ``history_name.csv`` beside it (:func:`_resumed`)."""
     c0 = None if c0_over_um is None else c0_over_um * um
     case = make_cylinder_channel(d_over_dx, um, box=box, ramp_time=ramp, coupling=coupling, c0=c0, sph=sph,
-                                 fv=fv, fv_cell_over_dx=fv_cell_over_dx)
+                                 fv=fv, fv_cell_over_dx=fv_cell_over_dx, channel_length=channel_length)
     model = case.model
     counter = _Counter(model.sph)
     fluid = lambda: model.sph.particles.kind == ParticleKind.FLUID  # noqa: E731
     mass0 = float(np.sum(model.sph.particles.m[fluid()]))
-    options = case_options(d_over_dx, um, box, coupling, sph, c0_over_um, fv, fv_cell_over_dx)
+    options = case_options(d_over_dx, um, box, coupling, sph, c0_over_um, fv, fv_cell_over_dx, channel_length)
     history: list[dict[str, float]] = []
     next_sample, drift, wall_before = 0.0, 0.0, 0.0
     if resume is not None:
@@ -311,7 +314,7 @@ def run(d_over_dx: int, um: float, t_end: float, ramp: float, sample: float, max
     means, steady = window_means(history, average)
     dx = DIAMETER / d_over_dx
     per_particle_step = counter.seconds / max(counter.particle_steps, 1)
-    channel_particles = (CHANNEL_LENGTH * CHANNEL_HEIGHT - math.pi * DIAMETER ** 2 / 4) / dx ** 2
+    channel_particles = (channel_length * CHANNEL_HEIGHT - math.pi * DIAMETER ** 2 / 4) / dx ** 2
     sph_channel_per_time = channel_particles / counter.last_dt * per_particle_step
     t_reached = float(model.time)
     return {"d_over_dx": d_over_dx, "status": status, "t_reached": t_reached, **means,
@@ -457,6 +460,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--fv-cell-over-dx", type=float, default=1.0,
                         help="the FV cell size in particle spacings (default 1; the channel's height a whole number "
                              "of cells)")
+    parser.add_argument("--channel-length", type=float, default=CHANNEL_LENGTH,
+                        help="where the outflow stands (default the benchmark's 2.2)")
     parser.add_argument("--resume", type=Path, default=None, metavar="DIR",
                         help="continue each run from DIR's final state and history (DIR may be --out)")
     args = parser.parse_args(argv)
@@ -481,18 +486,20 @@ def main(argv: list[str] | None = None) -> int:
     for tag, n, um in runs_asked:  # the scenes declared (not built): their errors before any work
         try:
             cylinder_scene(n, um, box, args.fv_cell_over_dx, ramp_time=args.ramp, coupling=coupling, sph=sph,
-                           fv=fv, c0=None if args.c0_over_um is None else args.c0_over_um * um)
+                           fv=fv, c0=None if args.c0_over_um is None else args.c0_over_um * um,
+                           channel_length=args.channel_length)
         except (ValueError, TypeError) as error:  # a SceneError is a ValueError
             parser.error(f"{tag} at D/dx = {n}: {error}")
     if args.resume is not None:
         for tag, n, um in runs_asked:
             problem = resumable(args.resume / f"state_{tag}_{n}.h5",
-                                case_options(n, um, box, coupling, sph, args.c0_over_um, fv, args.fv_cell_over_dx),
+                                case_options(n, um, box, coupling, sph, args.c0_over_um, fv, args.fv_cell_over_dx,
+                                             args.channel_length),
                                 args.t_end)
             if problem:
                 parser.error(f"--resume {args.resume}: {problem}")
     resume = (lambda tag: args.resume / f"state_{tag}.h5") if args.resume is not None else (lambda tag: None)
-    share = (x1 - x0) * (y1 - y0) / (CHANNEL_LENGTH * CHANNEL_HEIGHT)
+    share = (x1 - x0) * (y1 - y0) / (args.channel_length * CHANNEL_HEIGHT)
     results: dict[str, Any] = {}
     figures: list[str] = []
     if args.case in ("2d1", "both"):
@@ -506,7 +513,7 @@ def main(argv: list[str] | None = None) -> int:
                       args.average, figure=args.out / f"vorticity_st1_{n}.png", coupling=coupling,
                       c0_over_um=args.c0_over_um, sph=sph, state=args.out / f"state_st1_{n}.h5",
                       resume=resume(f"st1_{n}"), history_name=f"history_{n}",
-                      fv=fv, fv_cell_over_dx=args.fv_cell_over_dx)
+                      fv=fv, fv_cell_over_dx=args.fv_cell_over_dx, channel_length=args.channel_length)
             figures.append(f"vorticity_st1_{n}.png")
             _store(results, "st1", out, COMMON_KEYS + ST1_KEYS)
             # the finest resolution's (the last)
@@ -528,7 +535,7 @@ def main(argv: list[str] | None = None) -> int:
                       args.average, figure=args.out / f"vorticity_st2_{n}.png", coupling=coupling,
                       c0_over_um=args.c0_over_um, sph=sph, state=args.out / f"state_st2_{n}.h5",
                       resume=resume(f"st2_{n}"), history_name=f"history_2d2_{n}",
-                      fv=fv, fv_cell_over_dx=args.fv_cell_over_dx)
+                      fv=fv, fv_cell_over_dx=args.fv_cell_over_dx, channel_length=args.channel_length)
             figures.append(f"vorticity_st2_{n}.png")
             found, problem = shedding(out["history"], args.settle)
             out.update(found)

@@ -53,6 +53,14 @@ COUPLING_ACCELERATION = "iqn-ils"
 """The iterated exchange's step for this case: the quasi-Newton step, which takes fewer passes
 than Aitken's relaxation where this case's loop is stiff, at the finer resolutions
 (docs/decisions.md, "The iterated exchange's quasi-Newton step")."""
+COUPLING_NORM = "rms"
+"""The iterated exchange's residual for this case: its rms over the FV entries the SPH reads,
+which ends the exchange in fewer passes than the largest entry over the whole field does, at
+the same coefficients (docs/decisions.md, "The exchange's residual over the entries the
+SPH reads")."""
+CASE_COUPLING = {"coupling_tolerance": COUPLING_TOLERANCE, "coupling_acceleration": COUPLING_ACCELERATION,
+                 "coupling_norm": COUPLING_NORM}
+"""The case's SPH-FV options, under those a caller gives."""
 
 
 def mean_speed(um: float) -> float:
@@ -73,20 +81,22 @@ def inflow_profile(um: float, ramp_time: float = 0.0):
 def cylinder_scene(d_over_dx: int = 20, um: float = 0.3, box: tuple[float, float, float, float] = DEFAULT_BOX,
                    fv_cell_over_dx: float = 1.0, cfl: float = 0.2, ramp_time: float = 1.0,
                    time_coupling: str | None = None, coupling: dict[str, Any] | None = None,
-                   c0: float | None = None, sph: dict[str, Any] | None = None, fv: dict[str, Any] | None = None):
+                   c0: float | None = None, sph: dict[str, Any] | None = None, fv: dict[str, Any] | None = None,
+                   channel_length: float = CHANNEL_LENGTH):
     """The coupled scene: particles of spacing ``D / d_over_dx`` in ``box``, FV cells of
     ``fv_cell_over_dx`` particle spacings elsewhere, started from rest with the inflow
     raised over ``ramp_time`` (an impulsive start sends a pressure shock through the weakly
     compressible SPH). ``coupling``: options of the SPH-FV pair
-    (:data:`hybrid.setup.scene.SPH_FV_OPTIONS`) over the case's (:data:`COUPLING_TOLERANCE`,
-    :data:`COUPLING_ACCELERATION`).
+    (:data:`hybrid.setup.scene.SPH_FV_OPTIONS`) over the case's (:data:`CASE_COUPLING`).
     ``c0``: the SPH's sound speed, by default ten times the largest speed (1.5 Um, by the
     cylinder); a larger one lowers the weak compressibility's error at the price of a
     proportionally smaller SPH step. ``sph``: the SPH region's options over the case's
     (:class:`~hybrid.setup.scene.SPH`: ``h_over_dx``, ``kernel``, ``tangential_shifting``,
     ``body_walls``, or the model's options such as ``shifting``, ``viscosity_form``).
     ``fv``: the FV region's options (:class:`~hybrid.setup.scene.FV`: ``overlap`` with the SPH
-    region, by default a kernel radius plus one cell; ``max_dt``, ``cfl``, ``fringe_rows``)."""
+    region, by default a kernel radius plus one cell; ``max_dt``, ``cfl``, ``fringe_rows``).
+    ``channel_length``: where the outflow stands, the benchmark's 2.2 by default; a longer
+    channel tells what the outflow's distance does to the flow by the cylinder."""
     from hybrid.setup import FV, SPH, Body, BoundaryPart, Difference, Disc, Edge, Fluid, InitialState, NoSlip, Rectangle, Scene
     from hybrid.setup.scene import Outflow, Velocity
 
@@ -95,10 +105,12 @@ def cylinder_scene(d_over_dx: int = 20, um: float = 0.3, box: tuple[float, float
                          "height, 4.1 D, a whole number of particle spacings)")
     if not (math.isfinite(um) and 0 < um <= 3.0):
         raise ValueError(f"um={um!r} must be in (0, 3]")
+    if not (math.isfinite(channel_length) and 1.0 <= channel_length <= 10.0):
+        raise ValueError(f"channel_length={channel_length!r} must be in [1, 10]")
     x0, y0, x1, y1 = (float(v) for v in box)
     cx, cy = CENTRE
     r = 0.5 * DIAMETER
-    if not (0 < x0 < cx - r and cx + r < x1 < CHANNEL_LENGTH and 0 <= y0 < cy - r and cy + r < y1 <= CHANNEL_HEIGHT):
+    if not (0 < x0 < cx - r and cx + r < x1 < channel_length and 0 <= y0 < cy - r and cy + r < y1 <= CHANNEL_HEIGHT):
         raise ValueError(f"box={box!r} must hold the cylinder, inside the channel (it may span its height)")
     if c0 is not None and not (math.isfinite(c0) and c0 >= 15.0 * um):
         raise ValueError(f"c0={c0!r} must be at least 10 times the largest speed, 15 Um = {15.0 * um:g}")
@@ -119,18 +131,17 @@ def cylinder_scene(d_over_dx: int = 20, um: float = 0.3, box: tuple[float, float
     fields = {name: options.pop(name) for name in ("h_over_dx", "kernel", "tangential_shifting", "body_walls")
               if name in options}
     profile = inflow_profile(um, ramp_time)
-    domain, sph_box = Rectangle((0.0, 0.0), (CHANNEL_LENGTH, CHANNEL_HEIGHT)), Rectangle((x0, y0), (x1, y1))
+    domain, sph_box = Rectangle((0.0, 0.0), (channel_length, CHANNEL_HEIGHT)), Rectangle((x0, y0), (x1, y1))
     return Scene(
         domain=domain, name="cylinder-channel", time_coupling=time_coupling,
-        coupling={"coupling_tolerance": COUPLING_TOLERANCE, "coupling_acceleration": COUPLING_ACCELERATION,
-                  **(coupling or {})},
+        coupling={**CASE_COUPLING, **(coupling or {})},
         # velocity_scale sets c0 = 10 U: the largest speed, by the cylinder, is about 1.5 Um
         fluid=Fluid(rho0=RHO, nu=NU, velocity_scale=1.5 * um, length_scale=DIAMETER,
                     initial=InitialState(velocity=None, pressure=lambda x, y: 0.0 * x)),
         boundaries=[BoundaryPart("bottom", Edge(y=0.0), NoSlip()),
                     BoundaryPart("top", Edge(y=CHANNEL_HEIGHT), NoSlip()),
                     BoundaryPart("inflow", Edge(x=0.0), Velocity(profile)),
-                    BoundaryPart("outflow", Edge(x=CHANNEL_LENGTH), Outflow()),
+                    BoundaryPart("outflow", Edge(x=channel_length), Outflow()),
                     BoundaryPart("cylinder", Body(Disc(CENTRE, r)), NoSlip())],
         regions=[SPH("sph", sph_box, dx, c0=c0, **fields, options=options),
                  FV("fv", Difference(domain, sph_box), dx * fv_cell_over_dx, **(fv or {}))])
@@ -140,11 +151,12 @@ def make_cylinder_channel(d_over_dx: int = 20, um: float = 0.3, box: tuple[float
                           fv_cell_over_dx: float = 1.0, cfl: float = 0.2, ramp_time: float = 1.0,
                           time_coupling: str | None = None, stop_time: float | None = 8.0,
                           coupling: dict[str, Any] | None = None, c0: float | None = None,
-                          sph: dict[str, Any] | None = None, fv: dict[str, Any] | None = None):
+                          sph: dict[str, Any] | None = None, fv: dict[str, Any] | None = None,
+                          channel_length: float = CHANNEL_LENGTH):
     """The 2D-1 case (:func:`cylinder_scene`) built: a :class:`~hybrid.simulation.case.Case`
     whose model is the coupled SPH-FV model."""
     scene = cylinder_scene(d_over_dx, um, box, fv_cell_over_dx, cfl, ramp_time, time_coupling,
-                           coupling, c0, sph, fv)
+                           coupling, c0, sph, fv, channel_length)
     return scene.build(parameters={"d_over_dx": d_over_dx, "um": um},
                        report=lambda run_dir, history, model: coefficients(model, um), stop_time=stop_time)
 

@@ -89,3 +89,20 @@ def test_the_recirculation_length_is_where_u_turns_positive_behind_the_cylinder(
     assert recirculation_length(model) == 0.0
     pa.u[:] = -1.0  # never positive again inside the region
     assert np.isnan(recirculation_length(model))
+
+
+def test_a_longer_channel_moves_the_outflow_and_keeps_the_inflow():
+    """``channel_length`` sets where the outflow stands: the FV grid reaches it, and the
+    coupled step runs on the longer layout."""
+    model = make_cylinder_channel(D_OVER_DX, um=1.5, channel_length=3.0, ramp_time=0.0).model
+    record = model.fv.output_fields()["fv"]
+    cell = DIAMETER / D_OVER_DX
+    assert abs(record.x_centres[-1] + 0.5 * cell - 3.0) < 1e-9
+    model.step(model.stable_dt())
+    assert np.isfinite(model.diagnostics()["max_speed"])
+
+
+@pytest.mark.parametrize("length", [0.5, 11.0, float("nan")])
+def test_a_channel_length_out_of_range_is_refused(length):
+    with pytest.raises(ValueError, match="channel_length"):
+        make_cylinder_channel(D_OVER_DX, channel_length=length)
