@@ -87,38 +87,52 @@ reaches one past the nearest entry, the bilinear fallback one past the cell's co
 class ReadEntries:
     """The FV state's entries the SPH read during a pass: every point the ghosts sampled
     (:meth:`record`), marked on each block's u, v and p arrays with :data:`READ_MARGIN`
-    entries around it; :meth:`mask` gives them in :func:`exchange_vector`'s order."""
+    entries around it (:attr:`marks`); :meth:`mask` gives them in :func:`exchange_vector`'s
+    order. A sample marks only its cell, since the ghosts are sampled at every stage of every
+    sub-step; the stencil around the cells is spread once per pass, when the mask is read."""
 
     def __init__(self, blocks) -> None:
         self.blocks = {block.name: block for block in blocks}
         self.clear()
 
     def clear(self) -> None:
-        self.marks = {(name, kind): np.zeros(block.array_shape(kind), dtype=bool)
+        # padded so that a point just off the block still marks the entries its stencil reaches
+        pad = READ_MARGIN + 1
+        self.cells = {(name, kind): np.zeros(tuple(n + 2 * pad for n in block.array_shape(kind)), dtype=bool)
                       for name, block in self.blocks.items() for kind in ("u", "v", "p")}
         self.count = 0
 
     def record(self, x: np.ndarray, y: np.ndarray) -> None:
         x, y = np.ravel(np.asarray(x, dtype=float)), np.ravel(np.asarray(y, dtype=float))
         self.count += x.size
-        offsets = range(-READ_MARGIN, READ_MARGIN + 2)
-        for (name, kind), marks in self.marks.items():
+        pad = READ_MARGIN + 1
+        for (name, kind), cells in self.cells.items():
             block = self.blocks[name]
             a, b = block.index_offsets(kind)
-            column = np.floor((x - block.x0) / block.dx + a).astype(np.int64)
-            row = np.floor((y - block.y0) / block.dy + b).astype(np.int64)
-            for dj in offsets:
-                for di in offsets:
-                    j, i = row + dj, column + di
-                    inside = (j >= 0) & (j < marks.shape[0]) & (i >= 0) & (i < marks.shape[1])
-                    marks[j[inside], i[inside]] = True
+            i = np.floor((x - block.x0) / block.dx + a).astype(np.int64) + pad
+            j = np.floor((y - block.y0) / block.dy + b).astype(np.int64) + pad
+            inside = (j >= 0) & (j < cells.shape[0]) & (i >= 0) & (i < cells.shape[1])
+            cells[j[inside], i[inside]] = True
+
+    @property
+    def marks(self) -> dict[tuple[str, str], np.ndarray]:
+        """Per (block, kind): the entries within the stencil, ``-READ_MARGIN`` to
+        ``READ_MARGIN + 1`` entries along each axis, of a sampled point's cell."""
+        pad = READ_MARGIN + 1
+        out = {}
+        for key, cells in self.cells.items():
+            rows, columns = cells.shape[0] - 2 * pad, cells.shape[1] - 2 * pad
+            marks = np.zeros((rows, columns), dtype=bool)
+            for dj in range(-READ_MARGIN, READ_MARGIN + 2):
+                for di in range(-READ_MARGIN, READ_MARGIN + 2):
+                    marks |= cells[pad - dj:pad - dj + rows, pad - di:pad - di + columns]
+            out[key] = marks
+        return out
 
     def mask(self, state: dict[str, np.ndarray]) -> np.ndarray:
-        parts = []
-        for key in sorted(state):
-            if key.endswith((".u", ".v", ".p")):
-                parts.append(self.marks[(key[:-2], key[-1])].ravel())
-        return np.concatenate(parts)
+        marks = self.marks
+        return np.concatenate([marks[(key[:-2], key[-1])].ravel() for key in sorted(state)
+                               if key.endswith((".u", ".v", ".p"))])
 
 
 def residual_size(residual: np.ndarray, norm: str, read: np.ndarray | None = None) -> float:
