@@ -91,7 +91,7 @@ def cylinder_scene(d_over_dx: int = 20, um: float = 0.3, box: tuple[float, float
     ``c0``: the SPH's sound speed, by default ten times the largest speed (1.5 Um, by the
     cylinder); a larger one lowers the weak compressibility's error at the price of a
     proportionally smaller SPH step. ``sph``: the SPH region's options over the case's
-    (:class:`~hybrid.setup.scene.SPH`: ``h_over_dx``, ``kernel``, ``tangential_shifting``,
+    (:class:`~hybrid.setup.scene.SPH`: ``h_over_dx``, ``kernel``, ``tangential_shifting``, ``inflow_pressure``,
     ``body_walls``, or the model's options such as ``shifting``, ``viscosity_form``).
     ``fv``: the FV region's options (:class:`~hybrid.setup.scene.FV`: ``overlap`` with the SPH
     region, by default a kernel radius plus one cell; ``max_dt``, ``cfl``, ``fringe_rows``).
@@ -128,8 +128,8 @@ def cylinder_scene(d_over_dx: int = 20, um: float = 0.3, box: tuple[float, float
     options = {"shifting": True, "tangential_shifting": True, "viscosity_form": "morris", "cfl": cfl,
                "continuity_form": "renormalised",
                **(sph or {})}
-    fields = {name: options.pop(name) for name in ("h_over_dx", "kernel", "tangential_shifting", "body_walls")
-              if name in options}
+    fields = {name: options.pop(name) for name in ("h_over_dx", "kernel", "tangential_shifting", "body_walls",
+                                                   "inflow_pressure") if name in options}
     profile = inflow_profile(um, ramp_time)
     domain, sph_box = Rectangle((0.0, 0.0), (channel_length, CHANNEL_HEIGHT)), Rectangle((x0, y0), (x1, y1))
     return Scene(

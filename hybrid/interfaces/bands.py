@@ -39,6 +39,7 @@ from hybrid.interfaces.geometry import (
     BoundarySet,
     select_emptiest,
 )
+from hybrid.interfaces.inflow_pressure import INFLOW_PRESSURES, INFLOW_RAMP, inflow_weight, mirrored_pressure
 from hybrid.interfaces.packing import PackingParameters, pack_particles
 from hybrid.sph.neighbours import CellList
 from hybrid.sph.particles import ParticleKind
@@ -106,7 +107,9 @@ class BandRecord:
 
 
 class InterfaceBands:
-    """The boundary hook that runs a set of interfaces on one SPH model."""
+    """The boundary hook that runs a set of interfaces on one SPH model. ``inflow_pressure``
+    (:data:`~hybrid.interfaces.inflow_pressure.INFLOW_PRESSURES`) says where the ghosts'
+    pressure comes from where the external flow enters the fluid."""
 
     def __init__(
         self,
@@ -117,9 +120,15 @@ class InterfaceBands:
         lattice_origin: tuple[float, float] | None = None,
         packing: PackingParameters | None = None,
         tangential_shifting: bool = False,
+        inflow_pressure: str = "external",
     ) -> None:
         if not interfaces:
             raise ValueError("interfaces: give at least one Interface")
+        if inflow_pressure not in INFLOW_PRESSURES:
+            raise ValueError(f"inflow_pressure={inflow_pressure!r} must be one of {INFLOW_PRESSURES}")
+        self.inflow_pressure = inflow_pressure
+        self.extrapolated_ghosts = 0
+        """Ghost samples whose pressure came (wholly or in part) from the fluid, over the run."""
         self.interfaces = list(interfaces)
         params = model.params
         # The model's box, not one of the bands' own: a band whose distances wrapped
@@ -216,7 +225,28 @@ class InterfaceBands:
             pa.p[index] = sample.p
             pa.u[index] = sample.u
             pa.v[index] = sample.v
-            pa.rho[index] = params.rho0 + sample.p / (params.c0 * params.c0)
+        if self.inflow_pressure == "extrapolated":
+            self._extrapolate_inflow_pressure(model, ghost)
+        pa.rho[ghost] = params.rho0 + pa.p[ghost] / (params.c0 * params.c0)
+
+    def _extrapolate_inflow_pressure(self, model, ghost: np.ndarray) -> None:
+        """Where the external velocity enters the fluid, the ghosts' pressure from the
+        fluid's (:mod:`hybrid.interfaces.inflow_pressure`); elsewhere the external one."""
+        pa = model.particles
+        phi, normal = self.boundary_set.closest_normal(pa.x[ghost], pa.y[ghost])
+        weight = inflow_weight(normal[:, 0], normal[:, 1], pa.u[ghost], pa.v[ghost],
+                               INFLOW_RAMP * model.params.velocity_scale)
+        entering = np.flatnonzero(weight > 0.0)
+        if entering.size == 0:
+            return
+        index = ghost[entering]
+        x, y = pa.x[index], pa.y[index]
+        shift = -2.0 * phi[entering]
+        p_fluid = mirrored_pressure(model, x, y, x + shift * normal[entering, 0], y + shift * normal[entering, 1])
+        # a mirror without a fluid donor (a band's corner beyond the fluid) keeps the external value
+        w = np.where(np.isfinite(p_fluid), weight[entering], 0.0)
+        pa.p[index] = (1.0 - w) * pa.p[index] + w * np.nan_to_num(p_fluid)
+        self.extrapolated_ghosts += int(np.count_nonzero(w))
 
     def prepare_stage(self, model, t: float) -> None:
         with model.timers.stage("interface_values"):

@@ -254,7 +254,9 @@ class SPH:
     ``body_walls``: the wall bodies' particles, ``"fitted"`` (layers parallel to the outline,
     :meth:`~hybrid.setup.shapes.Shape.fitted_layers`), ``"lattice"`` (the lattice's points
     inside the body, a staircase) or ``"auto"`` (fitted where the body's shape offers them;
-    see docs/decisions.md, "Wall particles fitted to a body"); ``options`` go to
+    see docs/decisions.md, "Wall particles fitted to a body"); ``inflow_pressure`` of the
+    bands' ghosts where the flow enters the region
+    (:data:`~hybrid.interfaces.inflow_pressure.INFLOW_PRESSURES`); ``options`` go to
     :class:`~hybrid.sph.model.SPHParameters` (``cfl``, ``shifting``, ``delta``, ...)."""
 
     name: str
@@ -272,6 +274,7 @@ class SPH:
     seed: int = 0
     tangential_shifting: bool = False
     body_walls: str = "auto"
+    inflow_pressure: str = "external"
     options: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -279,6 +282,11 @@ class SPH:
         if not isinstance(self.tangential_shifting, bool):
             raise SceneError(f"SPH region {self.name!r}: tangential_shifting={self.tangential_shifting!r} "
                              "must be True or False")
+        from hybrid.interfaces.inflow_pressure import INFLOW_PRESSURES
+
+        if self.inflow_pressure not in INFLOW_PRESSURES:
+            raise SceneError(f"SPH region {self.name!r}: inflow_pressure={self.inflow_pressure!r} must be one of "
+                             f"{list(INFLOW_PRESSURES)}")
         if self.body_walls not in BODY_WALLS:
             raise SceneError(f"SPH region {self.name!r}: body_walls={self.body_walls!r} must be one of "
                              f"{sorted(BODY_WALLS)}")

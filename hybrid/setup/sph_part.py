@@ -328,6 +328,7 @@ def _bands(scene: Scene, region: SPH, model: SPHModel, rect: Rectangle, edges: l
                               seed_region=seeds, name=name))
     return InterfaceBands(model, made, lattice_origin=(lattice.x0 + 0.5 * lattice.dx,
                                                        lattice.y0 + 0.5 * lattice.dy),
-                          tangential_shifting=region.tangential_shifting)
+                          tangential_shifting=region.tangential_shifting,
+                          inflow_pressure=region.inflow_pressure)
 
 
