@@ -248,7 +248,7 @@ class SPHModel:
                         self._segments(), count, p.h, p.kernel_id, p.radius, p.rho0,
                         p.delta * p.h * p.c0, lambda_s, *(taper or (0.0, 1.0)), p.viscosity_k,
                         p.viscosity_form == "morris", p.gravity[0], p.gravity[1],
-                        work.drho_s, work.du_s, work.dv_s, divergence)
+                        work.drho_s, work.du_s, work.dv_s, divergence, p.tensile_control)
             n = pa.n
             if count < n:
                 # FROZEN particles are outside the sort: no derivative
@@ -454,7 +454,8 @@ class SPHModel:
         fk.wall_force_pass(cells.x_sorted, cells.y_sorted, visc_u, visc_v, work.rho_s, work.p_s,
                            work.m_s, work.vol_s, moment, bulk, work.kind_s, self._segments(),
                            count, p.h, p.kernel_id, p.radius, p.rho0, p.viscosity_k,
-                           p.viscosity_form == "morris", force_s[0], force_s[1], force_s[2], force_s[3])
+                           p.viscosity_form == "morris", force_s[0], force_s[1], force_s[2], force_s[3],
+                           p.tensile_control)
         parts = np.zeros((self.particles.n, 4))
         parts[cells.order[:count]] = force_s.T
         return parts[:, :2].copy(), parts[:, 2:].copy()

@@ -78,6 +78,17 @@ class SPHParameters:
     docs/decisions.md, "The two-domain channel: renormalised continuity, second-order
     ghosts, shifting").
 
+    ``tensile_control`` (default off): a FLUID particle at negative pressure takes the
+    pressure gradient ``sum_j (p_j - p_i) grad_i W V_j`` instead of ``(p_i + p_j)`` (Sun,
+    Colagrossi, Marrone, Antuono and Zhang 2018, the delta-plus-SPH's tensile instability
+    control). The sum form pushes a particle along ``p_i sum_j grad_i W V_j``, towards its
+    emptier side where ``p_i > 0`` (which keeps the particles ordered) and into clumps where
+    ``p_i < 0``; the difference form has no such term and is exact for a uniform pressure
+    on any arrangement, at the price of the pair's antisymmetry at those particles
+    (momentum is no longer conserved exactly there). Refused with a free surface, where a
+    truncated kernel makes the difference form lose the surface's pressure (see
+    docs/decisions.md, "The tensile instability control").
+
     ``vorticity_order`` (1, 2 or 3, default 3): the velocity gradient behind the vorticity
     and enstrophy of the diagnostics (:meth:`SPHModel.velocity_gradient`); it does not enter
     the dynamics. The first-order (renormalised) gradient is the kernel-smoothed one: a layer
@@ -108,6 +119,7 @@ class SPHParameters:
     viscosity_form: str = "monaghan"
     bulk_viscosity: float = 0.0
     continuity_form: str = "plain"
+    tensile_control: bool = False
     vorticity_order: int = 3
     free_surface: bool = False
     surface_threshold: float = 0.75
@@ -153,6 +165,11 @@ class SPHParameters:
                  f"viscosity_form={self.viscosity_form!r} must be 'monaghan' or 'morris'")
         _require(self.continuity_form in ("plain", "renormalised"),
                  f"continuity_form={self.continuity_form!r} must be 'plain' or 'renormalised'")
+        _require(isinstance(self.tensile_control, bool),
+                 f"tensile_control={self.tensile_control!r} must be True or False")
+        _require(not (self.tensile_control and self.free_surface),
+                 "tensile_control=True needs free_surface=False (the difference form loses a "
+                 "free surface's pressure)")
         _require(self.vorticity_order in VORTICITY_ORDERS,
                  f"vorticity_order={self.vorticity_order!r} must be one of {VORTICITY_ORDERS}")
         _require(self.stencil in (1, 2), f"stencil={self.stencil} must be 1 or 2")

@@ -276,6 +276,7 @@ def rhs_pass(
     du_s: np.ndarray,
     dv_s: np.ndarray,
     div_s: np.ndarray,
+    tensile_control: bool,
 ) -> None:
     """Time derivatives of density and velocity of FLUID particles (others get 0).
 
@@ -289,6 +290,8 @@ def rhs_pass(
     ``delta_h_c0 = 0`` or ``viscosity_k = 0`` skip those terms. ``div_s`` (length
     ``count`` from :func:`renormalisation_pass`; length 0: the plain sum above) replaces the
     velocity divergence by the renormalised one, ``drho_i = -rho_i D_i + ...``.
+    ``tensile_control``: a particle with ``p_i < 0`` takes ``(p_j - p_i)`` in the pressure
+    sum instead of ``(p_i + p_j)`` (:class:`~hybrid.sph.parameters.SPHParameters`).
 
     Bulk viscosity (``bulk_s`` of length ``count`` from :func:`renormalisation_pass`;
     length 0: off): the bulk-viscous pressure joins ``p`` in the pressure sum,
@@ -332,6 +335,8 @@ def rhs_pass(
         vvi = visc_v_s[i]
         rhoi = rho_s[i]
         pi = p_s[i]
+        # the difference form: the pair sum then holds no p_i sum_j grad W V_j
+        p_own = -pi if (tensile_control and pi < 0.0) else pi
         qi = bulk_s[i] if with_bulk else 0.0
         gxi = grad_rho_s[i, 0]
         gyi = grad_rho_s[i, 1]
@@ -352,7 +357,7 @@ def rhs_pass(
                 if r2 < r2max:
                     fv = gradient_factor_r2(r2, inv_h, gradient_norm, kernel_kind) * vol_s[j]
                     divergence += ((u_s[j] - ui) * dx + (v_s[j] - vi) * dy) * fv
-                    pressure = pi + p_s[j]
+                    pressure = p_own + p_s[j]
                     if with_bulk:
                         pressure += qi + (qi if kind_s[j] == WALL else bulk_s[j])
                     pressure *= fv

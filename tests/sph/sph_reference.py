@@ -85,7 +85,10 @@ def reference_wall_forces(particles, params, viscous_only=False):
             grad = st["f"][i, j] * np.array([rx, ry])  # grad_i W_ij
             vol_j = st["vol"][j]
             rho_i = st["rho"][i]
-            acc = -(st["p"][i] + st["p"][j]) * grad * vol_j / rho_i
+            p_own = st["p"][i]
+            if getattr(params, "tensile_control", False) and p_own < 0:
+                p_own = -p_own  # the difference form p_j - p_i
+            acc = -(p_own + st["p"][j]) * grad * vol_j / rho_i
             dvel = np.array([st["visc_u"][j] - st["visc_u"][i], st["visc_v"][j] - st["visc_v"][i]])
             if getattr(params, "viscosity_form", "monaghan") == "morris":
                 viscous = -0.25 * dvel * st["f"][i, j] * vol_j
@@ -144,7 +147,9 @@ def reference_rhs(particles, params):
         drho[i] = -rho[i] * div + params.delta * h * c0 * diffusion
         # bulk-viscous pressure q = -rho zeta div u; a wall neighbour borrows q_i
         q = np.where(wall, bulk[i], bulk)
-        pressure = np.sum((p[i] + bulk[i] + p + q)[:, None] * gw * vol[:, None], axis=0)
+        # the tensile instability control: p_j - p_i where p_i < 0
+        p_own = -p[i] if getattr(params, "tensile_control", False) and p[i] < 0 else p[i]
+        pressure = np.sum((p_own + bulk[i] + p + q)[:, None] * gw * vol[:, None], axis=0)
         if getattr(params, "viscosity_form", "monaghan") == "morris":
             # Morris: 2 nu sum_j (u_i - u_j) F V_j per component (= K/4 with K = 8 nu)
             weight = f[i] * vol

@@ -87,6 +87,8 @@ CASES = {
     "walls_renormalised_continuity": lambda: _with(_channel_cloud(), continuity_form="renormalised"),
     "periodic_renormalised_continuity_bulk": lambda: _with(
         _periodic_cloud(), continuity_form="renormalised", bulk_viscosity=0.1, delta=0.0),
+    "walls_tensile_control": lambda: _with(_channel_cloud(), tensile_control=True),
+    "periodic_tensile_control_bulk": lambda: _with(_periodic_cloud(), tensile_control=True, bulk_viscosity=0.1),
 }
 
 
@@ -234,3 +236,30 @@ def test_renormalised_continuity_reads_no_compression_in_a_shear_flow():
     assert np.ptp(rates["plain"]) < 1e-6 * np.min(rates["plain"]) + 1e-12
     with pytest.raises(ValueError, match="continuity_form='mass' must be 'plain' or 'renormalised'"):
         SPHParameters(dx=dx, c0=10.0, velocity_scale=1.0, continuity_form="mass")
+
+
+def test_tensile_control_is_exact_for_a_uniform_negative_pressure():
+    # the sum form pushes a disordered particle along p_i sum_j grad W V_j; the difference
+    # form that the control takes at p_i < 0 sees no gradient in a uniform pressure
+    import dataclasses
+
+    particles, params = _periodic_cloud()
+    particles.kind[:] = ParticleKind.FLUID
+    particles.u[:] = 0.0
+    particles.v[:] = 0.0
+    bare = dataclasses.replace(params, nu=0.0, delta=0.0, gravity=(0.0, 0.0), box=Box(
+        0.0, 20 * 0.05, 0.0, 16 * 0.05, periodic_x=True, periodic_y=True))
+    particles.rho[:] = 1.0 - 0.01  # p = -c0^2 0.01 everywhere
+    accelerations = {}
+    for control in (False, True):
+        model = SPHModel(particles.copy(), dataclasses.replace(bare, tensile_control=control))
+        model.evaluate_rhs(0.0)
+        n = particles.n
+        accelerations[control] = np.hypot(model._work.du[:n], model._work.dv[:n]).max()
+    assert accelerations[False] > 1e-2
+    assert accelerations[True] < 1e-12 * accelerations[False]
+
+
+def test_tensile_control_refuses_a_free_surface():
+    with pytest.raises(ValueError, match="tensile_control"):
+        SPHParameters(dx=0.05, c0=10.0, velocity_scale=1.0, tensile_control=True, free_surface=True)

@@ -13,9 +13,9 @@ from test_hydrostatic import hydrostatic_column
 from test_rhs import _channel_cloud, _with
 
 
-@pytest.mark.parametrize("case", ["monaghan", "morris"])
-def test_wall_forces_equal_the_numpy_reference(case):
-    particles, params = _with(_channel_cloud(), viscosity_form=case)
+@pytest.mark.parametrize("case, tensile_control", [("monaghan", False), ("morris", False), ("morris", True)])
+def test_wall_forces_equal_the_numpy_reference(case, tensile_control):
+    particles, params = _with(_channel_cloud(), viscosity_form=case, tensile_control=tensile_control)
     expected = reference_wall_forces(particles.copy(), params)
     model = SPHModel(particles, params)
     force = model.wall_particle_forces()
