@@ -7,16 +7,18 @@ masses, are antisymmetric and cancel in the total momentum; between a fluid part
 force of the fluid on ``j`` is therefore minus its share of the fluid's momentum change,
 
 ``f_j = - sum_{i fluid} m_i a_ij``,
-``a_ij = -(p_i + p_j + 2 q_i) F V_j (x_i - x_j) / rho_i + K (rho0 / rho_i) visc_ij``
-(with the tensile instability control, ``p_j - p_i`` where ``p_i < 0``, as in the
-fluid's own equation),
+``a_ij = -(p_i + p_j + 2 q_i) F V_j (x_i - x_j) / rho_i + K (rho0 / rho_i) visc_ij``,
 
 with the viscous pair term ``visc_ij`` of the model's form (Monaghan-Cleary
 ``pi_ij F V_j (x_i - x_j)`` or Morris ``(u~_i - u~_j) F V_j / 4``, times the moment
 normalisation if on) and the velocities the viscous term sees. Then, exactly,
 ``sum_fluid m_i du_i/dt = M g - sum_walls f_j + (pairs with ghosts)``: the total force on
 the walls is the momentum balance's missing term (see docs/decisions.md, "Forces on a wall
-body: the wall particles' share of the momentum equation").
+body: the wall particles' share of the momentum equation"). With the tensile instability
+control the fluid's own equation takes ``p_j - p_i`` at ``p_i < 0``, whose wall pairs hold
+only the pressure's change across the wall layer, not the pressure on the wall; the force
+keeps the sum form, the pressure the wall carries (docs/decisions.md, "The tensile
+instability control").
 """
 from __future__ import annotations
 
@@ -52,7 +54,6 @@ def wall_force_pass(
     fy_s: np.ndarray,
     viscous_x_s: np.ndarray,
     viscous_y_s: np.ndarray,
-    tensile_control: bool,
 ) -> None:
     """``f_j`` (module docstring) on every WALL particle ``j``, and its viscous part alone
     in ``viscous_*_s``; zero on the others.
@@ -93,10 +94,7 @@ def wall_force_pass(
                     dx = -mdx  # x_i - x_j
                     dy = -mdy
                     fv = gradient_factor_r2(r2, inv_h, gradient_norm, kernel_kind) * vol_j
-                    p_own = p_s[i]
-                    if tensile_control and p_own < 0.0:
-                        p_own = -p_own
-                    pressure = p_own + p_s[j]
+                    pressure = p_s[i] + p_s[j]
                     if with_bulk:
                         pressure += 2.0 * bulk_s[i]
                     inv_rho = 1.0 / rho_s[i]

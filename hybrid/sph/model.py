@@ -454,8 +454,7 @@ class SPHModel:
         fk.wall_force_pass(cells.x_sorted, cells.y_sorted, visc_u, visc_v, work.rho_s, work.p_s,
                            work.m_s, work.vol_s, moment, bulk, work.kind_s, self._segments(),
                            count, p.h, p.kernel_id, p.radius, p.rho0, p.viscosity_k,
-                           p.viscosity_form == "morris", force_s[0], force_s[1], force_s[2], force_s[3],
-                           p.tensile_control)
+                           p.viscosity_form == "morris", force_s[0], force_s[1], force_s[2], force_s[3])
         parts = np.zeros((self.particles.n, 4))
         parts[cells.order[:count]] = force_s.T
         return parts[:, :2].copy(), parts[:, 2:].copy()

@@ -85,7 +85,8 @@ class SPHParameters:
     emptier side where ``p_i > 0`` (which keeps the particles ordered) and into clumps where
     ``p_i < 0``; the difference form has no such term and is exact for a uniform pressure
     on any arrangement, at the price of the pair's antisymmetry at those particles
-    (momentum is no longer conserved exactly there). Refused with a free surface, where a
+    (momentum is no longer conserved exactly there; a wall body's force keeps the sum form,
+    :mod:`hybrid.sph.force_kernels`). Refused with a free surface, where a
     truncated kernel makes the difference form lose the surface's pressure (see
     docs/decisions.md, "The tensile instability control").
 

@@ -85,10 +85,7 @@ def reference_wall_forces(particles, params, viscous_only=False):
             grad = st["f"][i, j] * np.array([rx, ry])  # grad_i W_ij
             vol_j = st["vol"][j]
             rho_i = st["rho"][i]
-            p_own = st["p"][i]
-            if getattr(params, "tensile_control", False) and p_own < 0:
-                p_own = -p_own  # the difference form p_j - p_i
-            acc = -(p_own + st["p"][j]) * grad * vol_j / rho_i
+            acc = -(st["p"][i] + st["p"][j]) * grad * vol_j / rho_i
             dvel = np.array([st["visc_u"][j] - st["visc_u"][i], st["visc_v"][j] - st["visc_v"][i]])
             if getattr(params, "viscosity_form", "monaghan") == "morris":
                 viscous = -0.25 * dvel * st["f"][i, j] * vol_j
