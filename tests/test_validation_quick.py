@@ -201,3 +201,12 @@ def test_cylinder_channel_refuses_a_bad_scene_before_any_work(tmp_path, capsys, 
                                              "--out", str(tmp_path / "run")])
     assert message in capsys.readouterr().err
     assert not (tmp_path / "run").exists()
+
+
+def test_cylinder_fv_solid_quick(tmp_path):
+    results = _run("cylinder_fv_solid.py", tmp_path, "--case", "2d1")
+    assert results["fvsolid_st1_status_10"] == "reached t-end"
+    # one time unit from rest: the inflow's ramp is over and the drag is that of a body in
+    # the channel (the steady 2D-1 Cd of this grid is about 5.2)
+    assert 3.0 < results["fvsolid_st1_cd_10"] < 8.0
+    assert (tmp_path / "history_st1_10.csv").is_file()

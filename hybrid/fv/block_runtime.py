@@ -54,6 +54,9 @@ class BlockRuntime:
     flux_scale: float = 0.0
     hole_flux_before: float = 0.0
     hole_flux_after: float = 0.0
+    solid: dict[str, np.ndarray] | None = None
+    """Solid fractions of the unknown faces (:mod:`hybrid.fv.solid`); None: no body."""
+    solid_force: tuple[float, float] = (0.0, 0.0)
 
     @property
     def block(self) -> FVBlock:

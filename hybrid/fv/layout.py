@@ -60,6 +60,7 @@ from hybrid.fv.diagnostics import (composite_mean, counted_cells, divergence_wat
 from hybrid.fv.external import ExternalFringes, region_mask
 from hybrid.fv.kinds import FACE_EXTERNAL
 from hybrid.fv.sampling import EXTRAPOLATION_STEPS, extrapolation_horizon, sample_blocks, time_weight
+from hybrid.fv.solid import SOLID_SAMPLES, solid_fractions
 from hybrid.fv.solvers import AMG_METHODS
 from hybrid.fv.stencils import INTERPOLATIONS
 from hybrid.fv.stepping import (ab2_amplification, advance_levels, correct_convection, explicit_terms,
@@ -357,6 +358,22 @@ class FVLayout:
     def _require_initialised(self) -> None:
         if not self._initialised:
             raise RuntimeError("FVLayout.set_initial must be called before stepping or sampling")
+
+    def add_solid(self, inside: Callable[[np.ndarray, np.ndarray], np.ndarray],
+                  samples: int = SOLID_SAMPLES) -> None:
+        """A solid body where ``inside(x, y)`` is True, held at rest by direct forcing on
+        the faces' solid fractions (:mod:`hybrid.fv.solid`); one block only, after
+        :meth:`set_initial`. Its force: :meth:`solid_force`."""
+        self._require_initialised()
+        if len(self._runtime) != 1:
+            raise ValueError(f"add_solid: the layout has {len(self._runtime)} blocks; a solid body "
+                             "is supported on a single block")
+        self._runtime[0].solid = solid_fractions(self._runtime[0], inside, samples)
+
+    def solid_force(self) -> tuple[float, float]:
+        """The fluid's force on the solid body over the last step (zero without one)."""
+        self._require_initialised()
+        return self._runtime[0].solid_force
 
     def step(self, dt: float) -> None:
         """Advance every block by dt (one projection step, Schwarz-iterated over the overlap)."""

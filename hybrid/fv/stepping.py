@@ -9,6 +9,7 @@ from hybrid.fv import stencil_kernels as sk
 from hybrid.fv.block_runtime import (BlockRuntime, apply_reflections, boundary_arrays, divergence,
                                      wall_values)
 from hybrid.fv.external import correct_fluxes
+from hybrid.fv.solid import force_solid
 from hybrid.timing import StageTimers
 
 
@@ -172,6 +173,8 @@ def solve_block(rt: BlockRuntime, dt: float, t_new: float, nu: float, rho0: floa
             full.ravel()[fs.unknown_flat] = unknown
             apply_reflections(rt, comp, full, t_new, offsets)
             stars[comp] = (full, offsets)
+        if rt.solid is not None:
+            force_solid(rt, stars, dt, rho0, t_new)
     u_star, v_star = stars["u"][0], stars["v"][0]
     with timers.stage("poisson"):
         div = divergence(rt, u_star, v_star)

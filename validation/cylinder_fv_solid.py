@@ -1,0 +1,150 @@
+"""Schäfer-Turek 2D-1 and 2D-2 on the FV alone, the cylinder held by direct forcing.
+
+A reference for the coupled runs of validation/cylinder_channel.py at the same grid: the
+channel on one FV block of cells ``D / n``, the inflow, walls and outflow of
+:func:`hybrid.cases.cylinder_channel.cylinder_scene`, and the cylinder as a solid body of
+the FV (:mod:`hybrid.fv.solid`: the predicted velocity of every face scaled by one minus
+its control volume's solid fraction, the force the momentum that takes out). The body's
+outline is smeared over a cell, so its coefficients carry a first-order error of their own;
+what the run tells is how the FV's scheme, step and outflow shed vortices behind a body at
+that grid without any SPH.
+
+Each resolution runs from rest, the inflow raised over ``--ramp`` time units, to
+``--t-end``, sampling Cd, Cl (from the forcing's force) and Delta p (the FV pressure at
+(0.15, 0.2) and (0.25, 0.2), on the smeared outline) every ``--sample`` time units.
+2D-1 (``--case 2d1``): the means over the last time unit. 2D-2 (``--case 2d2``): the
+coefficients of :func:`hybrid.cases.cylinder_channel.shedding_coefficients` over
+``t >= --settle`` and the quarter-unit windows of the coupled script.
+
+Keys (``<n>`` the resolution D/dx): ``fvsolid_st1_{cd,cl,dp}_<n>``;
+``fvsolid_st2_{cd_max,cl_max,strouhal,dp,periods,cl_max_change}_<n>``, ``fvsolid_st2_windows_<n>``;
+``fvsolid_<c>_wall_s_<n>``, ``fvsolid_<c>_steps_<n>``, ``fvsolid_<c>_status_<n>``.
+
+    python validation/cylinder_fv_solid.py --case 2d2 --resolutions 10 20 --out out/cylinder_fv_solid
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from hybrid.cases.cylinder_channel import (CENTRE, CHANNEL_HEIGHT, CHANNEL_LENGTH, DIAMETER, NU, PRESSURE_PROBES,
+                                           RHO, inflow_profile, mean_speed, shedding_coefficients)
+from hybrid.output.periodic_signal import window_summary
+from hybrid.output.tables import write_results, write_table
+from hybrid.setup import FV, BoundaryPart, Edge, Fluid, NoSlip, Outflow, Rectangle, Scene, Velocity
+
+UM = {"2d1": 0.3, "2d2": 1.5}
+TAG = {"2d1": "st1", "2d2": "st2"}
+FORCE_LIMIT = 100.0
+"""A drag coefficient beyond this stops a run: the flow has left its range."""
+WINDOW = 0.25
+"""The width of the 2D-2 summary's windows, as in validation/cylinder_channel.py."""
+
+
+def fv_channel(d_over_dx: int, um: float, cfl: float, ramp: float):
+    """The channel on one FV block with the cylinder as a solid body, at rest."""
+    if not (isinstance(d_over_dx, int) and 5 <= d_over_dx <= 200):
+        raise ValueError(f"d_over_dx={d_over_dx!r} must be an integer in [5, 200]")
+    if not 0 < cfl <= 1.0:
+        raise ValueError(f"cfl={cfl!r} must be in (0, 1]")
+    cell = DIAMETER / d_over_dx
+    if abs(CHANNEL_HEIGHT / cell - round(CHANNEL_HEIGHT / cell)) > 1e-9:
+        raise ValueError(f"d_over_dx={d_over_dx}: the channel's height {CHANNEL_HEIGHT} must hold whole cells of "
+                         f"{cell:g} (use a multiple of 10)")
+    box = Rectangle((0.0, 0.0), (CHANNEL_LENGTH, CHANNEL_HEIGHT))
+    scene = Scene(domain=box, name="cylinder-fv-solid", fluid=Fluid(rho0=RHO, nu=NU),
+                  boundaries=[BoundaryPart("bottom", Edge(y=0.0), NoSlip()),
+                              BoundaryPart("top", Edge(y=CHANNEL_HEIGHT), NoSlip()),
+                              BoundaryPart("inflow", Edge(x=0.0), Velocity(inflow_profile(um, ramp))),
+                              BoundaryPart("outflow", Edge(x=CHANNEL_LENGTH), Outflow())],
+                  # the CFL step at the largest speed (1.5 Um, by the cylinder) caps the step
+                  # while the flow is still at rest
+                  regions=[FV("channel", box, cell, cfl=cfl, max_dt=cfl * cell / (1.5 * um))])
+    layout = scene.build().model
+    radius2 = (0.5 * DIAMETER) ** 2
+    layout.add_solid(lambda x, y: (x - CENTRE[0]) ** 2 + (y - CENTRE[1]) ** 2 < radius2)
+    return layout
+
+
+def run(d_over_dx: int, um: float, t_end: float, ramp: float, sample: float, cfl: float) -> dict[str, Any]:
+    """A run from rest to ``t_end``: its history and how it ended."""
+    layout = fv_channel(d_over_dx, um, cfl, ramp)
+    scale = 0.5 * RHO * mean_speed(um) ** 2 * DIAMETER
+    px = np.array([p[0] for p in PRESSURE_PROBES])
+    py = np.array([p[1] for p in PRESSURE_PROBES])
+    history: list[dict[str, float]] = []
+    start = time.perf_counter()
+    next_sample, status = sample, "reached t-end"
+    while layout.time < t_end - 1e-12:
+        layout.step(layout.stable_dt())
+        fx, fy = layout.solid_force()
+        if not (math.isfinite(fx) and math.isfinite(fy)) or abs(fx) > FORCE_LIMIT * scale:
+            status = f"left the flow's range at t={layout.time:.4g} (Cd {fx / scale:.3g})"
+            break
+        if layout.time >= next_sample - 1e-12:
+            p = layout.sample(px, py, layout.time).p
+            history.append({"time": float(layout.time), "cd": fx / scale, "cl": fy / scale,
+                            "dp": float(p[0] - p[1])})
+            next_sample += sample
+    return {"history": history, "status": status, "wall_s": time.perf_counter() - start,
+            "steps": layout.step_count, "t_reached": float(layout.time)}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--case", choices=sorted(UM), default="2d2")
+    parser.add_argument("--resolutions", type=int, nargs="+", default=[10, 20], help="D/dx of the FV cells")
+    parser.add_argument("--t-end", type=float, default=None, help="default 6 (2d1) or 10 (2d2)")
+    parser.add_argument("--settle", type=float, default=6.0, help="2D-2: samples at t >= settle count")
+    parser.add_argument("--ramp", type=float, default=1.0)
+    parser.add_argument("--cfl", type=float, default=0.5)
+    parser.add_argument("--out", type=Path, required=True)
+    parser.add_argument("--quick", action="store_true", help="D/dx 10 to t = 1 (seconds)")
+    args = parser.parse_args(argv)
+    if args.quick:
+        args.resolutions, args.t_end = [10], 1.0
+    t_end = args.t_end if args.t_end is not None else (6.0 if args.case == "2d1" else 10.0)
+    um, tag = UM[args.case], TAG[args.case]
+    sample = 0.02 if args.case == "2d1" else 0.005
+    results: dict[str, Any] = {"fvsolid_case": args.case, "fvsolid_cfl": args.cfl}
+    rows = []
+    for n in args.resolutions:
+        out = run(n, um, t_end, args.ramp, sample, args.cfl)
+        history = out["history"]
+        key = f"fvsolid_{tag}"
+        results.update({f"{key}_wall_s_{n}": out["wall_s"], f"{key}_steps_{n}": out["steps"],
+                        f"{key}_status_{n}": out["status"], f"{key}_t_reached_{n}": out["t_reached"]})
+        write_table(args.out, f"history_{tag}_{n}", history)
+        t = np.array([h["time"] for h in history])
+        signals = {k: np.array([h[k] for h in history]) for k in ("cd", "cl", "dp")}
+        row = {"D/dx": n, "wall s": round(out["wall_s"], 1), "status": out["status"]}
+        if args.case == "2d1":
+            last = t >= t[-1] - 1.0 if t.size else t
+            for k in ("cd", "cl", "dp"):
+                results[f"{key}_{k}_{n}"] = float(np.mean(signals[k][last])) if t.size else math.nan
+                row[k] = results[f"{key}_{k}_{n}"]
+        else:
+            results[f"{key}_windows_{n}"] = window_summary(t, signals, WINDOW) if t.size else []
+            try:
+                found = shedding_coefficients(t, signals["cd"], signals["cl"], signals["dp"], um, args.settle)
+            except ValueError as error:
+                found = {}
+                results[f"{key}_status_{n}"] = f"{out['status']}; too little signal: {error}"
+            for k in ("cd_max", "cl_max", "strouhal", "dp", "periods", "cl_max_change"):
+                results[f"{key}_{k}_{n}"] = found.get(k, math.nan)
+                row[k] = results[f"{key}_{k}_{n}"]
+        rows.append(row)
+        print(row, flush=True)
+    write_table(args.out, f"coefficients_{tag}", rows)
+    write_results(args.out, results, command=" ".join(sys.argv))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
