@@ -57,6 +57,8 @@ class BlockRuntime:
     solid: dict[str, np.ndarray] | None = None
     """Solid fractions of the unknown faces (:mod:`hybrid.fv.solid`); None: no body."""
     solid_force: tuple[float, float] = (0.0, 0.0)
+    backflow: dict[str, tuple[str, np.ndarray, float, float]] | None = None
+    """The outflow sides' normal-velocity faces (:func:`hybrid.fv.stepping.backflow_faces`)."""
 
     @property
     def block(self) -> FVBlock:

@@ -77,6 +77,46 @@ def project_initial(rt: BlockRuntime, t: float) -> None:
         apply_reflections(rt, comp, arr, t)
 
 
+BACKFLOW_COEFFICIENT = 0.5
+"""``beta`` of the backflow damping on an outflow side: 1/2 takes out the kinetic energy
+that an inflow through the side would bring in."""
+
+
+def backflow_faces(rt: BlockRuntime) -> dict[str, tuple[np.ndarray, float, float]]:
+    """Per velocity component, the unknown faces on the block's outflow sides that carry
+    the side's normal velocity, with the outward normal's sign and the spacing normal to the
+    side (built once, kept on the runtime)."""
+    if rt.backflow is None:
+        blk = rt.block
+        rt.backflow = {}
+        for side, comp, sign in (("left", "u", -1.0), ("right", "u", 1.0), ("bottom", "v", -1.0), ("top", "v", 1.0)):
+            if blk.bc[side].kind != "outflow":
+                continue
+            x, y = blk.mesh(comp)
+            flat = rt.topo.faces[comp].unknown_flat
+            position, line, spacing = ((x, blk.x0 if side == "left" else blk.x1, blk.dx) if comp == "u"
+                                       else (y, blk.y0 if side == "bottom" else blk.y1, blk.dy))
+            on_side = np.flatnonzero(np.abs(position.ravel()[flat] - line) < 1e-9 * spacing)
+            if on_side.size:
+                rt.backflow[side] = (comp, on_side, sign, spacing)
+    return rt.backflow
+
+
+def backflow_damping(rt: BlockRuntime, comp: str, values: np.ndarray) -> np.ndarray:
+    """The rate ``-beta max(-u.n, 0) u / dn`` of the unknown faces of ``comp`` (zero where the
+    flow leaves): a do-nothing side lets a vortex crossing it draw flow back in, with the
+    kinetic energy it carries, and that energy grows without bound (the backflow
+    instability; Bazilevs, Gohean, Hughes, Moser and Zhang 2009, whose boundary traction
+    ``beta rho min(u.n, 0) u`` this is, on the normal velocity at the side's faces)."""
+    rate = np.zeros_like(values)
+    for component, faces, sign, spacing in backflow_faces(rt).values():
+        if component != comp:
+            continue
+        normal = sign * values[faces]
+        rate[faces] = -BACKFLOW_COEFFICIENT * np.maximum(-normal, 0.0) * values[faces] / spacing
+    return rate
+
+
 def convection(rt: BlockRuntime, u: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The centred convection of the velocity (u, v) at the u and v faces of the block."""
     blk = rt.block
@@ -114,8 +154,8 @@ def explicit_terms(rt: BlockRuntime, dt: float, dt_old: float | None, nu: float,
         grad_p = (rt.grad[comp] @ p_active + rt.grad_offset[comp]) / rho0
         if grad_p.size:
             scale = max(scale, dt * (abs(g) + float(np.abs(grad_p).max())))
-        rt.explicit[comp] = (arr.ravel()[fs.unknown_flat]
-                             + dt * (g - n_star - grad_p)
+        current = arr.ravel()[fs.unknown_flat]
+        rt.explicit[comp] = (current + dt * (g - n_star - grad_p + backflow_damping(rt, comp, current))
                              + c * lap.ravel()[fs.unknown_flat])
         rt.helmholtz[comp].set_coefficient(c)
     rt.explicit_scale = scale

@@ -259,3 +259,34 @@ def test_a_hole_fed_by_an_external_solution_next_to_an_outflow():
     np.testing.assert_allclose(rt.p_level[rt.topo.cells.status == 0], p_out, atol=1e-12)
     inflow = -layout.side_flux(0, "left")
     assert abs(layout.side_flux(0, "right") - inflow) < 1e-13 * inflow
+
+
+def test_backflow_damping_acts_on_inflow_through_the_outflow_side_only():
+    from hybrid.fv import stepping
+
+    layout = _channel(8)
+    rt = layout.runtime(0)
+    flat = rt.topo.faces["u"].unknown_flat
+    x = rt.block.mesh("u")[0].ravel()[flat]
+    values = np.linspace(-1.0, 1.0, flat.size)
+    rate = stepping.backflow_damping(rt, "u", values)
+    on_side = np.abs(x - LENGTH) < 1e-12
+    assert np.count_nonzero(on_side) == 8
+    back = on_side & (values < 0)
+    expected = stepping.BACKFLOW_COEFFICIENT * values[back] ** 2 / rt.block.dx
+    np.testing.assert_allclose(rate[back], expected, rtol=1e-14)  # decelerates the inflow
+    assert np.all(rate[~back] == 0.0)
+    assert np.all(stepping.backflow_damping(rt, "v", np.ones(rt.topo.faces["v"].unknown_flat.size)) == 0.0)
+
+
+def test_an_outflow_without_backflow_is_unchanged_by_the_damping(monkeypatch):
+    from hybrid.fv import stepping
+
+    runs = []
+    for coefficient in (stepping.BACKFLOW_COEFFICIENT, 0.0):
+        monkeypatch.setattr(stepping, "BACKFLOW_COEFFICIENT", coefficient)
+        layout = _channel(8)
+        for _ in range(20):
+            layout.step(layout.stable_dt())
+        runs.append(layout.runtime(0).u.copy())
+    np.testing.assert_array_equal(runs[0], runs[1])
