@@ -26,7 +26,7 @@ from __future__ import annotations
 import logging
 import math
 from dataclasses import dataclass, field
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 
@@ -39,7 +39,6 @@ from hybrid.interfaces.geometry import (
     BoundarySet,
     select_emptiest,
 )
-from hybrid.interfaces.inflow_pressure import INFLOW_PRESSURES, INFLOW_RAMP, inflow_weight, mirrored_pressure
 from hybrid.interfaces.packing import PackingParameters, pack_particles
 from hybrid.sph.neighbours import CellList
 from hybrid.sph.particles import ParticleKind
@@ -106,10 +105,27 @@ class BandRecord:
         self.largest_lack_after = max(self.largest_lack_after, self.initial_count - count)
 
 
+INFLOW_RAMP = 0.05
+"""The normal speed, as a fraction of the model's velocity scale, over which a ghost's
+pressure passes from the external one (no inflow) to the fluid's (``inflow_pressure``)."""
+
+
+def inflow_weight(normal_x: np.ndarray, normal_y: np.ndarray, u: np.ndarray, v: np.ndarray,
+                  ramp: float) -> np.ndarray:
+    """``clip((u, v) . n / ramp, 0, 1)``: 1 where the flow enters along the unit normal
+    ``n`` (towards the fluid) by at least ``ramp``, 0 where it leaves or runs along."""
+    if not ramp > 0:
+        raise ValueError(f"ramp={ramp} must be > 0")
+    return np.clip((u * normal_x + v * normal_y) / ramp, 0.0, 1.0)
+
+
 class InterfaceBands:
     """The boundary hook that runs a set of interfaces on one SPH model. ``inflow_pressure``
-    (:data:`~hybrid.interfaces.inflow_pressure.INFLOW_PRESSURES`) says where the ghosts'
-    pressure comes from where the external flow enters the fluid."""
+    (None: the external pressure on every ghost) gives the ghosts where the external flow
+    enters the fluid the fluid's own pressure: a callable ``(model, x, y, mirror_x,
+    mirror_y) -> p`` extrapolating it to the ghosts from their mirror points across the
+    interface (:func:`hybrid.coupling.inflow_pressure.mirrored_pressure`), weighed in by
+    :func:`inflow_weight`."""
 
     def __init__(
         self,
@@ -120,12 +136,13 @@ class InterfaceBands:
         lattice_origin: tuple[float, float] | None = None,
         packing: PackingParameters | None = None,
         tangential_shifting: bool = False,
-        inflow_pressure: str = "external",
+        inflow_pressure: Callable | None = None,
     ) -> None:
         if not interfaces:
             raise ValueError("interfaces: give at least one Interface")
-        if inflow_pressure not in INFLOW_PRESSURES:
-            raise ValueError(f"inflow_pressure={inflow_pressure!r} must be one of {INFLOW_PRESSURES}")
+        if inflow_pressure is not None and not callable(inflow_pressure):
+            raise ValueError(f"inflow_pressure={inflow_pressure!r} must be None or a callable "
+                             "(model, x, y, mirror_x, mirror_y) -> p")
         self.inflow_pressure = inflow_pressure
         self.extrapolated_ghosts = 0
         """Ghost samples whose pressure came (wholly or in part) from the fluid, over the run."""
@@ -225,13 +242,13 @@ class InterfaceBands:
             pa.p[index] = sample.p
             pa.u[index] = sample.u
             pa.v[index] = sample.v
-        if self.inflow_pressure == "extrapolated":
+        if self.inflow_pressure is not None:
             self._extrapolate_inflow_pressure(model, ghost)
         pa.rho[ghost] = params.rho0 + pa.p[ghost] / (params.c0 * params.c0)
 
     def _extrapolate_inflow_pressure(self, model, ghost: np.ndarray) -> None:
         """Where the external velocity enters the fluid, the ghosts' pressure from the
-        fluid's (:mod:`hybrid.interfaces.inflow_pressure`); elsewhere the external one."""
+        fluid's (:mod:`hybrid.coupling.inflow_pressure`); elsewhere the external one."""
         pa = model.particles
         phi, normal = self.boundary_set.closest_normal(pa.x[ghost], pa.y[ghost])
         weight = inflow_weight(normal[:, 0], normal[:, 1], pa.u[ghost], pa.v[ghost],
@@ -242,7 +259,7 @@ class InterfaceBands:
         index = ghost[entering]
         x, y = pa.x[index], pa.y[index]
         shift = -2.0 * phi[entering]
-        p_fluid = mirrored_pressure(model, x, y, x + shift * normal[entering, 0], y + shift * normal[entering, 1])
+        p_fluid = self.inflow_pressure(model, x, y, x + shift * normal[entering, 0], y + shift * normal[entering, 1])
         # a mirror without a fluid donor (a band's corner beyond the fluid) keeps the external value
         w = np.where(np.isfinite(p_fluid), weight[entering], 0.0)
         pa.p[index] = (1.0 - w) * pa.p[index] + w * np.nan_to_num(p_fluid)

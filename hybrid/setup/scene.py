@@ -256,7 +256,7 @@ class SPH:
     inside the body, a staircase) or ``"auto"`` (fitted where the body's shape offers them;
     see docs/decisions.md, "Wall particles fitted to a body"); ``inflow_pressure`` of the
     bands' ghosts where the flow enters the region
-    (:data:`~hybrid.interfaces.inflow_pressure.INFLOW_PRESSURES`); ``options`` go to
+    (:data:`~hybrid.coupling.inflow_pressure.INFLOW_PRESSURES`); ``options`` go to
     :class:`~hybrid.sph.model.SPHParameters` (``cfl``, ``shifting``, ``delta``, ...)."""
 
     name: str
@@ -282,7 +282,7 @@ class SPH:
         if not isinstance(self.tangential_shifting, bool):
             raise SceneError(f"SPH region {self.name!r}: tangential_shifting={self.tangential_shifting!r} "
                              "must be True or False")
-        from hybrid.interfaces.inflow_pressure import INFLOW_PRESSURES
+        from hybrid.coupling.inflow_pressure import INFLOW_PRESSURES
 
         if self.inflow_pressure not in INFLOW_PRESSURES:
             raise SceneError(f"SPH region {self.name!r}: inflow_pressure={self.inflow_pressure!r} must be one of "
@@ -313,6 +313,13 @@ class SPH:
         if reserved:
             raise SceneError(f"SPH region {self.name!r}: options {sorted(reserved)} are derived from "
                              "the scene or set by the region's own fields")
+
+    @property
+    def inflow_pressure_rule(self):
+        """What the bands take as their ``inflow_pressure`` (None: the external pressure)."""
+        from hybrid.coupling.inflow_pressure import mirrored_pressure
+
+        return mirrored_pressure if self.inflow_pressure == "extrapolated" else None
 
     @property
     def radius(self) -> float:

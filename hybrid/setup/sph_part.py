@@ -329,6 +329,6 @@ def _bands(scene: Scene, region: SPH, model: SPHModel, rect: Rectangle, edges: l
     return InterfaceBands(model, made, lattice_origin=(lattice.x0 + 0.5 * lattice.dx,
                                                        lattice.y0 + 0.5 * lattice.dy),
                           tangential_shifting=region.tangential_shifting,
-                          inflow_pressure=region.inflow_pressure)
+                          inflow_pressure=region.inflow_pressure_rule)
 
 

@@ -36,6 +36,6 @@ def build_sph_polygon(scene: Scene, region: SPH) -> SPHPart:
     bands = InterfaceBands(whole.model, interfaces, fluid_inside=True,
                            lattice_origin=(lattice.x0 + 0.5 * lattice.dx, lattice.y0 + 0.5 * lattice.dy),
                            tangential_shifting=region.tangential_shifting,
-                          inflow_pressure=region.inflow_pressure)
+                          inflow_pressure=region.inflow_pressure_rule)
     x0, x1, y0, y1 = region.shape.bounds()
     return SPHPart(region, whole.model, bands, Rectangle((x0, y0), (x1, y1)), [], lattice)

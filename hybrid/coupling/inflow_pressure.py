@@ -14,10 +14,11 @@ enters the SPH").
 
 A ghost ``g`` at signed distance ``phi < 0`` with the closest segment's unit normal ``n``
 (towards the fluid) has its mirror ``m = g - 2 phi n`` inside the fluid; the first-order
-MLS fit of the fluid's pressure at ``m`` gives ``p(g) = p(m) + grad p(m) . (g - m)``. The
-weight of that pressure against the external one ramps with the external velocity's
-normal part, ``w = clip(u . n / ramp, 0, 1)``, so a ghost swept along its interface does
-not switch its source from one stage to the next.
+MLS fit of the fluid's pressure at ``m`` gives ``p(g) = p(m) + grad p(m) . (g - m)``
+(:func:`mirrored_pressure`, which :class:`~hybrid.interfaces.bands.InterfaceBands` takes
+as its ``inflow_pressure``). The bands weigh that pressure against the external one by the
+external velocity's normal part, ``w = clip(u . n / ramp, 0, 1)``, so a ghost swept along
+its interface does not switch its source from one stage to the next.
 """
 from __future__ import annotations
 
@@ -31,18 +32,6 @@ INFLOW_PRESSURES = ("external", "extrapolated")
 """``external``: every ghost's pressure from the external solution (the paper's bands);
 ``extrapolated``: where the external velocity enters the SPH, from the SPH's fluid."""
 
-INFLOW_RAMP = 0.05
-"""The normal speed, as a fraction of the model's velocity scale, over which a ghost's
-pressure passes from the external one (no inflow) to the extrapolated one."""
-
-
-def inflow_weight(normal_x: np.ndarray, normal_y: np.ndarray, u: np.ndarray, v: np.ndarray,
-                  ramp: float) -> np.ndarray:
-    """``clip((u, v) . n / ramp, 0, 1)``: 1 where the flow enters along the unit normal
-    ``n`` (towards the fluid) by at least ``ramp``, 0 where it leaves or runs along."""
-    if not ramp > 0:
-        raise ValueError(f"ramp={ramp} must be > 0")
-    return np.clip((u * normal_x + v * normal_y) / ramp, 0.0, 1.0)
 
 
 def mirrored_pressure(model, x: np.ndarray, y: np.ndarray, mirror_x: np.ndarray,

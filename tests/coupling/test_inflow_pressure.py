@@ -4,9 +4,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hybrid.interfaces.bands import Interface, InterfaceBands
+from hybrid.coupling.inflow_pressure import mirrored_pressure
+from hybrid.interfaces.bands import Interface, InterfaceBands, inflow_weight
 from hybrid.interfaces.geometry import Boundary
-from hybrid.interfaces.inflow_pressure import inflow_weight, mirrored_pressure
 from hybrid.solutions.analytic import LinearField
 from hybrid.sph.model import SPHModel, SPHParameters
 from hybrid.sph.neighbours import Box
@@ -17,7 +17,7 @@ SPEED = 1.0
 P_EXTERNAL = 5.0
 
 
-def _strip(u_flow: float, inflow_pressure: str) -> tuple[SPHModel, InterfaceBands]:
+def _strip(u_flow: float, inflow_pressure) -> tuple[SPHModel, InterfaceBands]:
     """Fluid over x in (0, 1) between a band at x = 0 and one at x = 1, periodic in y."""
     xs = -0.5 + (np.arange(int(2.0 / DX)) + 0.5) * DX
     ys = (np.arange(int(1.0 / DX)) + 0.5) * DX
@@ -44,7 +44,7 @@ def _linear_fluid_pressure(model: SPHModel) -> tuple[np.ndarray, np.ndarray]:
 @pytest.mark.parametrize("u_flow", [SPEED, -SPEED])
 def test_ghosts_where_the_flow_enters_carry_the_fluids_linear_pressure(u_flow):
     # a field linear in x only: exact for every mirror in the y-periodic strip
-    model, bands = _strip(u_flow, "extrapolated")
+    model, bands = _strip(u_flow, mirrored_pressure)
     _, ghost = _linear_fluid_pressure(model)
     before = bands.extrapolated_ghosts
     bands.prepare_stage(model, 0.0)
@@ -60,7 +60,7 @@ def test_ghosts_where_the_flow_enters_carry_the_fluids_linear_pressure(u_flow):
 
 
 def test_external_ghost_pressure_is_the_default():
-    model, bands = _strip(SPEED, "external")
+    model, bands = _strip(SPEED, None)
     _, ghost = _linear_fluid_pressure(model)
     bands.prepare_stage(model, 0.0)
     np.testing.assert_array_equal(model.particles.p[ghost], P_EXTERNAL)
@@ -77,7 +77,7 @@ def test_the_weight_ramps_with_the_entering_normal_speed():
 
 
 def test_a_mirror_without_fluid_gives_nan():
-    model, _ = _strip(SPEED, "external")
+    model, _ = _strip(SPEED, None)
     p = mirrored_pressure(model, np.array([0.5, 3.0]), np.array([0.5, 0.5]),
                           np.array([0.5, 3.0]), np.array([0.5, 0.5]))
     assert np.isfinite(p[0]) and np.isnan(p[1])
@@ -86,3 +86,8 @@ def test_a_mirror_without_fluid_gives_nan():
 def test_an_unknown_inflow_pressure_is_refused():
     with pytest.raises(ValueError, match="inflow_pressure"):
         _strip(SPEED, "fluid")
+    from hybrid.setup import SPH, Rectangle
+    from hybrid.setup.scene import SceneError
+
+    with pytest.raises(SceneError, match="inflow_pressure"):
+        SPH("sph", Rectangle((0.0, 0.0), (1.0, 1.0)), 0.1, inflow_pressure="fluid")
