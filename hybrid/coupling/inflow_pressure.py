@@ -33,7 +33,6 @@ INFLOW_PRESSURES = ("external", "extrapolated")
 ``extrapolated``: where the external velocity enters the SPH, from the SPH's fluid."""
 
 
-
 def mirrored_pressure(model, x: np.ndarray, y: np.ndarray, mirror_x: np.ndarray,
                       mirror_y: np.ndarray) -> np.ndarray:
     """The fluid's pressure extrapolated to the points (x, y) from its first-order MLS fit

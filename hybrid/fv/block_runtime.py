@@ -57,7 +57,7 @@ class BlockRuntime:
     solid: dict[str, np.ndarray] | None = None
     """Solid fractions of the unknown faces (:mod:`hybrid.fv.solid`); None: no body."""
     solid_force: tuple[float, float] = (0.0, 0.0)
-    backflow: dict[str, tuple[str, np.ndarray, float, float]] | None = None
+    backflow: dict[str, list[tuple[np.ndarray, float, float]]] | None = None
     """The outflow sides' normal-velocity faces (:func:`hybrid.fv.stepping.backflow_faces`)."""
 
     @property

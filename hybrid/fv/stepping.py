@@ -82,10 +82,11 @@ BACKFLOW_COEFFICIENT = 0.5
 that an inflow through the side would bring in."""
 
 
-def backflow_faces(rt: BlockRuntime) -> dict[str, tuple[np.ndarray, float, float]]:
-    """Per velocity component, the unknown faces on the block's outflow sides that carry
-    the side's normal velocity, with the outward normal's sign and the spacing normal to the
-    side (built once, kept on the runtime)."""
+def backflow_faces(rt: BlockRuntime) -> dict[str, list[tuple[np.ndarray, float, float]]]:
+    """Per velocity component, for each outflow side it is normal to: the indices (among
+    the component's unknowns) of the faces on the side, the outward normal's sign and the
+    spacing normal to the side. Built once and kept on the runtime; a component with no
+    outflow side has no entry."""
     if rt.backflow is None:
         blk = rt.block
         rt.backflow = {}
@@ -93,12 +94,12 @@ def backflow_faces(rt: BlockRuntime) -> dict[str, tuple[np.ndarray, float, float
             if blk.bc[side].kind != "outflow":
                 continue
             x, y = blk.mesh(comp)
-            flat = rt.topo.faces[comp].unknown_flat
             position, line, spacing = ((x, blk.x0 if side == "left" else blk.x1, blk.dx) if comp == "u"
                                        else (y, blk.y0 if side == "bottom" else blk.y1, blk.dy))
+            flat = rt.topo.faces[comp].unknown_flat
             on_side = np.flatnonzero(np.abs(position.ravel()[flat] - line) < 1e-9 * spacing)
             if on_side.size:
-                rt.backflow[side] = (comp, on_side, sign, spacing)
+                rt.backflow.setdefault(comp, []).append((on_side, sign, spacing))
     return rt.backflow
 
 
@@ -109,9 +110,7 @@ def backflow_damping(rt: BlockRuntime, comp: str, values: np.ndarray) -> np.ndar
     instability; Bazilevs, Gohean, Hughes, Moser and Zhang 2009, whose boundary traction
     ``beta rho min(u.n, 0) u`` this is, on the normal velocity at the side's faces)."""
     rate = np.zeros_like(values)
-    for component, faces, sign, spacing in backflow_faces(rt).values():
-        if component != comp:
-            continue
+    for faces, sign, spacing in backflow_faces(rt).get(comp, ()):
         normal = sign * values[faces]
         rate[faces] = -BACKFLOW_COEFFICIENT * np.maximum(-normal, 0.0) * values[faces] / spacing
     return rate
@@ -155,8 +154,9 @@ def explicit_terms(rt: BlockRuntime, dt: float, dt_old: float | None, nu: float,
         if grad_p.size:
             scale = max(scale, dt * (abs(g) + float(np.abs(grad_p).max())))
         current = arr.ravel()[fs.unknown_flat]
-        rt.explicit[comp] = (current + dt * (g - n_star - grad_p + backflow_damping(rt, comp, current))
-                             + c * lap.ravel()[fs.unknown_flat])
+        rt.explicit[comp] = current + dt * (g - n_star - grad_p) + c * lap.ravel()[fs.unknown_flat]
+        if comp in backflow_faces(rt):
+            rt.explicit[comp] += dt * backflow_damping(rt, comp, current)
         rt.helmholtz[comp].set_coefficient(c)
     rt.explicit_scale = scale
 
