@@ -210,3 +210,17 @@ def test_cylinder_fv_solid_quick(tmp_path):
     # the channel (the steady 2D-1 Cd of this grid is about 5.2)
     assert 3.0 < results["fvsolid_st1_cd_10"] < 8.0
     assert (tmp_path / "history_st1_10.csv").is_file()
+
+
+@pytest.mark.parametrize("mode", ["all", "downstream"])
+def test_cylinder_one_way_quick(tmp_path, mode):
+    results = _run("cylinder_one_way.py", tmp_path, "--one-way", mode)
+    assert results["oneway_mode"] == mode
+    assert results["oneway_st2_status_10"].startswith("reached t-end")
+    assert results["oneway_st2_t_reached_10"] >= 0.05
+    # 0.05 time units from rest: the SPH's drag has begun to rise with the inflow's ramp,
+    # no particle has crossed an interface yet
+    last = results["oneway_st2_windows_10"][-1]
+    assert 0 < last["cd_mean"] < 1.0
+    assert results["oneway_st2_sph_mass_drift_10"] < 1e-3
+    assert (tmp_path / "history_st2_10.csv").is_file()

@@ -33,11 +33,10 @@ from typing import Any
 
 import numpy as np
 
-from hybrid.cases.cylinder_channel import (CENTRE, CHANNEL_HEIGHT, CHANNEL_LENGTH, DIAMETER, NU, PRESSURE_PROBES,
-                                           RHO, inflow_profile, mean_speed, shedding_coefficients)
+from hybrid.cases.cylinder_channel import (PRESSURE_PROBES, RHO, DIAMETER, fv_alone_channel, mean_speed,
+                                           shedding_coefficients)
 from hybrid.output.periodic_signal import window_summary
 from hybrid.output.tables import write_results, write_table
-from hybrid.setup import FV, BoundaryPart, Edge, Fluid, NoSlip, Outflow, Rectangle, Scene, Velocity
 
 UM = {"2d1": 0.3, "2d2": 1.5}
 TAG = {"2d1": "st1", "2d2": "st2"}
@@ -47,34 +46,9 @@ WINDOW = 0.25
 """The width of the 2D-2 summary's windows, as in validation/cylinder_channel.py."""
 
 
-def fv_channel(d_over_dx: int, um: float, cfl: float, ramp: float):
-    """The channel on one FV block with the cylinder as a solid body, at rest."""
-    if not (isinstance(d_over_dx, int) and 5 <= d_over_dx <= 200):
-        raise ValueError(f"d_over_dx={d_over_dx!r} must be an integer in [5, 200]")
-    if not 0 < cfl <= 1.0:
-        raise ValueError(f"cfl={cfl!r} must be in (0, 1]")
-    cell = DIAMETER / d_over_dx
-    if abs(CHANNEL_HEIGHT / cell - round(CHANNEL_HEIGHT / cell)) > 1e-9:
-        raise ValueError(f"d_over_dx={d_over_dx}: the channel's height {CHANNEL_HEIGHT} must hold whole cells of "
-                         f"{cell:g} (use a multiple of 10)")
-    box = Rectangle((0.0, 0.0), (CHANNEL_LENGTH, CHANNEL_HEIGHT))
-    scene = Scene(domain=box, name="cylinder-fv-solid", fluid=Fluid(rho0=RHO, nu=NU),
-                  boundaries=[BoundaryPart("bottom", Edge(y=0.0), NoSlip()),
-                              BoundaryPart("top", Edge(y=CHANNEL_HEIGHT), NoSlip()),
-                              BoundaryPart("inflow", Edge(x=0.0), Velocity(inflow_profile(um, ramp))),
-                              BoundaryPart("outflow", Edge(x=CHANNEL_LENGTH), Outflow())],
-                  # the CFL step at the largest speed (1.5 Um, by the cylinder) caps the step
-                  # while the flow is still at rest
-                  regions=[FV("channel", box, cell, cfl=cfl, max_dt=cfl * cell / (1.5 * um))])
-    layout = scene.build().model
-    radius2 = (0.5 * DIAMETER) ** 2
-    layout.add_solid(lambda x, y: (x - CENTRE[0]) ** 2 + (y - CENTRE[1]) ** 2 < radius2)
-    return layout
-
-
 def run(d_over_dx: int, um: float, t_end: float, ramp: float, sample: float, cfl: float) -> dict[str, Any]:
     """A run from rest to ``t_end``: its history and how it ended."""
-    layout = fv_channel(d_over_dx, um, cfl, ramp)
+    layout = fv_alone_channel(d_over_dx, um, cfl, ramp)
     scale = 0.5 * RHO * mean_speed(um) ** 2 * DIAMETER
     px = np.array([p[0] for p in PRESSURE_PROBES])
     py = np.array([p[1] for p in PRESSURE_PROBES])

@@ -161,6 +161,38 @@ def make_cylinder_channel(d_over_dx: int = 20, um: float = 0.3, box: tuple[float
                        report=lambda run_dir, history, model: coefficients(model, um), stop_time=stop_time)
 
 
+def fv_alone_channel(d_over_dx: int, um: float, cfl: float = 0.5, ramp: float = 1.0):
+    """The channel on one FV block of cells ``D / d_over_dx`` with the cylinder as a solid
+    body of the FV (:mod:`hybrid.fv.solid`, direct forcing), at rest, the inflow raised over
+    ``ramp``: the flow without any SPH, the reference of validation/cylinder_fv_solid.py and
+    the outer flow that drives the SPH one way (:mod:`hybrid.coupling.one_way`)."""
+    from hybrid.setup import FV, BoundaryPart, Edge, Fluid, NoSlip, Outflow, Rectangle, Scene, Velocity
+
+    if not (isinstance(d_over_dx, int) and 5 <= d_over_dx <= 200):
+        raise ValueError(f"d_over_dx={d_over_dx!r} must be an integer in [5, 200]")
+    if not (math.isfinite(um) and 0 < um <= 3.0):
+        raise ValueError(f"um={um!r} must be in (0, 3]")
+    if not 0 < cfl <= 1.0:
+        raise ValueError(f"cfl={cfl!r} must be in (0, 1]")
+    cell = DIAMETER / d_over_dx
+    if abs(CHANNEL_HEIGHT / cell - round(CHANNEL_HEIGHT / cell)) > 1e-9:
+        raise ValueError(f"d_over_dx={d_over_dx}: the channel's height {CHANNEL_HEIGHT} must hold whole cells of "
+                         f"{cell:g} (use a multiple of 10)")
+    box = Rectangle((0.0, 0.0), (CHANNEL_LENGTH, CHANNEL_HEIGHT))
+    scene = Scene(domain=box, name="cylinder-fv-solid", fluid=Fluid(rho0=RHO, nu=NU),
+                  boundaries=[BoundaryPart("bottom", Edge(y=0.0), NoSlip()),
+                              BoundaryPart("top", Edge(y=CHANNEL_HEIGHT), NoSlip()),
+                              BoundaryPart("inflow", Edge(x=0.0), Velocity(inflow_profile(um, ramp))),
+                              BoundaryPart("outflow", Edge(x=CHANNEL_LENGTH), Outflow())],
+                  # the CFL step at the largest speed (1.5 Um, by the cylinder) caps the step
+                  # while the flow is still at rest
+                  regions=[FV("channel", box, cell, cfl=cfl, max_dt=cfl * cell / (1.5 * um))])
+    layout = scene.build().model
+    radius2 = (0.5 * DIAMETER) ** 2
+    layout.add_solid(lambda x, y: (x - CENTRE[0]) ** 2 + (y - CENTRE[1]) ** 2 < radius2)
+    return layout
+
+
 def probe_pressure(model: Any, points=PRESSURE_PROBES) -> np.ndarray:
     """The SPH pressure at the probes, by the SPH domain's MLS (the probes are on the
     cylinder's surface, inside the SPH region)."""

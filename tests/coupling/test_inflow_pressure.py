@@ -4,13 +4,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from band_strip import band_strip
+
 from hybrid.coupling.inflow_pressure import mirrored_pressure
-from hybrid.interfaces.bands import Interface, InterfaceBands, inflow_weight
-from hybrid.interfaces.geometry import Boundary
+from hybrid.interfaces.bands import InterfaceBands, inflow_weight
 from hybrid.solutions.analytic import LinearField
-from hybrid.sph.model import SPHModel, SPHParameters
-from hybrid.sph.neighbours import Box
-from hybrid.sph.particles import ParticleKind, Particles
+from hybrid.sph.model import SPHModel
+from hybrid.sph.particles import ParticleKind
 
 DX = 0.05
 SPEED = 1.0
@@ -18,20 +18,8 @@ P_EXTERNAL = 5.0
 
 
 def _strip(u_flow: float, inflow_pressure) -> tuple[SPHModel, InterfaceBands]:
-    """Fluid over x in (0, 1) between a band at x = 0 and one at x = 1, periodic in y."""
-    xs = -0.5 + (np.arange(int(2.0 / DX)) + 0.5) * DX
-    ys = (np.arange(int(1.0 / DX)) + 0.5) * DX
-    x, y = (a.ravel() for a in np.meshgrid(xs, ys))
-    params = SPHParameters(dx=DX, c0=10 * SPEED, velocity_scale=SPEED, nu=0.0,
-                           box=Box(None, None, 0.0, 1.0, periodic_y=True))
-    particles = Particles.from_arrays(x=x, y=y, u=np.full(x.size, u_flow), v=np.zeros(x.size),
-                                      rho=np.ones(x.size), p=np.zeros(x.size),
-                                      m=np.full(x.size, DX * DX), kind=int(ParticleKind.FLUID))
-    model = SPHModel(particles, params)
-    source = LinearField(p0=P_EXTERNAL, u0=u_flow)
-    left = Interface(Boundary([(0.0, 0.0), (0.0, 1.0)]), source, 5 * DX, manage_filling=False)
-    right = Interface(Boundary([(1.0, 1.0), (1.0, 0.0)]), source, 5 * DX, manage_filling=False)
-    return model, InterfaceBands(model, [left, right], inflow_pressure=inflow_pressure)
+    """The band strip (:func:`band_strip`) with the external pressure P_EXTERNAL."""
+    return band_strip(DX, u_flow, SPEED, 0.0, LinearField(p0=P_EXTERNAL, u0=u_flow), inflow_pressure=inflow_pressure)
 
 
 def _linear_fluid_pressure(model: SPHModel) -> tuple[np.ndarray, np.ndarray]:

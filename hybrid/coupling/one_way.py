@@ -1,0 +1,82 @@
+"""An SPH domain driven one way by an FV layout that never sees it.
+
+The two-way pair (:mod:`hybrid.coupling.sph_fv`) closes a loop: the FV's fringe takes the
+SPH field, the SPH's ghosts take the FV field. Reading the ghosts of some interfaces from
+an FV solution that computes the whole flow on its own (a body held by direct forcing,
+:mod:`hybrid.fv.solid`) opens that loop there: what the SPH then does is its own answer
+to a given outer flow, and comparing it with the two-way run tells the SPH's share of a
+coupled result from the loop's (docs/decisions.md, "The SPH driven one way by the FV
+alone"). The ghosts see that FV field as the two-way pair's do: interpolated at
+``order`` (biquadratic by default, as where flow crosses), its pressure mapped to the
+weakly compressible equation of state and, with ``relative_pressure``, taken relative
+to its mean over the bands' seed points.
+
+Stepping: the FV layout first over ``[t, t + dt]``, then the SPH sub-cycles against its
+field interpolated in time within that step (:func:`step_one_way`).
+"""
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+import numpy as np
+
+from hybrid.coupling.pressure import AsWeaklyCompressible, RelativeToReference
+from hybrid.coupling.sph_fv import CoupledSPHFV
+from hybrid.protocol import FieldSample
+
+
+class FVFieldSeenByGhosts:
+    """An FV layout's u, v, p interpolated in space at ``order`` (1 bilinear, 2
+    biquadratic) and linearly in time within its last step."""
+
+    def __init__(self, fv, order: int = 2) -> None:
+        if order not in (1, 2):
+            raise ValueError(f"order={order!r} must be 1 (bilinear) or 2 (biquadratic)")
+        self.fv, self.order = fv, int(order)
+
+    def sample(self, x: np.ndarray, y: np.ndarray, t: float) -> FieldSample:
+        return self.fv.sample(x, y, t, order=self.order)
+
+
+def feed_bands_one_way(sph, bands, fv, interfaces: Sequence[int] | None = None, order: int = 2,
+                       relative_pressure: bool = True) -> RelativeToReference | FVFieldSeenByGhosts:
+    """Point the ghosts of ``interfaces`` (default all) of ``bands`` at ``fv``; return the
+    view they read, whose cached pressure level :func:`step_one_way` forgets after each FV
+    step. The level is taken over the seed points of every band, fed or not, so that a band
+    fed one way and one fed two ways see their pressures on the same footing."""
+    count = len(bands.interfaces)
+    chosen = list(range(count)) if interfaces is None else [int(k) for k in interfaces]
+    if not chosen or any(not 0 <= k < count for k in chosen):
+        raise ValueError(f"interfaces={interfaces!r}: give indices in [0, {count - 1}]")
+    view: RelativeToReference | FVFieldSeenByGhosts = FVFieldSeenByGhosts(fv, order)
+    if relative_pressure:
+        view = RelativeToReference(view, np.concatenate([s[0] for s in bands.seed_points]),
+                                   np.concatenate([s[1] for s in bands.seed_points]))
+    for k in chosen:
+        bands.interfaces[k].source = AsWeaklyCompressible(view, sph.params.rho0, sph.params.c0)
+    bands.set_external_values(sph, sph.time)
+    return view
+
+
+def step_one_way(sph, fv, view, dt: float) -> int:
+    """The FV layout over ``dt``, then ``sph`` to the same time; returns the number of SPH
+    steps. ``sph`` is an SPH model (stepped in equal steps no longer than its stable step) or
+    a two-way pair (:class:`~hybrid.coupling.sph_fv.CoupledSPHFV`, which sub-cycles its
+    SPH itself; 0 returned): the bands it feeds one way read within the step just taken."""
+    if not (math.isfinite(dt) and dt > 0):
+        raise ValueError(f"dt={dt} must be a finite number > 0")
+    if abs(fv.time - sph.time) > 1e-9 * max(1.0, abs(fv.time)):
+        raise ValueError(f"the FV layout (t={fv.time}) and the SPH (t={sph.time}) must be at the same time")
+    fv.step(dt)
+    if isinstance(view, RelativeToReference):
+        view.invalidate()
+    if isinstance(sph, CoupledSPHFV):
+        sph.step(dt)
+        return 0
+    t_new = fv.time
+    steps = max(1, int(math.ceil(dt / sph.stable_dt() * (1.0 - 1e-12))))
+    for i in range(steps):
+        sph.step((t_new - sph.time) / (steps - i))
+    sph.time = t_new
+    return steps
