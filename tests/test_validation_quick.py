@@ -212,10 +212,10 @@ def test_cylinder_fv_solid_quick(tmp_path):
     assert (tmp_path / "history_st1_10.csv").is_file()
 
 
-@pytest.mark.parametrize("mode", ["all", "downstream"])
-def test_cylinder_one_way_quick(tmp_path, mode):
-    results = _run("cylinder_one_way.py", tmp_path, "--one-way", mode)
-    assert results["oneway_mode"] == mode
+@pytest.mark.parametrize("upstream, downstream", [("all", "all"), ("two-way", "velocity")])
+def test_cylinder_one_way_quick(tmp_path, upstream, downstream):
+    results = _run("cylinder_one_way.py", tmp_path, "--upstream", upstream, "--downstream", downstream)
+    assert (results["oneway_upstream"], results["oneway_downstream"]) == (upstream, downstream)
     assert results["oneway_st2_status_10"].startswith("reached t-end")
     assert results["oneway_st2_t_reached_10"] >= 0.05
     # 0.05 time units from rest: the SPH's drag has begun to rise with the inflow's ramp,
@@ -224,3 +224,12 @@ def test_cylinder_one_way_quick(tmp_path, mode):
     assert 0 < last["cd_mean"] < 1.0
     assert results["oneway_st2_sph_mass_drift_10"] < 1e-3
     assert (tmp_path / "history_st2_10.csv").is_file()
+
+
+def test_cylinder_one_way_refuses_bad_input_before_any_work(tmp_path, capsys):
+    for bad, message in ((["--upstream", "two-way", "--downstream", "two-way"], "both two-way"),
+                         (["--box", "0.3", "0.0", "0.4", "0.41"], "box")):
+        with pytest.raises(SystemExit):
+            _script("cylinder_one_way.py").main([*bad, "--out", str(tmp_path / "run")])
+        assert message in capsys.readouterr().err
+    assert not (tmp_path / "run").exists()

@@ -1,16 +1,18 @@
 """Schäfer-Turek 2D-2 (or 2D-1) with the SPH strip's ghosts read one way from the FV alone.
 
 The coupled case of validation/cylinder_channel.py (:func:`hybrid.cases.cylinder_channel.
-make_cylinder_channel`, its defaults), but the ghosts of the interfaces ``--one-way``
-names carry the solution of the FV alone (:func:`hybrid.cases.cylinder_channel.
-fv_alone_channel`: the channel on one block, the cylinder held by direct forcing), which
-never sees the SPH (:mod:`hybrid.coupling.one_way`):
+make_cylinder_channel`, its defaults), but the ghosts of the upstream and the downstream
+interface (``--upstream``, ``--downstream``) take what the option names from the solution of
+the FV alone (:func:`hybrid.cases.cylinder_channel.fv_alone_channel`: the channel on one
+block, the cylinder held by direct forcing), which never sees the SPH
+(:mod:`hybrid.coupling.one_way`): ``all`` (the default), only the velocity
+(``velocity``), only the pressure (``pressure``), or nothing (``two-way``: the band fed by
+the coupled FV, which takes the SPH fringe as in the case).
 
-- ``all``: both interfaces; the coupled FV is not stepped. The SPH strip is a zoom on the
-  FV alone's flow: its lift and drag are the SPH's own answer to a given outer flow.
-- ``upstream`` / ``downstream``: that interface only; the other stays fed two ways by the
-  coupled FV, which takes the SPH fringe as in the case. Which of the two loops a coupled
-  result needs.
+- Both ``all``: the coupled FV is not stepped; the SPH strip is a zoom on the FV alone's
+  flow, its lift and drag the SPH's own answer to a given outer flow.
+- Otherwise the two-way pair runs and the bands that read the FV alone read it within each
+  of its steps: which of the loops, and which of their fields, a coupled result needs.
 
 Each run: from rest, the inflow raised over one time unit, to ``--t-end``, the FV alone's
 step (CFL ``--cfl``; with a two-way interface the pair's own step, which spans the sound's
@@ -19,7 +21,8 @@ with the SPH's Cd, Cl (the cylinder's wall particles), Delta p (the SPH's MLS) a
 alone's Cd, Cl (its forcing's force). A drag coefficient beyond 100 or a non-finite one
 stops a run, as does ``--max-wall`` (its figures then over the time reached). See docs/decisions.md, "The SPH driven one way by the FV alone".
 
-Keys (``<n>`` the resolution D/dx, ``<c>`` ``st1`` or ``st2``): ``oneway_mode``, ``oneway_case``;
+Keys (``<n>`` the resolution D/dx, ``<c>`` ``st1`` or ``st2``): ``oneway_upstream``,
+``oneway_downstream``, ``oneway_case``;
 ``oneway_<c>_windows_<n>`` (the SPH's quarter-unit windows, as validation/cylinder_channel.py's),
 ``oneway_<c>_fv_windows_<n>`` (the FV alone's); 2D-2: ``oneway_st2_{cd_max,cl_max,strouhal,dp,
 periods,cl_max_change}_<n>`` over ``t >= --settle``
@@ -29,7 +32,7 @@ the last time unit); ``oneway_<c>_status_<n>``, ``oneway_<c>_t_reached_<n>``,
 ``oneway_<c>_wall_s_<n>``, ``oneway_<c>_sph_mass_drift_<n>`` (largest relative change of the
 SPH fluid's mass).
 
-    python validation/cylinder_one_way.py --one-way all --resolutions 10 --t-end 8 --settle 4 --out out/oneway_all_10
+    python validation/cylinder_one_way.py --resolutions 10 --t-end 8 --settle 4 --out out/oneway_all_10
 """
 from __future__ import annotations
 
@@ -42,9 +45,9 @@ from typing import Any
 
 import numpy as np
 
-from hybrid.cases.cylinder_channel import (DIAMETER, RHO, coefficients, fv_alone_channel, make_cylinder_channel,
-                                           mean_speed, shedding_coefficients)
-from hybrid.coupling.one_way import feed_bands_one_way, step_one_way
+from hybrid.cases.cylinder_channel import (DEFAULT_BOX, DIAMETER, RHO, coefficients, cylinder_scene, fv_alone_channel,
+                                           make_cylinder_channel, mean_speed, shedding_coefficients)
+from hybrid.coupling.one_way import FIELDS, feed_bands_one_way, step_one_way
 from hybrid.fv.layout import CFL_LIMIT
 from hybrid.key_values import parse_key_values
 from hybrid.output.periodic_signal import window_summary
@@ -53,7 +56,7 @@ from hybrid.sph.particles import ParticleKind
 
 UM = {"2d1": 0.3, "2d2": 1.5}
 TAG = {"2d1": "st1", "2d2": "st2"}
-MODES = ("all", "upstream", "downstream")
+MODES = ("two-way", *FIELDS)
 FORCE_LIMIT = 100.0
 """A drag coefficient beyond this stops a run: the flow has left its range."""
 WINDOW = 0.25
@@ -64,20 +67,23 @@ def _fluid_mass(sph) -> float:
     return float(np.sum(pa.m[pa.kind == ParticleKind.FLUID]))
 
 
-def build(d_over_dx: int, um: float, mode: str, cfl: float, sph_options: dict[str, Any]):
-    """The coupled case, the FV alone, the view its ghosts read, and what is stepped."""
-    coupled = make_cylinder_channel(d_over_dx, um, sph=sph_options or None).model
+def build(d_over_dx: int, um: float, upstream: str, downstream: str, cfl: float, sph_options: dict[str, Any],
+          box: tuple[float, float, float, float] = DEFAULT_BOX):
+    """The coupled case, the FV alone, the view the bands read, and what is stepped."""
+    coupled = make_cylinder_channel(d_over_dx, um, box=box, sph=sph_options or None).model
     fv = fv_alone_channel(d_over_dx, um, cfl, 1.0)
     bands = coupled.sph_bands
-    upstream_first = np.argsort([float(np.mean(s[0])) for s in bands.seed_points])
-    chosen = {"all": None, "upstream": [int(upstream_first[0])], "downstream": [int(upstream_first[-1])]}[mode]
-    view = feed_bands_one_way(coupled.sph, bands, fv, chosen)
-    return coupled, fv, view, coupled.sph if mode == "all" else coupled
+    first, last = np.argsort([float(np.mean(s[0])) for s in bands.seed_points])[[0, -1]]
+    chosen = [(int(k), what) for k, what in ((first, upstream), (last, downstream)) if what != "two-way"]
+    view = feed_bands_one_way(coupled.sph, bands, fv, [k for k, _ in chosen], fields=[w for _, w in chosen])
+    return coupled, fv, view, coupled.sph if upstream == downstream == "all" else coupled
 
 
-def run(d_over_dx: int, um: float, mode: str, t_end: float, sample: float, cfl: float,
-        sph_options: dict[str, Any], max_wall: float = math.inf) -> dict[str, Any]:
-    coupled, fv, view, stepped = build(d_over_dx, um, mode, cfl, sph_options)
+def run(d_over_dx: int, um: float, upstream: str, downstream: str, t_end: float, sample: float, cfl: float,
+        sph_options: dict[str, Any], max_wall: float = math.inf,
+        box: tuple[float, float, float, float] = DEFAULT_BOX) -> dict[str, Any]:
+    coupled, fv, view, stepped = build(d_over_dx, um, upstream, downstream, cfl, sph_options, box)
+    alone = stepped is coupled.sph
     scale = 0.5 * RHO * mean_speed(um) ** 2 * DIAMETER
     mass0 = _fluid_mass(coupled.sph)
     history: list[dict[str, float]] = []
@@ -90,7 +96,7 @@ def run(d_over_dx: int, um: float, mode: str, t_end: float, sample: float, cfl: 
                 break
             # the two-way pair's own step (it spans the sound's travel to its fringe), which the
             # FV alone then takes too, within its CFL limit
-            dt = fv.stable_dt() if mode == "all" else min(coupled.stable_dt(), fv.stable_dt(cfl=CFL_LIMIT))
+            dt = fv.stable_dt() if alone else min(coupled.stable_dt(), fv.stable_dt(cfl=CFL_LIMIT))
             step_one_way(stepped, fv, view, dt)
             if fv.time < next_sample - 1e-12:
                 continue
@@ -111,11 +117,14 @@ def run(d_over_dx: int, um: float, mode: str, t_end: float, sample: float, cfl: 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--one-way", choices=MODES, default="all", dest="mode")
+    parser.add_argument("--upstream", choices=MODES, default="all", help="what the upstream band takes from the FV alone")
+    parser.add_argument("--downstream", choices=MODES, default="all", help="what the downstream band takes from it")
     parser.add_argument("--case", choices=sorted(UM), default="2d2")
     parser.add_argument("--resolutions", type=int, nargs="+", default=[10], help="D/dx")
     parser.add_argument("--t-end", type=float, default=8.0)
     parser.add_argument("--settle", type=float, default=4.0, help="2D-2: samples at t >= settle count")
+    parser.add_argument("--box", type=float, nargs=4, default=list(DEFAULT_BOX), metavar=("X0", "Y0", "X1", "Y1"),
+                        help="the SPH region (validation/cylinder_channel.py --box)")
     parser.add_argument("--max-wall", type=float, default=math.inf, help="seconds per run, then it stops")
     parser.add_argument("--cfl", type=float, default=0.5, help="the FV alone's CFL number")
     parser.add_argument("--sph", nargs="+", default=[], metavar="KEY=VALUE",
@@ -135,24 +144,33 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--settle={args.settle:g} must be in [0, t-end = {args.t_end:g})")
     if any(n % 10 or not 10 <= n <= 200 for n in args.resolutions):
         parser.error(f"--resolutions {args.resolutions} must be multiples of 10 in [10, 200]")
+    if args.upstream == args.downstream == "two-way":
+        parser.error("--upstream and --downstream are both two-way: that is validation/cylinder_channel.py")
     if not args.max_wall > 0:
         parser.error(f"--max-wall={args.max_wall:g} must be > 0")
     if not 0 < args.cfl <= 1.0:
         parser.error(f"--cfl={args.cfl:g} must be in (0, 1]")
     um, tag = UM[args.case], TAG[args.case]
+    for n in args.resolutions:  # the scenes declared (not built): their errors before any work
+        try:
+            cylinder_scene(n, um, tuple(args.box), sph=sph_options or None)
+        except (ValueError, TypeError) as error:
+            parser.error(f"D/dx = {n}: {error}")
     sample = 0.02 if args.case == "2d1" else 0.005
-    results: dict[str, Any] = {"oneway_mode": args.mode, "oneway_case": args.case}
+    mode = f"upstream {args.upstream}, downstream {args.downstream}"
+    results: dict[str, Any] = {"oneway_upstream": args.upstream, "oneway_downstream": args.downstream,
+                               "oneway_case": args.case}
     rows = []
     for n in args.resolutions:
-        out = run(n, um, args.mode, args.t_end, sample, args.cfl, sph_options, args.max_wall)
+        out = run(n, um, args.upstream, args.downstream, args.t_end, sample, args.cfl, sph_options, args.max_wall, tuple(args.box))
         key, history = f"oneway_{tag}", out["history"]
         results.update({f"{key}_{k}_{n}": out[k] for k in ("status", "t_reached", "wall_s", "sph_mass_drift")})
         write_table(args.out, f"history_{tag}_{n}", history,
-                    title=f"{args.case} at D/dx = {n}, one way ({args.mode}): the SPH's and the FV alone's coefficients")
+                    title=f"{args.case} at D/dx = {n}, one way ({mode}): the SPH's and the FV alone's coefficients")
         t = np.array([h["time"] for h in history])
         sph = {k: np.array([h[k] for h in history]) for k in ("cd", "cl", "dp")}
         alone = {"cd": np.array([h["cd_fv"] for h in history]), "cl": np.array([h["cl_fv"] for h in history])}
-        row = {"D/dx": n, "mode": args.mode, "t reached": round(out["t_reached"], 3),
+        row = {"D/dx": n, "mode": mode, "t reached": round(out["t_reached"], 3),
                "wall s": round(out["wall_s"], 1), "status": out["status"]}
         if args.case == "2d1":
             last = t >= t[-1] - 1.0 if t.size else t
@@ -173,7 +191,7 @@ def main(argv: list[str] | None = None) -> int:
                     results[f"{key}_{name}{k}_{n}"] = row[f"{name}{k}"] = found.get(k, math.nan)
         rows.append(row)
         print(row, flush=True)
-    write_table(args.out, f"coefficients_{tag}", rows, title=f"{args.case}, the SPH strip read one way ({args.mode})")
+    write_table(args.out, f"coefficients_{tag}", rows, title=f"{args.case}, the SPH strip read one way ({mode})")
     write_results(args.out, results, command=" ".join(sys.argv))
     return 0
 

@@ -11,6 +11,9 @@ alone"). The ghosts see that FV field as the two-way pair's do: interpolated at
 weakly compressible equation of state and, with ``relative_pressure``, taken relative
 to its mean over the bands' seed points.
 
+A band may take only u, v or only p that way (``fields``), the rest from the source it had:
+which of the fields a loop runs through.
+
 Stepping: the FV layout first over ``[t, t + dt]``, then the SPH sub-cycles against its
 field interpolated in time within that step (:func:`step_one_way`).
 """
@@ -39,22 +42,47 @@ class FVFieldSeenByGhosts:
         return self.fv.sample(x, y, t, order=self.order)
 
 
+FIELDS = ("all", "velocity", "pressure")
+"""What a band fed one way takes from the FV layout: everything, only u and v, or only p
+(the rest from the source it had, a two-way pair's for instance): which of the fields a
+loop runs through."""
+
+
+class SplitFields:
+    """u, v from one solution and p from another, sampled at the same points and time."""
+
+    def __init__(self, velocity_source, pressure_source) -> None:
+        self.velocity_source, self.pressure_source = velocity_source, pressure_source
+
+    def sample(self, x: np.ndarray, y: np.ndarray, t: float) -> FieldSample:
+        moving = self.velocity_source.sample(x, y, t)
+        return FieldSample(p=self.pressure_source.sample(x, y, t).p, u=moving.u, v=moving.v)
+
+
 def feed_bands_one_way(sph, bands, fv, interfaces: Sequence[int] | None = None, order: int = 2,
-                       relative_pressure: bool = True) -> RelativeToReference | FVFieldSeenByGhosts:
-    """Point the ghosts of ``interfaces`` (default all) of ``bands`` at ``fv``; return the
-    view they read, whose cached pressure level :func:`step_one_way` forgets after each FV
-    step. The level is taken over the seed points of every band, fed or not, so that a band
-    fed one way and one fed two ways see their pressures on the same footing."""
+                       relative_pressure: bool = True,
+                       fields: str | Sequence[str] = "all") -> RelativeToReference | FVFieldSeenByGhosts:
+    """Point the ghosts of ``interfaces`` (default all) of ``bands`` at ``fv`` for the
+    ``fields`` (one of :data:`FIELDS`, or one per interface); return the view they read,
+    whose cached pressure level :func:`step_one_way` forgets after each FV step. The level
+    is taken over the seed points of every band, fed or not, so that a band fed one way and
+    one fed two ways see their pressures on the same footing."""
     count = len(bands.interfaces)
     chosen = list(range(count)) if interfaces is None else [int(k) for k in interfaces]
     if not chosen or any(not 0 <= k < count for k in chosen):
         raise ValueError(f"interfaces={interfaces!r}: give indices in [0, {count - 1}]")
+    per_band = [fields] * len(chosen) if isinstance(fields, str) else list(fields)
+    if len(per_band) != len(chosen) or any(f not in FIELDS for f in per_band):
+        raise ValueError(f"fields={fields!r}: give one of {FIELDS}, or one per interface ({len(chosen)})")
     view: RelativeToReference | FVFieldSeenByGhosts = FVFieldSeenByGhosts(fv, order)
     if relative_pressure:
         view = RelativeToReference(view, np.concatenate([s[0] for s in bands.seed_points]),
                                    np.concatenate([s[1] for s in bands.seed_points]))
-    for k in chosen:
-        bands.interfaces[k].source = AsWeaklyCompressible(view, sph.params.rho0, sph.params.c0)
+    for k, what in zip(chosen, per_band):
+        one_way = AsWeaklyCompressible(view, sph.params.rho0, sph.params.c0)
+        own = bands.interfaces[k].source
+        bands.interfaces[k].source = {"all": one_way, "velocity": SplitFields(one_way, own),
+                                      "pressure": SplitFields(own, one_way)}[what]
     bands.set_external_values(sph, sph.time)
     return view
 

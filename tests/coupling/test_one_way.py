@@ -57,6 +57,27 @@ def test_the_fed_ghosts_carry_the_fv_field_relative_to_its_band_mean(interfaces)
         np.testing.assert_array_equal(pa.u[ghost & (pa.x < 0.0)], -1.0)
 
 
+@pytest.mark.parametrize("fields", ["velocity", "pressure"])
+def test_a_band_may_take_only_the_velocity_or_only_the_pressure(fields):
+    model, bands = _strip()
+    fv = _fv()
+    feed_bands_one_way(model, bands, fv, [0, 1], fields=[fields, "all"])
+    pa = model.particles
+    left, right = (pa.kind == ParticleKind.GHOST) & (pa.x < 0.0), (pa.kind == ParticleKind.GHOST) & (pa.x > 1.0)
+    sample = fv.sample(pa.x[left], pa.y[left], 0.0, order=2)
+    seeds = [np.concatenate([s[i] for s in bands.seed_points]) for i in (0, 1)]
+    level = np.mean(fv.sample(seeds[0], seeds[1], 0.0, order=2).p)
+    if fields == "velocity":
+        np.testing.assert_allclose(pa.u[left], sample.u, rtol=0, atol=1e-14)
+        np.testing.assert_array_equal(pa.p[left], 9.0)  # the band's own source
+    else:
+        np.testing.assert_array_equal(pa.u[left], -1.0)
+        expected = weakly_compressible_pressure(sample.p - level, model.params.rho0, model.params.c0)
+        np.testing.assert_allclose(pa.p[left], expected, rtol=0, atol=1e-12)
+    # the other band takes everything from the FV
+    np.testing.assert_allclose(pa.u[right], fv.sample(pa.x[right], pa.y[right], 0.0, order=2).u, rtol=0, atol=1e-14)
+
+
 def test_a_one_way_step_brings_the_sph_to_the_fv_time():
     model, bands = _strip()
     fv = _fv()
@@ -81,6 +102,10 @@ def test_bad_input_is_refused():
         feed_bands_one_way(model, bands, fv, [2])
     with pytest.raises(ValueError, match="interfaces"):
         feed_bands_one_way(model, bands, fv, [])
+    with pytest.raises(ValueError, match="fields"):
+        feed_bands_one_way(model, bands, fv, [0], fields="density")
+    with pytest.raises(ValueError, match="fields"):
+        feed_bands_one_way(model, bands, fv, [0, 1], fields=["all"])
     view = feed_bands_one_way(model, bands, fv)
     with pytest.raises(ValueError, match="dt"):
         step_one_way(model, fv, view, 0.0)
