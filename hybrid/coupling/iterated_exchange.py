@@ -33,7 +33,7 @@ def exchange_vector(state: dict[str, np.ndarray], pressure_scale: float) -> np.n
 def predicted_state(start: dict[str, np.ndarray], dt: float, dt_old: float | None) -> dict[str, np.ndarray]:
     """The FV field at t^{n+1} the first pass's ghosts read: the velocities extrapolated
     linearly from t^{n-1}, t^n (``<block>.u_old`` at ``dt_old`` before), the step pressure held
-    (``_GhostView`` in :mod:`hybrid.coupling.sph_fv`); held where there is no earlier step."""
+    (``GhostView`` in :mod:`hybrid.coupling.sph_fv`); held where there is no earlier step."""
     ratio = 0.0 if not dt_old else dt / dt_old
     out = {}
     for key, value in start.items():

@@ -25,21 +25,9 @@ from typing import Sequence
 import numpy as np
 
 from hybrid.coupling.pressure import AsWeaklyCompressible, RelativeToReference
-from hybrid.coupling.sph_fv import CoupledSPHFV
+from hybrid.coupling.sph_fv import CoupledSPHFV, GhostView
+from hybrid.coupling.substeps import advance_to, substeps_within
 from hybrid.protocol import FieldSample
-
-
-class FVFieldSeenByGhosts:
-    """An FV layout's u, v, p interpolated in space at ``order`` (1 bilinear, 2
-    biquadratic) and linearly in time within its last step."""
-
-    def __init__(self, fv, order: int = 2) -> None:
-        if order not in (1, 2):
-            raise ValueError(f"order={order!r} must be 1 (bilinear) or 2 (biquadratic)")
-        self.fv, self.order = fv, int(order)
-
-    def sample(self, x: np.ndarray, y: np.ndarray, t: float) -> FieldSample:
-        return self.fv.sample(x, y, t, order=self.order)
 
 
 FIELDS = ("all", "velocity", "pressure")
@@ -61,7 +49,7 @@ class SplitFields:
 
 def feed_bands_one_way(sph, bands, fv, interfaces: Sequence[int] | None = None, order: int = 2,
                        relative_pressure: bool = True,
-                       fields: str | Sequence[str] = "all") -> RelativeToReference | FVFieldSeenByGhosts:
+                       fields: str | Sequence[str] = "all") -> RelativeToReference | GhostView:
     """Point the ghosts of ``interfaces`` (default all) of ``bands`` at ``fv`` for the
     ``fields`` (one of :data:`FIELDS`, or one per interface); return the view they read,
     whose cached pressure level :func:`step_one_way` forgets after each FV step. The level
@@ -74,7 +62,9 @@ def feed_bands_one_way(sph, bands, fv, interfaces: Sequence[int] | None = None, 
     per_band = [fields] * len(chosen) if isinstance(fields, str) else list(fields)
     if len(per_band) != len(chosen) or any(f not in FIELDS for f in per_band):
         raise ValueError(f"fields={fields!r}: give one of {FIELDS}, or one per interface ({len(chosen)})")
-    view: RelativeToReference | FVFieldSeenByGhosts = FVFieldSeenByGhosts(fv, order)
+    if order not in (1, 2):
+        raise ValueError(f"order={order!r} must be 1 (bilinear) or 2 (biquadratic)")
+    view: RelativeToReference | GhostView = GhostView(fv, order=order)
     if relative_pressure:
         view = RelativeToReference(view, np.concatenate([s[0] for s in bands.seed_points]),
                                    np.concatenate([s[1] for s in bands.seed_points]))
@@ -102,9 +92,6 @@ def step_one_way(sph, fv, view, dt: float) -> int:
     if isinstance(sph, CoupledSPHFV):
         sph.step(dt)
         return 0
-    t_new = fv.time
-    steps = max(1, int(math.ceil(dt / sph.stable_dt() * (1.0 - 1e-12))))
-    for i in range(steps):
-        sph.step((t_new - sph.time) / (steps - i))
-    sph.time = t_new
+    steps = substeps_within(dt, sph.stable_dt())
+    advance_to(sph, fv.time, steps)
     return steps

@@ -78,6 +78,7 @@ from hybrid.coupling.iterated_exchange import (INITIAL_RELAXATION, QUASI_NEWTON_
                                                exchange_weights, predicted_state, residual_size,
                                                with_exchange_vector)
 from hybrid.coupling.sph_domain import SPHDomainSolution
+from hybrid.coupling.substeps import advance_to, substeps_within
 from hybrid.sph.particles import ParticleKind
 from hybrid.timing import StageTimers
 
@@ -124,7 +125,7 @@ SHARE_POINTS = 4
 """Sub-points per cell side with which the diagnostics split an FV cell cut by ``sph_region``."""
 
 
-class _GhostView:
+class GhostView:
     """The FV field as the ghosts see it: u, v at t (extrapolated ahead of the FV time), p
     at the FV's current time at the latest (``"extrapolated"``) or the pressure of the FV's
     last step, the one that accelerated its field over that step (``"step-pressure"``);
@@ -240,7 +241,7 @@ class CoupledSPHFV:
         self.step_count = 0
         self.sph_substeps = 0
         indices = range(len(sph_bands.interfaces)) if interfaces is None else interfaces
-        ghost_view = _GhostView(fv, step_pressure=time_coupling == "step-pressure", order=self.ghost_order,
+        ghost_view = GhostView(fv, step_pressure=time_coupling == "step-pressure", order=self.ghost_order,
                                 read=self.read) \
             if time_coupling in AHEAD_COUPLINGS or self.ghost_order != 1 or self.read else fv
         for k in indices:
@@ -322,7 +323,7 @@ class CoupledSPHFV:
         return self.fv.extrapolation_horizon() - self.fv.time
 
     def substeps_for(self, dt: float) -> int:
-        return max(1, int(math.ceil(dt / self.sph.stable_dt() * (1.0 - 1e-12))))
+        return substeps_within(dt, self.sph.stable_dt())
 
     def step(self, dt: float) -> None:
         if not (math.isfinite(dt) and dt > 0):
@@ -360,11 +361,7 @@ class CoupledSPHFV:
         if self.pressure_reference is not None:
             self.pressure_reference.invalidate()  # the FV field it reads has changed
         with self.timers.stage("sph"):
-            for i in range(substeps):
-                # land exactly on the FV time
-                remaining = t_new - self.sph.time
-                self.sph.step(remaining / (substeps - i))
-        self.sph.time = t_new
+            advance_to(self.sph, t_new, substeps)
         with self.timers.stage("exchange"):
             self.fringe_source.capture()
 

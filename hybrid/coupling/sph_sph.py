@@ -43,6 +43,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from hybrid.coupling.substeps import substeps_within
 from hybrid.protocol import GridOutput, ParticleOutput, Watched
 from hybrid.coupling.sph_domain import SPHDomainSolution
 from hybrid.timing import StageTimers
@@ -164,8 +165,7 @@ class CoupledSPH:
 
     def substeps_for(self, dt: float) -> int:
         """Fine sub-steps needed inside a coarse step dt at the current fine state."""
-        fine_dt = self.fine.stable_dt()
-        return max(1, int(math.ceil(dt / fine_dt * (1.0 - 1e-12))))
+        return substeps_within(dt, self.fine.stable_dt())
 
     def step(self, dt: float) -> None:
         """One coupled step (order of operations in the module docstring)."""
