@@ -64,7 +64,7 @@ from hybrid.fv.solid import SOLID_SAMPLES, solid_fractions
 from hybrid.fv.solvers import AMG_METHODS
 from hybrid.fv.stencils import INTERPOLATIONS
 from hybrid.fv.stepping import (ab2_amplification, advance_levels, correct_convection, explicit_terms,
-                                flux_stats, max_speeds, project_initial, solve_block, start_iterates)
+                                fastest_faces, flux_stats, max_speeds, project_initial, solve_block, start_iterates)
 from hybrid.fv.topology import BlockTopology, build_topologies
 from hybrid.timing import StageTimers
 
@@ -354,6 +354,12 @@ class FVLayout:
         if self.max_dt is not None:
             dt = min(dt, self.max_dt)
         return dt
+
+    def fastest_faces(self) -> list[tuple[str, str, float, float, float]]:
+        """(block, component, largest |value|, x, y) per block and velocity component: the
+        faces that set :meth:`stable_dt` (:func:`~hybrid.fv.stepping.fastest_faces`)."""
+        self._require_initialised()
+        return fastest_faces(self._runtime, self.time)
 
     def _require_initialised(self) -> None:
         if not self._initialised:

@@ -13,29 +13,50 @@ from hybrid.fv.solid import force_solid
 from hybrid.timing import StageTimers
 
 
+def _largest_face(rt: BlockRuntime, comp: str, t: float) -> tuple[float, int]:
+    """The largest |comp| over the block's solved and wall faces and the wall offsets
+    (half of one: a wall face's value is the mean of the two sides), with the flat index
+    of the face that holds it (-1 when a wall offset does)."""
+    fs = rt.topo.faces[comp]
+    vals = getattr(rt, comp).ravel()
+    largest, where = 0.0, -1
+    for flat in (fs.unknown_flat, fs.wall_flat):
+        if flat.size:
+            k = int(np.abs(vals[flat]).argmax())
+            if abs(vals[flat[k]]) > largest:
+                largest, where = float(abs(vals[flat[k]])), int(flat[k])
+    _, offsets = wall_values(rt, comp, t)
+    if offsets.size and float(np.abs(offsets).max()) / 2.0 > largest:
+        largest, where = float(np.abs(offsets).max()) / 2.0, -1
+    return largest, where
+
+
 def max_speeds(runtime: list[BlockRuntime], t: float) -> list[float]:
-    """Per block, max(|u|) / dx + max(|v|) / dy over solved and wall faces."""
+    """Per block, max(|u|) / dx + max(|v|) / dy over solved and wall faces: the two maxima
+    may sit far apart (:func:`fastest_faces` says where)."""
     rates = []
     for rt in runtime:
-        blk = rt.block
-        umax = vmax = 0.0
-        for comp, arr in (("u", rt.u), ("v", rt.v)):
-            fs = rt.topo.faces[comp]
-            vals = arr.ravel()
-            m = 0.0
-            if fs.unknown_flat.size:
-                m = float(np.abs(vals[fs.unknown_flat]).max())
-            if fs.wall_flat.size:
-                m = max(m, float(np.abs(vals[fs.wall_flat]).max()))
-            _, offsets = wall_values(rt, comp, t)
-            if offsets.size:
-                m = max(m, float(np.abs(offsets).max()) / 2.0)
-            if comp == "u":
-                umax = m
-            else:
-                vmax = m
-        rates.append(umax / blk.dx + vmax / blk.dy)
+        umax, _ = _largest_face(rt, "u", t)
+        vmax, _ = _largest_face(rt, "v", t)
+        rates.append(umax / rt.block.dx + vmax / rt.block.dy)
     return rates
+
+
+def fastest_faces(runtime: list[BlockRuntime], t: float) -> list[tuple[str, str, float, float, float]]:
+    """Per block and component, (block, "u" or "v", largest |value|, x, y) of the face that
+    sets :func:`max_speeds` (x, y NaN where a wall offset does): where a short CFL step
+    comes from."""
+    found = []
+    for rt in runtime:
+        for comp in ("u", "v"):
+            value, where = _largest_face(rt, comp, t)
+            x = y = float("nan")
+            if where >= 0:
+                xs, ys = rt.block.coordinates(comp)
+                row, col = np.unravel_index(where, getattr(rt, comp).shape)
+                x, y = float(xs[col]), float(ys[row])
+            found.append((rt.block.name, comp, value, x, y))
+    return found
 
 
 AMPLIFICATION_SAMPLES = 64

@@ -187,6 +187,20 @@ def test_the_iterated_exchange_steps_over_the_sounds_travel_to_the_fringe():
     assert explicit.stable_dt() <= explicit.fv.stable_dt() * (1 + 1e-9)
 
 
+def test_a_step_short_of_the_sounds_travel_is_warned_once_with_the_faces_that_set_it(caplog):
+    """The FV capped below the acoustic delay even at CFL 1: one warning, naming the faces
+    whose speeds set the FV's step (where a short step comes from)."""
+    model = make_channel_sph_fv(12)
+    model.fv.max_dt = 0.2 * model.acoustic_delay
+    with caplog.at_level("WARNING", logger="hybrid.coupling.sph_fv"):
+        model.stable_dt()
+        model.stable_dt()
+    warned = [r.getMessage() for r in caplog.records if "sound's travel" in r.getMessage()]
+    assert len(warned) == 1
+    for block, comp, value, x, y in model.fv.fastest_faces():
+        assert f"|{comp}| {value:.3g} at ({x:.3g}, {y:.3g}) in {block!r}" in warned[0]
+
+
 def test_the_iterated_exchange_ends_after_one_pass_when_the_fv_answers_its_prediction():
     """The first pass's SPH ran against the FV field extrapolated to t^{n+1}; when the FV
     step answers that field within the tolerance the exchange has its fixed point and stops

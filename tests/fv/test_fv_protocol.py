@@ -67,3 +67,25 @@ def test_state_round_trip_covers_every_block():
     other.step(0.05)
     for k in range(2):
         np.testing.assert_array_equal(layout.runtime(k).u, other.runtime(k).u)
+
+
+def test_fastest_faces_locate_the_peaks_that_set_the_step():
+    """A Gaussian vortex, stream function exp(-r^2 / s) about (3, 3): |u| peaks at
+    (3, 3 +- sqrt(s/2)), |v| at (3 +- sqrt(s/2), 3); the faces reported sit within a cell of
+    a peak, and their values give the CFL step."""
+    layout = FVLayout([FVBlock("bg", (0, 0), (2 * math.pi, 2 * math.pi), (48, 48), PERIODIC)], nu=0.1)
+    s, c = 0.5, 3.0
+
+    def velocity(x, y):
+        psi = np.exp(-((x - c) ** 2 + (y - c) ** 2) / s)
+        return -2.0 * (y - c) / s * psi, 2.0 * (x - c) / s * psi
+
+    layout.set_initial(velocity=velocity)
+    faces = {comp: (value, x, y) for _, comp, value, x, y in layout.fastest_faces()}
+    cell, offset = 2 * math.pi / 48, math.sqrt(s / 2)
+    u_x, u_y = faces["u"][1:]
+    v_x, v_y = faces["v"][1:]
+    assert abs(u_x - c) <= cell and abs(abs(u_y - c) - offset) <= cell, (u_x, u_y)
+    assert abs(v_y - c) <= cell and abs(abs(v_x - c) - offset) <= cell, (v_x, v_y)
+    rate = (faces["u"][0] + faces["v"][0]) / cell
+    assert math.isclose(layout.stable_dt(cfl=0.5), 0.5 / rate, rel_tol=1e-12)
