@@ -284,12 +284,16 @@ def run(d_over_dx: int, um: float, t_end: float, ramp: float, sample: float, max
             # the last step is not shortened onto t_end: a shortened step would also cap the next
             # ones (the FV's extrapolation horizon), and a --resume would not go on as this run would
             model.step(model.stable_dt())
-            pa = model.sph.particles
-            speed = float(np.max(np.hypot(pa.u[fluid()], pa.v[fluid()])))
-            mass = float(np.sum(pa.m[fluid()]))
+            pa, inside = model.sph.particles, fluid()
+            speeds = np.hypot(pa.u[inside], pa.v[inside])
+            speed = float(np.max(speeds))
+            mass = float(np.sum(pa.m[inside]))
             drift = max(drift, abs(mass / mass0 - 1.0))
             if not math.isfinite(speed) or speed > 10.0 * um:
-                status = f"left the flow's range (largest speed {speed:.3g} > 10 Um)"
+                broken = ~np.isfinite(speeds)
+                fastest = int(np.argmax(broken) if broken.any() else np.argmax(speeds))
+                status = (f"left the flow's range (largest speed {speed:.3g} > 10 Um, at "
+                          f"({pa.x[inside][fastest]:.3f}, {pa.y[inside][fastest]:.3f}))")
                 break
             if model.time >= next_sample - 1e-12:
                 history.append({**coefficients(model, um), "sph_mass": mass,
