@@ -202,7 +202,8 @@ def band_statistics(bands, mass0: float, mass_end: float) -> dict[str, float]:
 def case_options(d_over_dx: int, um: float, box: tuple[float, float, float, float],
                  coupling: dict[str, Any] | None, sph: dict[str, Any] | None,
                  c0_over_um: float | None, fv: dict[str, Any] | None = None,
-                 fv_cell_over_dx: float = 1.0, channel_length: float = CHANNEL_LENGTH) -> dict[str, Any]:
+                 fv_cell_over_dx: float = 1.0, channel_length: float = CHANNEL_LENGTH,
+                 outflow: dict[str, Any] | None = None) -> dict[str, Any]:
     """What defines a run's case, as its final state's metadata holds it: a ``--resume``
     must give the same. The coupling's options are the effective ones, the case's included, so
     that a state run before a change of the case's defaults is not continued under the new ones."""
@@ -210,7 +211,8 @@ def case_options(d_over_dx: int, um: float, box: tuple[float, float, float, floa
             "coupling": {**CASE_COUPLING, **(coupling or {})}, "sph": sph or {}, "c0_over_um": c0_over_um,
             **({"fv": fv} if fv else {}),
             **({"fv_cell_over_dx": fv_cell_over_dx} if fv_cell_over_dx != 1.0 else {}),
-            **({"channel_length": channel_length} if channel_length != CHANNEL_LENGTH else {})}
+            **({"channel_length": channel_length} if channel_length != CHANNEL_LENGTH else {}),
+            **({"outflow": outflow} if outflow else {})}
 
 
 def resumable(state: Path, options: dict[str, Any], t_end: float) -> str:
@@ -257,22 +259,23 @@ def run(d_over_dx: int, um: float, t_end: float, ramp: float, sample: float, max
         figure: Path | None = None, coupling: dict[str, Any] | None = None,
         c0_over_um: float | None = None, sph: dict[str, Any] | None = None,
         state: Path | None = None, resume: Path | None = None, history_name: str = "",
-        fv: dict[str, Any] | None = None, fv_cell_over_dx: float = 1.0,
-        channel_length: float = CHANNEL_LENGTH) -> dict[str, Any]:
+        **layout: Any) -> dict[str, Any]:
     """One resolution (module docstring); ``figure``: where the vorticity at the end goes,
     ``state``: where the final state goes (a checkpoint, for analyses after the run);
     ``coupling``: SPH-FV options over the case's, ``sph`` the SPH region's; ``c0_over_um``:
-    the SPH's sound speed in units of Um (None: the case's, 15); ``fv`` the FV region's options,
-    ``fv_cell_over_dx`` its cell size in particle spacings; ``resume``: a state to
-    continue from, its history ``history_name.csv`` beside it (:func:`_resumed`)."""
+    the SPH's sound speed in units of Um (None: the case's, 15); ``layout``: the case's ``fv``,
+    ``fv_cell_over_dx``, ``channel_length`` and ``outflow`` (:func:`cylinder_scene`);
+    ``resume``: a state to continue from, its history ``history_name.csv`` beside it
+    (:func:`_resumed`)."""
     c0 = None if c0_over_um is None else c0_over_um * um
+    channel_length = layout.get("channel_length", CHANNEL_LENGTH)
     case = make_cylinder_channel(d_over_dx, um, box=box, ramp_time=ramp, coupling=coupling, c0=c0, sph=sph,
-                                 fv=fv, fv_cell_over_dx=fv_cell_over_dx, channel_length=channel_length)
+                                 **layout)
     model = case.model
     counter = _Counter(model.sph)
     fluid = lambda: model.sph.particles.kind == ParticleKind.FLUID  # noqa: E731
     mass0 = float(np.sum(model.sph.particles.m[fluid()]))
-    options = case_options(d_over_dx, um, box, coupling, sph, c0_over_um, fv, fv_cell_over_dx, channel_length)
+    options = case_options(d_over_dx, um, box, coupling, sph, c0_over_um, **layout)
     history: list[dict[str, float]] = []
     next_sample, drift, wall_before = 0.0, 0.0, 0.0
     if resume is not None:
@@ -466,12 +469,14 @@ def main(argv: list[str] | None = None) -> int:
                              "of cells)")
     parser.add_argument("--channel-length", type=float, default=CHANNEL_LENGTH,
                         help="where the outflow stands (default the benchmark's 2.2)")
+    parser.add_argument("--outflow", nargs="+", default=[], metavar="KEY=VALUE",
+                        help="the outflow's options, e.g. sponge_length=0.3 sponge_rate=30 (default: none)")
     parser.add_argument("--resume", type=Path, default=None, metavar="DIR",
                         help="continue each run from DIR's final state and history (DIR may be --out)")
     args = parser.parse_args(argv)
     try:
         coupling, sph = parse_key_values(args.coupling, "--coupling"), parse_key_values(args.sph, "--sph")
-        fv = parse_key_values(args.fv, "--fv")
+        fv, outflow = parse_key_values(args.fv, "--fv"), parse_key_values(args.outflow, "--outflow")
     except ValueError as error:
         parser.error(str(error))
     if args.quick:
@@ -485,20 +490,20 @@ def main(argv: list[str] | None = None) -> int:
     if any(n % 10 or not 10 <= n <= 200 for n in used):
         parser.error(f"resolutions {used} must be multiples of 10 in [10, 200]")
     x0, y0, x1, y1 = box = tuple(args.box)
+    layout = {"fv": fv, "fv_cell_over_dx": args.fv_cell_over_dx, "channel_length": args.channel_length,
+              "outflow": outflow}
     runs_asked = ([("st1", n, args.um) for n in args.resolutions] if args.case != "2d2" else []) + \
         ([("st2", n, UM_2D2) for n in args.resolutions_2d2] if args.case != "2d1" else [])
     for tag, n, um in runs_asked:  # the scenes declared (not built): their errors before any work
         try:
-            cylinder_scene(n, um, box, args.fv_cell_over_dx, ramp_time=args.ramp, coupling=coupling, sph=sph,
-                           fv=fv, c0=None if args.c0_over_um is None else args.c0_over_um * um,
-                           channel_length=args.channel_length)
+            cylinder_scene(n, um, box, ramp_time=args.ramp, coupling=coupling, sph=sph,
+                           c0=None if args.c0_over_um is None else args.c0_over_um * um, **layout)
         except (ValueError, TypeError) as error:  # a SceneError is a ValueError
             parser.error(f"{tag} at D/dx = {n}: {error}")
     if args.resume is not None:
         for tag, n, um in runs_asked:
             problem = resumable(args.resume / f"state_{tag}_{n}.h5",
-                                case_options(n, um, box, coupling, sph, args.c0_over_um, fv, args.fv_cell_over_dx,
-                                             args.channel_length),
+                                case_options(n, um, box, coupling, sph, args.c0_over_um, **layout),
                                 args.t_end)
             if problem:
                 parser.error(f"--resume {args.resume}: {problem}")
@@ -516,8 +521,7 @@ def main(argv: list[str] | None = None) -> int:
             out = run(n, args.um, args.t_end, args.ramp, args.sample or SAMPLE["st1"], args.max_wall, box,
                       args.average, figure=args.out / f"vorticity_st1_{n}.png", coupling=coupling,
                       c0_over_um=args.c0_over_um, sph=sph, state=args.out / f"state_st1_{n}.h5",
-                      resume=resume(f"st1_{n}"), history_name=f"history_{n}",
-                      fv=fv, fv_cell_over_dx=args.fv_cell_over_dx, channel_length=args.channel_length)
+                      resume=resume(f"st1_{n}"), history_name=f"history_{n}", **layout)
             figures.append(f"vorticity_st1_{n}.png")
             _store(results, "st1", out, COMMON_KEYS + ST1_KEYS)
             # the finest resolution's (the last)
@@ -538,8 +542,7 @@ def main(argv: list[str] | None = None) -> int:
             out = run(n, UM_2D2, args.t_end, args.ramp, args.sample or SAMPLE["st2"], args.max_wall, box,
                       args.average, figure=args.out / f"vorticity_st2_{n}.png", coupling=coupling,
                       c0_over_um=args.c0_over_um, sph=sph, state=args.out / f"state_st2_{n}.h5",
-                      resume=resume(f"st2_{n}"), history_name=f"history_2d2_{n}",
-                      fv=fv, fv_cell_over_dx=args.fv_cell_over_dx, channel_length=args.channel_length)
+                      resume=resume(f"st2_{n}"), history_name=f"history_2d2_{n}", **layout)
             figures.append(f"vorticity_st2_{n}.png")
             found, problem = shedding(out["history"], args.settle)
             out.update(found)

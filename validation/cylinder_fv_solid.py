@@ -18,7 +18,11 @@ coefficients of :func:`hybrid.cases.cylinder_channel.shedding_coefficients` over
 
 Keys (``<n>`` the resolution D/dx): ``fvsolid_st1_{cd,cl,dp}_<n>``;
 ``fvsolid_st2_{cd_max,cl_max,strouhal,dp,periods,cl_max_change}_<n>``, ``fvsolid_st2_windows_<n>``;
-``fvsolid_<c>_wall_s_<n>``, ``fvsolid_<c>_steps_<n>``, ``fvsolid_<c>_status_<n>``.
+``fvsolid_<c>_wall_s_<n>``, ``fvsolid_<c>_steps_<n>``, ``fvsolid_<c>_status_<n>``;
+``fvsolid_<c>_fastest_u_<n>`` and ``..._fastest_u_x_<n>``: the largest face speed ``|u|`` over
+the samples and where it stood (the faces that set the CFL step).
+``--outflow KEY=VALUE`` sets the outflow's options (a sponge before it,
+:func:`hybrid.cases.cylinder_channel.outflow_condition`).
 
     python validation/cylinder_fv_solid.py --case 2d2 --resolutions 10 20 --out out/cylinder_fv_solid
 """
@@ -34,7 +38,8 @@ from typing import Any
 import numpy as np
 
 from hybrid.cases.cylinder_channel import (PRESSURE_PROBES, RHO, DIAMETER, fv_alone_channel, mean_speed,
-                                           shedding_coefficients)
+                                           outflow_condition, shedding_coefficients)
+from hybrid.key_values import parse_key_values
 from hybrid.output.periodic_signal import window_summary
 from hybrid.output.tables import write_results, write_table
 
@@ -46,15 +51,16 @@ WINDOW = 0.25
 """The width of the 2D-2 summary's windows, as in validation/cylinder_channel.py."""
 
 
-def run(d_over_dx: int, um: float, t_end: float, ramp: float, sample: float, cfl: float) -> dict[str, Any]:
-    """A run from rest to ``t_end``: its history and how it ended."""
-    layout = fv_alone_channel(d_over_dx, um, cfl, ramp)
+def run(d_over_dx: int, um: float, t_end: float, ramp: float, sample: float, cfl: float,
+        outflow: dict[str, Any] | None = None) -> dict[str, Any]:
+    """A run from rest to ``t_end``: its history, how it ended, its largest face speed."""
+    layout = fv_alone_channel(d_over_dx, um, cfl, ramp, outflow)
     scale = 0.5 * RHO * mean_speed(um) ** 2 * DIAMETER
     px = np.array([p[0] for p in PRESSURE_PROBES])
     py = np.array([p[1] for p in PRESSURE_PROBES])
     history: list[dict[str, float]] = []
     start = time.perf_counter()
-    next_sample, status = sample, "reached t-end"
+    next_sample, status, fastest = sample, "reached t-end", (0.0, math.nan)
     while layout.time < t_end - 1e-12:
         layout.step(layout.stable_dt())
         fx, fy = layout.solid_force()
@@ -65,9 +71,11 @@ def run(d_over_dx: int, um: float, t_end: float, ramp: float, sample: float, cfl
             p = layout.sample(px, py, layout.time).p
             history.append({"time": float(layout.time), "cd": fx / scale, "cl": fy / scale,
                             "dp": float(p[0] - p[1])})
+            fastest = max([fastest] + [(value, x) for _, comp, value, x, _ in layout.fastest_faces()
+                                       if comp == "u"])
             next_sample += sample
     return {"history": history, "status": status, "wall_s": time.perf_counter() - start,
-            "steps": layout.step_count, "t_reached": float(layout.time)}
+            "steps": layout.step_count, "t_reached": float(layout.time), "fastest_u": fastest}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -80,20 +88,29 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--cfl", type=float, default=0.5)
     parser.add_argument("--out", type=Path, required=True)
     parser.add_argument("--quick", action="store_true", help="D/dx 10 to t = 1 (seconds)")
+    parser.add_argument("--outflow", nargs="+", default=[], metavar="KEY=VALUE",
+                        help="the outflow's options, e.g. sponge_length=0.3 sponge_rate=30 (default: none)")
     args = parser.parse_args(argv)
+    try:
+        outflow = parse_key_values(args.outflow, "--outflow")
+        outflow_condition(outflow)
+    except ValueError as error:
+        parser.error(str(error))
     if args.quick:
         args.resolutions, args.t_end = [10], 1.0
     t_end = args.t_end if args.t_end is not None else (6.0 if args.case == "2d1" else 10.0)
     um, tag = UM[args.case], TAG[args.case]
     sample = 0.02 if args.case == "2d1" else 0.005
-    results: dict[str, Any] = {"fvsolid_case": args.case, "fvsolid_cfl": args.cfl}
+    results: dict[str, Any] = {"fvsolid_case": args.case, "fvsolid_cfl": args.cfl,
+                               "fvsolid_outflow": outflow}
     rows = []
     for n in args.resolutions:
-        out = run(n, um, t_end, args.ramp, sample, args.cfl)
+        out = run(n, um, t_end, args.ramp, sample, args.cfl, outflow)
         history = out["history"]
         key = f"fvsolid_{tag}"
         results.update({f"{key}_wall_s_{n}": out["wall_s"], f"{key}_steps_{n}": out["steps"],
-                        f"{key}_status_{n}": out["status"], f"{key}_t_reached_{n}": out["t_reached"]})
+                        f"{key}_status_{n}": out["status"], f"{key}_t_reached_{n}": out["t_reached"],
+                        f"{key}_fastest_u_{n}": out["fastest_u"][0], f"{key}_fastest_u_x_{n}": out["fastest_u"][1]})
         write_table(args.out, f"history_{tag}_{n}", history)
         t = np.array([h["time"] for h in history])
         signals = {k: np.array([h[k] for h in history]) for k in ("cd", "cl", "dp")}

@@ -82,7 +82,7 @@ def cylinder_scene(d_over_dx: int = 20, um: float = 0.3, box: tuple[float, float
                    fv_cell_over_dx: float = 1.0, cfl: float = 0.2, ramp_time: float = 1.0,
                    time_coupling: str | None = None, coupling: dict[str, Any] | None = None,
                    c0: float | None = None, sph: dict[str, Any] | None = None, fv: dict[str, Any] | None = None,
-                   channel_length: float = CHANNEL_LENGTH):
+                   channel_length: float = CHANNEL_LENGTH, outflow: dict[str, Any] | None = None):
     """The coupled scene: particles of spacing ``D / d_over_dx`` in ``box``, FV cells of
     ``fv_cell_over_dx`` particle spacings elsewhere, started from rest with the inflow
     raised over ``ramp_time`` (an impulsive start sends a pressure shock through the weakly
@@ -96,9 +96,11 @@ def cylinder_scene(d_over_dx: int = 20, um: float = 0.3, box: tuple[float, float
     ``fv``: the FV region's options (:class:`~hybrid.setup.scene.FV`: ``overlap`` with the SPH
     region, by default a kernel radius plus one cell; ``max_dt``, ``cfl``, ``fringe_rows``).
     ``channel_length``: where the outflow stands, the benchmark's 2.2 by default; a longer
-    channel tells what the outflow's distance does to the flow by the cylinder."""
+    channel tells what the outflow's distance does to the flow by the cylinder. ``outflow``:
+    the outflow's options (:class:`~hybrid.setup.scene.Outflow`: ``sponge_length``,
+    ``sponge_rate``; none by default)."""
     from hybrid.setup import FV, SPH, Body, BoundaryPart, Difference, Disc, Edge, Fluid, InitialState, NoSlip, Rectangle, Scene
-    from hybrid.setup.scene import Outflow, Velocity
+    from hybrid.setup.scene import Velocity
 
     if not (isinstance(d_over_dx, int) and 10 <= d_over_dx <= 200 and d_over_dx % 10 == 0):
         raise ValueError(f"d_over_dx={d_over_dx!r} must be a multiple of 10 in [10, 200] (the channel's "
@@ -141,7 +143,7 @@ def cylinder_scene(d_over_dx: int = 20, um: float = 0.3, box: tuple[float, float
         boundaries=[BoundaryPart("bottom", Edge(y=0.0), NoSlip()),
                     BoundaryPart("top", Edge(y=CHANNEL_HEIGHT), NoSlip()),
                     BoundaryPart("inflow", Edge(x=0.0), Velocity(profile)),
-                    BoundaryPart("outflow", Edge(x=channel_length), Outflow()),
+                    BoundaryPart("outflow", Edge(x=channel_length), outflow_condition(outflow)),
                     BoundaryPart("cylinder", Body(Disc(CENTRE, r)), NoSlip())],
         regions=[SPH("sph", sph_box, dx, c0=c0, **fields, options=options),
                  FV("fv", Difference(domain, sph_box), dx * fv_cell_over_dx, **(fv or {}))])
@@ -152,21 +154,38 @@ def make_cylinder_channel(d_over_dx: int = 20, um: float = 0.3, box: tuple[float
                           time_coupling: str | None = None, stop_time: float | None = 8.0,
                           coupling: dict[str, Any] | None = None, c0: float | None = None,
                           sph: dict[str, Any] | None = None, fv: dict[str, Any] | None = None,
-                          channel_length: float = CHANNEL_LENGTH):
+                          channel_length: float = CHANNEL_LENGTH, outflow: dict[str, Any] | None = None):
     """The 2D-1 case (:func:`cylinder_scene`) built: a :class:`~hybrid.simulation.case.Case`
     whose model is the coupled SPH-FV model."""
     scene = cylinder_scene(d_over_dx, um, box, fv_cell_over_dx, cfl, ramp_time, time_coupling,
-                           coupling, c0, sph, fv, channel_length)
+                           coupling, c0, sph, fv, channel_length, outflow)
     return scene.build(parameters={"d_over_dx": d_over_dx, "um": um},
                        report=lambda run_dir, history, model: coefficients(model, um), stop_time=stop_time)
 
 
-def fv_alone_channel(d_over_dx: int, um: float, cfl: float = 0.5, ramp: float = 1.0):
+def outflow_condition(outflow: dict[str, Any] | None):
+    """The channel's do-nothing outflow at p = 0 with the options ``outflow`` gives
+    (:class:`~hybrid.setup.scene.Outflow`'s ``sponge_length``, ``sponge_rate``), checked
+    before any work starts."""
+    from hybrid.fv.boundary import Outflow as FVOutflow
+    from hybrid.setup.scene import Outflow
+
+    allowed = {"sponge_length", "sponge_rate"}
+    if set(outflow or {}) - allowed:
+        raise ValueError(f"outflow={outflow!r}: unknown option(s) {sorted(set(outflow) - allowed)}; "
+                         f"allowed: {sorted(allowed)}")
+    FVOutflow(**(outflow or {}))  # its ranges
+    return Outflow(**(outflow or {}))
+
+
+def fv_alone_channel(d_over_dx: int, um: float, cfl: float = 0.5, ramp: float = 1.0,
+                     outflow: dict[str, Any] | None = None):
     """The channel on one FV block of cells ``D / d_over_dx`` with the cylinder as a solid
     body of the FV (:mod:`hybrid.fv.solid`, direct forcing), at rest, the inflow raised over
     ``ramp``: the flow without any SPH, the reference of validation/cylinder_fv_solid.py and
-    the outer flow that drives the SPH one way (:mod:`hybrid.coupling.one_way`)."""
-    from hybrid.setup import FV, BoundaryPart, Edge, Fluid, NoSlip, Outflow, Rectangle, Scene, Velocity
+    the outer flow that drives the SPH one way (:mod:`hybrid.coupling.one_way`); ``outflow``
+    as in :func:`cylinder_scene`."""
+    from hybrid.setup import FV, BoundaryPart, Edge, Fluid, NoSlip, Rectangle, Scene, Velocity
 
     if not (isinstance(d_over_dx, int) and 5 <= d_over_dx <= 200):
         raise ValueError(f"d_over_dx={d_over_dx!r} must be an integer in [5, 200]")
@@ -183,7 +202,7 @@ def fv_alone_channel(d_over_dx: int, um: float, cfl: float = 0.5, ramp: float = 
                   boundaries=[BoundaryPart("bottom", Edge(y=0.0), NoSlip()),
                               BoundaryPart("top", Edge(y=CHANNEL_HEIGHT), NoSlip()),
                               BoundaryPart("inflow", Edge(x=0.0), Velocity(inflow_profile(um, ramp))),
-                              BoundaryPart("outflow", Edge(x=CHANNEL_LENGTH), Outflow())],
+                              BoundaryPart("outflow", Edge(x=CHANNEL_LENGTH), outflow_condition(outflow))],
                   # the CFL step at the largest speed (1.5 Um, by the cylinder) caps the step
                   # while the flow is still at rest
                   regions=[FV("channel", box, cell, cfl=cfl, max_dt=cfl * cell / (1.5 * um))])

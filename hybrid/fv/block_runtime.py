@@ -59,6 +59,8 @@ class BlockRuntime:
     solid_force: tuple[float, float] = (0.0, 0.0)
     backflow: dict[str, list[tuple[np.ndarray, float, float]]] | None = None
     """The outflow sides' normal-velocity faces (:func:`hybrid.fv.stepping.backflow_faces`)."""
+    sponge: dict[str, list[tuple[np.ndarray, np.ndarray]]] | None = None
+    """The outflow sponges' faces and rates (:func:`hybrid.fv.stepping.sponge_faces`)."""
 
     @property
     def block(self) -> FVBlock:

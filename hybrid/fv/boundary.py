@@ -9,6 +9,7 @@ A side is one of ``left``, ``right``, ``bottom``, ``top``. Its condition is one 
   ``velocity(x, y, t) -> (u, v)``;
 * :class:`Outflow` -- an open side ("do nothing"): zero normal gradient of both velocity
   components and a reference pressure; the normal velocity on the side is solved for;
+  optionally a sponge before it that damps the velocity along the side;
 * :class:`Fringe` -- an overset side: the ghost cells outside it take their values from
   another block (chimera donor) or from an external solution.
 
@@ -76,16 +77,29 @@ class Outflow:
     condition there: the Poisson problem of a region touching an outflow is regular, and
     the outflow flux is whatever makes every cell divergence-free (see docs/decisions.md,
     "Outflow: a Dirichlet side of the Poisson problem").
+
+    ``sponge_length`` > 0 damps the velocity component along the side within that distance
+    of it at the rate ``sponge_rate (1 - d / sponge_length)^2`` (``d`` the distance from
+    the side; :func:`hybrid.fv.stepping.sponge_damping`), so that what reaches the side is
+    the flow along its normal that a do-nothing condition presumes (docs/decisions.md, "A
+    sponge before an FV outflow"). Both zero (the default): no sponge.
     """
 
     pressure: float = 0.0
+    sponge_length: float = 0.0
+    sponge_rate: float = 0.0
     kind: str = "outflow"
 
     def __post_init__(self) -> None:
-        value = float(self.pressure)
-        if not math.isfinite(value):
-            raise ValueError(f"Outflow pressure = {self.pressure!r} must be finite")
-        object.__setattr__(self, "pressure", value)
+        for name in ("pressure", "sponge_length", "sponge_rate"):
+            value = float(getattr(self, name))
+            if not math.isfinite(value) or (name != "pressure" and value < 0.0):
+                allowed = "finite" if name == "pressure" else "finite and >= 0"
+                raise ValueError(f"Outflow {name} = {getattr(self, name)!r} must be {allowed}")
+            object.__setattr__(self, name, value)
+        if (self.sponge_length > 0.0) != (self.sponge_rate > 0.0):
+            raise ValueError(f"Outflow sponge_length = {self.sponge_length!r} and sponge_rate = "
+                             f"{self.sponge_rate!r} must be both positive (a sponge) or both 0 (none)")
 
 
 @dataclass(frozen=True)
@@ -123,5 +137,7 @@ def describe(condition: BoundaryCondition) -> str:
         name = getattr(condition.velocity, "__qualname__", type(condition.velocity).__name__)
         return f"velocity:{name}"
     if isinstance(condition, Outflow):
-        return f"outflow:p={condition.pressure:.17g}"
+        sponge = (f",sponge={condition.sponge_length:.17g}@{condition.sponge_rate:.17g}"
+                  if condition.sponge_length > 0.0 else "")
+        return f"outflow:p={condition.pressure:.17g}{sponge}"
     return condition.kind

@@ -137,6 +137,45 @@ def backflow_damping(rt: BlockRuntime, comp: str, values: np.ndarray) -> np.ndar
     return rate
 
 
+def sponge_faces(rt: BlockRuntime) -> dict[str, list[tuple[np.ndarray, np.ndarray]]]:
+    """Per velocity component, for each outflow side with a sponge whose tangential
+    component it is: the indices (among the component's unknowns) of the faces within
+    ``sponge_length`` of the side and their rates ``sponge_rate (1 - d / sponge_length)^2``.
+    Built once and kept on the runtime."""
+    if rt.sponge is None:
+        blk = rt.block
+        rt.sponge = {}
+        for side, comp in (("left", "v"), ("right", "v"), ("bottom", "u"), ("top", "u")):
+            bc = blk.bc[side]
+            if bc.kind != "outflow" or bc.sponge_length == 0.0:
+                continue
+            x, y = blk.mesh(comp)
+            position, line = ((x, blk.x0 if side == "left" else blk.x1) if side in ("left", "right")
+                              else (y, blk.y0 if side == "bottom" else blk.y1))
+            distance = np.abs(position.ravel()[rt.topo.faces[comp].unknown_flat] - line)
+            inside = np.flatnonzero(distance < bc.sponge_length)
+            if inside.size:
+                rates = bc.sponge_rate * (1.0 - distance[inside] / bc.sponge_length) ** 2
+                rt.sponge.setdefault(comp, []).append((inside, rates))
+    return rt.sponge
+
+
+def sponge_damping(rt: BlockRuntime, comp: str, values: np.ndarray, dt: float) -> np.ndarray:
+    """The change over a step ``dt`` of the unknown faces of ``comp`` in the outflow
+    sponges, ``(exp(-sigma dt) - 1) u_t``: the damping ``du_t/dt = -sigma(d) u_t`` integrated
+    exactly, so that no step reverses it. Why: a vortex street reaching a do-nothing side
+    carries its cross-flow through it, with face speeds of two to three times the inflow's
+    that set the block's CFL step far from where the flow matters; damping the tangential
+    velocity before the side leaves a flow along its normal, and leaves a flow that already
+    is one (a developed channel flow) alone. The rate rises smoothly from the sponge's
+    inner edge, as the fringe regions of Nordstrom, Nordin and Henningson (1999) do, so
+    that the sponge itself reflects little."""
+    change = np.zeros_like(values)
+    for faces, rates in sponge_faces(rt).get(comp, ()):
+        change[faces] += np.expm1(-rates * dt) * values[faces]
+    return change
+
+
 def convection(rt: BlockRuntime, u: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The centred convection of the velocity (u, v) at the u and v faces of the block."""
     blk = rt.block
@@ -178,6 +217,8 @@ def explicit_terms(rt: BlockRuntime, dt: float, dt_old: float | None, nu: float,
         rt.explicit[comp] = current + dt * (g - n_star - grad_p) + c * lap.ravel()[fs.unknown_flat]
         if comp in backflow_faces(rt):
             rt.explicit[comp] += dt * backflow_damping(rt, comp, current)
+        if comp in sponge_faces(rt):
+            rt.explicit[comp] += sponge_damping(rt, comp, current, dt)
         rt.helmholtz[comp].set_coefficient(c)
     rt.explicit_scale = scale
 

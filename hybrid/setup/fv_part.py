@@ -45,7 +45,7 @@ def _fv_side(scene: Scene, side: str) -> Any:
     if isinstance(condition, Outflow):
         from hybrid.fv.boundary import Outflow as FVOutflow
 
-        return FVOutflow(condition.pressure)
+        return FVOutflow(condition.pressure, condition.sponge_length, condition.sponge_rate)
     return condition.kind
 
 

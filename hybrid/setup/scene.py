@@ -77,9 +77,13 @@ class Velocity:
 
 @dataclass(frozen=True)
 class Outflow:
-    """Zero normal gradient of the velocity and the reference ``pressure``."""
+    """Zero normal gradient of the velocity and the reference ``pressure``; a sponge of
+    ``sponge_length`` damps the velocity along the edge before it at up to ``sponge_rate``
+    (:class:`hybrid.fv.boundary.Outflow`)."""
 
     pressure: float = 0.0
+    sponge_length: float = 0.0
+    sponge_rate: float = 0.0
     kind: str = "outflow"
 
 

@@ -15,7 +15,7 @@ Layout (``examples/channel_sph_fv.toml`` is a complete one)::
     [boundaries]  <side> = "<condition>"  (side: bottom, top, left, right)
                   or [boundaries.<name>] side = ... | body = {disc = {centre, radius}} ...,
                   condition = "no-slip" | "free-slip" | "free-surface" | "outflow" | "periodic",
-                  excursion (free surface), pressure (outflow)
+                  excursion (free surface), pressure, sponge_length, sponge_rate (outflow)
     [regions.<name>]  solver = "sph" | "fv" | "analytic"; the shape (rectangle = ...,
                   disc = {centre, radius}, polygon = [[x, y], ...]) or rest = true (the
                   domain minus the other regions); then the region's own fields
@@ -169,13 +169,19 @@ def _boundaries(data: Mapping[str, Any]) -> list[tuple[str, Any, Any]]:
     parts = []
     for name, entry in data.items():
         where = f"boundaries.{name}"
-        table = {"side": name, "condition": entry} if isinstance(entry, str) else dict(entry)
+        table = {"condition": entry} if isinstance(entry, str) else dict(entry)
+        if name in SIDES and "body" not in table:
+            table.setdefault("side", name)  # [boundaries.right] is the right side
         condition_name = table.pop("condition", None)
         if condition_name not in CONDITIONS:
             raise SceneError(f"{where}: condition={condition_name!r} must be one of {sorted(CONDITIONS)}")
         cls = CONDITIONS[condition_name]
-        settings = {k: table.pop(k) for k in ("excursion", "pressure") if k in table}
-        condition = cls(**settings)
+        settings = {k: table.pop(k) for k in ("excursion", "pressure", "sponge_length", "sponge_rate")
+                    if k in table}
+        try:
+            condition = cls(**settings)
+        except TypeError:
+            raise SceneError(f"{where}: condition {condition_name!r} takes none of {sorted(settings)}") from None
         if "body" in table:
             shape = _shape(table.pop("body"), f"{where}.body")
             place: Edge | Body = Body(shape)
