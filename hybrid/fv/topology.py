@@ -195,7 +195,7 @@ def mark_fringe_around_active(block: FVBlock, status: np.ndarray) -> np.ndarray:
 
 def classify_cells(block: FVBlock, status: np.ndarray, faces: dict[str, FaceSet]) -> CellSet:
     """Active-cell numbering, connected regions, pressure ghost rules, matching cells."""
-    nx, ny = block.nx, block.ny
+    nx = block.nx
     canonical = canonical_map(block, "p")
     shape = status.shape
     flat = np.arange(status.size).reshape(shape)

@@ -14,9 +14,9 @@ from hybrid.interfaces.geometry import Boundary
 from hybrid.setup.hydrostatic import settled_tank
 from hybrid.setup.plan import bodies as plan_bodies
 from hybrid.setup.plan import OPPOSITE as plan_opposite
-from hybrid.setup.plan import band_is_seeded
-from hybrid.setup.plan import polygon_of
-from hybrid.setup.plan import INTERFACE_NAMES, SIDE_AXIS, SIDES, Lattice, RegionEdge, free_surface_level, lattice_of, rectangle_of, region_edges, side_condition, snapped_rectangle
+from hybrid.setup.plan import (INTERFACE_NAMES, SIDES, Lattice, RegionEdge, band_is_seeded, free_surface_level,
+                               lattice_of, polygon_of, rectangle_of, region_edges, side_condition,
+                               snapped_rectangle)
 from hybrid.setup.scene import SPH, WALL_CONDITIONS, Analytic, FreeSlip, Scene
 from hybrid.setup.shapes import Rectangle, offers_fitted_layers
 from hybrid.sph.model import MACH_FACTOR, SPHModel, SPHParameters
