@@ -113,8 +113,8 @@ import numpy as np
 
 from hybrid.cases.cylinder_channel import (CASE_COUPLING, CHANNEL_HEIGHT, CHANNEL_LENGTH, DEFAULT_BOX, DIAMETER,
                                            INTERVALS_2D1, INTERVALS_2D2, RECIRCULATION_2D1, REFERENCE_2D1, coefficients,
-                                           cylinder_scene, make_cylinder_channel, mean_speed, recirculation_length,
-                                           shedding_coefficients)
+                                           cylinder_scene, make_cylinder_channel, mean_speed, outflow_options,
+                                           recirculation_length, shedding_coefficients)
 from hybrid.key_values import parse_key_values
 from hybrid.output.hdf5 import read_checkpoint, write_checkpoint
 from hybrid.output.periodic_signal import window_summary
@@ -212,7 +212,7 @@ def case_options(d_over_dx: int, um: float, box: tuple[float, float, float, floa
             **({"fv": fv} if fv else {}),
             **({"fv_cell_over_dx": fv_cell_over_dx} if fv_cell_over_dx != 1.0 else {}),
             **({"channel_length": channel_length} if channel_length != CHANNEL_LENGTH else {}),
-            **({"outflow": outflow} if outflow else {})}
+            "outflow": outflow_options(outflow)}
 
 
 def resumable(state: Path, options: dict[str, Any], t_end: float) -> str:
@@ -470,7 +470,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--channel-length", type=float, default=CHANNEL_LENGTH,
                         help="where the outflow stands (default the benchmark's 2.2)")
     parser.add_argument("--outflow", nargs="+", default=[], metavar="KEY=VALUE",
-                        help="the outflow's options, e.g. sponge_length=0.3 sponge_rate=30 (default: none)")
+                        help="the outflow's options over the case's, e.g. sponge_length=0.3 sponge_rate=30 (default: "
+                             "the case's sponge, hybrid.cases.cylinder_channel.CASE_OUTFLOW; 0 0: none)")
     parser.add_argument("--resume", type=Path, default=None, metavar="DIR",
                         help="continue each run from DIR's final state and history (DIR may be --out)")
     args = parser.parse_args(argv)

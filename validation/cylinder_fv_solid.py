@@ -38,7 +38,7 @@ from typing import Any
 import numpy as np
 
 from hybrid.cases.cylinder_channel import (PRESSURE_PROBES, RHO, DIAMETER, fv_alone_channel, mean_speed,
-                                           outflow_condition, shedding_coefficients)
+                                           outflow_options, shedding_coefficients)
 from hybrid.key_values import parse_key_values
 from hybrid.output.periodic_signal import window_summary
 from hybrid.output.tables import write_results, write_table
@@ -89,11 +89,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, required=True)
     parser.add_argument("--quick", action="store_true", help="D/dx 10 to t = 1 (seconds)")
     parser.add_argument("--outflow", nargs="+", default=[], metavar="KEY=VALUE",
-                        help="the outflow's options, e.g. sponge_length=0.3 sponge_rate=30 (default: none)")
+                        help="the outflow's options over the case's, e.g. sponge_length=0.3 sponge_rate=30 (default: "
+                             "the case's sponge, hybrid.cases.cylinder_channel.CASE_OUTFLOW; 0 0: none)")
     args = parser.parse_args(argv)
     try:
         outflow = parse_key_values(args.outflow, "--outflow")
-        outflow_condition(outflow)
+        outflow_options(outflow)
     except ValueError as error:
         parser.error(str(error))
     if args.quick:
@@ -102,7 +103,7 @@ def main(argv: list[str] | None = None) -> int:
     um, tag = UM[args.case], TAG[args.case]
     sample = 0.02 if args.case == "2d1" else 0.005
     results: dict[str, Any] = {"fvsolid_case": args.case, "fvsolid_cfl": args.cfl,
-                               "fvsolid_outflow": outflow}
+                               "fvsolid_outflow": outflow_options(outflow)}
     rows = []
     for n in args.resolutions:
         out = run(n, um, t_end, args.ramp, sample, args.cfl, outflow)

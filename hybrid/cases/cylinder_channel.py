@@ -61,6 +61,10 @@ SPH reads")."""
 CASE_COUPLING = {"coupling_tolerance": COUPLING_TOLERANCE, "coupling_acceleration": COUPLING_ACCELERATION,
                  "coupling_norm": COUPLING_NORM}
 """The case's SPH-FV options, under those a caller gives."""
+CASE_OUTFLOW = {"sponge_length": 0.5, "sponge_rate": 30.0}
+"""The case's outflow options, under those a caller gives: a sponge over the last 5 D of the
+channel, 1.5 m behind the SPH region (docs/decisions.md, "A sponge before an FV outflow";
+``sponge_length=0 sponge_rate=0``: the bare do-nothing side)."""
 
 
 def mean_speed(um: float) -> float:
@@ -97,8 +101,7 @@ def cylinder_scene(d_over_dx: int = 20, um: float = 0.3, box: tuple[float, float
     region, by default a kernel radius plus one cell; ``max_dt``, ``cfl``, ``fringe_rows``).
     ``channel_length``: where the outflow stands, the benchmark's 2.2 by default; a longer
     channel tells what the outflow's distance does to the flow by the cylinder. ``outflow``:
-    the outflow's options (:class:`~hybrid.setup.scene.Outflow`: ``sponge_length``,
-    ``sponge_rate``; none by default)."""
+    the outflow's options over the case's (:data:`CASE_OUTFLOW`, :func:`outflow_options`)."""
     from hybrid.setup import FV, SPH, Body, BoundaryPart, Difference, Disc, Edge, Fluid, InitialState, NoSlip, Rectangle, Scene
     from hybrid.setup.scene import Velocity
 
@@ -163,19 +166,25 @@ def make_cylinder_channel(d_over_dx: int = 20, um: float = 0.3, box: tuple[float
                        report=lambda run_dir, history, model: coefficients(model, um), stop_time=stop_time)
 
 
-def outflow_condition(outflow: dict[str, Any] | None):
-    """The channel's do-nothing outflow at p = 0 with the options ``outflow`` gives
+def outflow_options(outflow: dict[str, Any] | None) -> dict[str, Any]:
+    """The effective outflow options: the case's (:data:`CASE_OUTFLOW`) under ``outflow``'s
     (:class:`~hybrid.setup.scene.Outflow`'s ``sponge_length``, ``sponge_rate``), checked
     before any work starts."""
     from hybrid.fv.boundary import Outflow as FVOutflow
+
+    if set(outflow or {}) - set(CASE_OUTFLOW):
+        raise ValueError(f"outflow={outflow!r}: unknown option(s) {sorted(set(outflow) - set(CASE_OUTFLOW))}; "
+                         f"allowed: {sorted(CASE_OUTFLOW)}")
+    options = {**CASE_OUTFLOW, **(outflow or {})}
+    FVOutflow(**options)  # its ranges
+    return options
+
+
+def outflow_condition(outflow: dict[str, Any] | None):
+    """The channel's outflow at p = 0 with the effective options (:func:`outflow_options`)."""
     from hybrid.setup.scene import Outflow
 
-    allowed = {"sponge_length", "sponge_rate"}
-    if set(outflow or {}) - allowed:
-        raise ValueError(f"outflow={outflow!r}: unknown option(s) {sorted(set(outflow) - allowed)}; "
-                         f"allowed: {sorted(allowed)}")
-    FVOutflow(**(outflow or {}))  # its ranges
-    return Outflow(**(outflow or {}))
+    return Outflow(**outflow_options(outflow))
 
 
 def fv_alone_channel(d_over_dx: int, um: float, cfl: float = 0.5, ramp: float = 1.0,

@@ -106,3 +106,20 @@ def test_a_longer_channel_moves_the_outflow_and_keeps_the_inflow():
 def test_a_channel_length_out_of_range_is_refused(length):
     with pytest.raises(ValueError, match="channel_length"):
         make_cylinder_channel(D_OVER_DX, channel_length=length)
+
+
+def test_the_outflow_takes_the_case_sponge_unless_told_otherwise():
+    from hybrid.cases.cylinder_channel import CASE_OUTFLOW, cylinder_scene
+
+    def outflow(**options):
+        scene = cylinder_scene(D_OVER_DX, um=1.5, **options)
+        return next(part.condition for part in scene.boundaries if part.name == "outflow")
+
+    default = outflow()
+    assert (default.sponge_length, default.sponge_rate) == (CASE_OUTFLOW["sponge_length"], CASE_OUTFLOW["sponge_rate"])
+    bare = outflow(outflow={"sponge_length": 0.0, "sponge_rate": 0.0})
+    assert (bare.sponge_length, bare.sponge_rate) == (0.0, 0.0)
+    with pytest.raises(ValueError, match="unknown option"):
+        outflow(outflow={"sponge": 1.0})
+    with pytest.raises(ValueError, match="both positive"):
+        outflow(outflow={"sponge_length": 0.0})
