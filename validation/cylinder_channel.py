@@ -75,7 +75,8 @@ Keys (``<c>`` is ``st1`` or ``st2``, ``<n>`` the resolution D/dx):
   count noise), ``<c>_coupling_passes_per_step_<n>`` (mean passes of the iterated exchange per FV
   step), ``<c>_fv_steps_<n>``, ``<c>_stage_seconds_<n>`` (wall seconds by solver stage, the
   coupled model's timers: ``sph.rhs``, ``fv.poisson``, ...; of the continued part after a
-  ``--resume``), ``<c>_sph_share`` (SPH box over channel area), ``figures``.
+  ``--resume``), ``<c>_sph_share`` (SPH box over channel area), ``<c>_c0_over_um`` (the SPH's sound speed over
+  Um, None: the case's 15; :data:`C0_OVER_UM`), ``figures``.
 
 The final state of each run: ``state_<c>_<n>.h5`` (a checkpoint of the coupled model,
 :func:`hybrid.output.hdf5.read_checkpoint`), for analyses of the flow after the run and for
@@ -124,6 +125,12 @@ from hybrid.sph.particles import ParticleKind
 UM_2D2 = 1.5
 SETTLED_CHANGE, SETTLED_PERIODS = 0.02, 10
 SAMPLE = {"st1": 0.02, "st2": 0.005}
+C0_OVER_UM = {"st1": None, "st2": 20.0}
+"""The SPH's sound speed in units of Um where ``--c0-over-um`` is not given (None: the
+case's, 15). 2D-2 takes 20: at 15 the pair's FV step, set by the wake's speeds, falls short
+of the sound's travel to the fringe and the run leaves the flow's range at t of 4.1 (5.8
+with the outflow's sponge); at 20 it runs to t = 8 (docs/decisions.md, "The iterated
+exchange's step covers the sound's travel to the fringe")."""
 WINDOW_2D2 = 0.25
 """Width of the 2D-2 history's summary windows (``st2_windows_<n>``): under a shedding period
 (about 0.33) by less than a period's fraction, so a growing swing shows window by window."""
@@ -460,7 +467,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--sph", nargs="+", default=[], metavar="KEY=VALUE",
                         help="SPH region options over the case's, e.g. h_over_dx=1.5 shifting=false")
     parser.add_argument("--c0-over-um", type=float, default=None,
-                        help="the SPH's sound speed in units of Um (default: the case's, 15 = 10 x 1.5 Um)")
+                        help="the SPH's sound speed in units of Um (default: 2D-1 the case's, 15 = 10 x 1.5 Um; "
+                             "2D-2 20)")
     parser.add_argument("--fv", nargs="+", default=[], metavar="KEY=VALUE",
                         help="FV region options over the case's, e.g. overlap=0.04 (default: a kernel radius "
                              "plus one cell) max_dt=5e-4")
@@ -491,6 +499,7 @@ def main(argv: list[str] | None = None) -> int:
     if any(n % 10 or not 10 <= n <= 200 for n in used):
         parser.error(f"resolutions {used} must be multiples of 10 in [10, 200]")
     x0, y0, x1, y1 = box = tuple(args.box)
+    c0_over_um = {tag: args.c0_over_um if args.c0_over_um is not None else C0_OVER_UM[tag] for tag in C0_OVER_UM}
     layout = {"fv": fv, "fv_cell_over_dx": args.fv_cell_over_dx, "channel_length": args.channel_length,
               "outflow": outflow}
     runs_asked = ([("st1", n, args.um) for n in args.resolutions] if args.case != "2d2" else []) + \
@@ -498,13 +507,13 @@ def main(argv: list[str] | None = None) -> int:
     for tag, n, um in runs_asked:  # the scenes declared (not built): their errors before any work
         try:
             cylinder_scene(n, um, box, ramp_time=args.ramp, coupling=coupling, sph=sph,
-                           c0=None if args.c0_over_um is None else args.c0_over_um * um, **layout)
+                           c0=None if c0_over_um[tag] is None else c0_over_um[tag] * um, **layout)
         except (ValueError, TypeError) as error:  # a SceneError is a ValueError
             parser.error(f"{tag} at D/dx = {n}: {error}")
     if args.resume is not None:
         for tag, n, um in runs_asked:
             problem = resumable(args.resume / f"state_{tag}_{n}.h5",
-                                case_options(n, um, box, coupling, sph, args.c0_over_um, **layout),
+                                case_options(n, um, box, coupling, sph, c0_over_um[tag], **layout),
                                 args.t_end)
             if problem:
                 parser.error(f"--resume {args.resume}: {problem}")
@@ -516,12 +525,12 @@ def main(argv: list[str] | None = None) -> int:
         results.update({f"st1_reference_{k}": REFERENCE_2D1[k] for k in REFERENCE_2D1})
         results.update({f"st1_reference_interval_{k}": list(v) for k, v in INTERVALS_2D1.items()})
         results["st1_reference_interval_recirculation_length"] = list(RECIRCULATION_2D1)
-        results["st1_sph_share"] = share
+        results.update(st1_sph_share=share, st1_c0_over_um=c0_over_um["st1"])
         runs = []
         for n in args.resolutions:
             out = run(n, args.um, args.t_end, args.ramp, args.sample or SAMPLE["st1"], args.max_wall, box,
                       args.average, figure=args.out / f"vorticity_st1_{n}.png", coupling=coupling,
-                      c0_over_um=args.c0_over_um, sph=sph, state=args.out / f"state_st1_{n}.h5",
+                      c0_over_um=c0_over_um["st1"], sph=sph, state=args.out / f"state_st1_{n}.h5",
                       resume=resume(f"st1_{n}"), history_name=f"history_{n}", **layout)
             figures.append(f"vorticity_st1_{n}.png")
             _store(results, "st1", out, COMMON_KEYS + ST1_KEYS)
@@ -537,12 +546,12 @@ def main(argv: list[str] | None = None) -> int:
         figures += _figures(args.out, "st1", runs, INTERVALS_2D1, None)
     if args.case in ("2d2", "both"):
         results.update({f"st2_reference_interval_{k}": list(v) for k, v in INTERVALS_2D2.items()})
-        results.update(st2_sph_share=share, st2_settle=args.settle)
+        results.update(st2_sph_share=share, st2_settle=args.settle, st2_c0_over_um=c0_over_um["st2"])
         runs = []
         for n in args.resolutions_2d2:
             out = run(n, UM_2D2, args.t_end, args.ramp, args.sample or SAMPLE["st2"], args.max_wall, box,
                       args.average, figure=args.out / f"vorticity_st2_{n}.png", coupling=coupling,
-                      c0_over_um=args.c0_over_um, sph=sph, state=args.out / f"state_st2_{n}.h5",
+                      c0_over_um=c0_over_um["st2"], sph=sph, state=args.out / f"state_st2_{n}.h5",
                       resume=resume(f"st2_{n}"), history_name=f"history_2d2_{n}", **layout)
             figures.append(f"vorticity_st2_{n}.png")
             found, problem = shedding(out["history"], args.settle)
