@@ -21,8 +21,8 @@ Keys (``<n>`` the resolution D/dx): ``fvsolid_st1_{cd,cl,dp}_<n>``;
 ``fvsolid_<c>_wall_s_<n>``, ``fvsolid_<c>_steps_<n>``, ``fvsolid_<c>_status_<n>``;
 ``fvsolid_<c>_fastest_u_<n>`` and ``..._fastest_u_x_<n>``: the largest face speed ``|u|`` over
 the samples and where it stood (the faces that set the CFL step).
-``--outflow KEY=VALUE`` sets the outflow's options (a sponge before it,
-:func:`hybrid.cases.cylinder_channel.outflow_condition`).
+``--outflow KEY=VALUE`` sets the outflow's options over the case's (its sponge,
+:data:`hybrid.cases.cylinder_channel.CASE_OUTFLOW`; ``sponge_length=0 sponge_rate=0``: none).
 
     python validation/cylinder_fv_solid.py --case 2d2 --resolutions 10 20 --out out/cylinder_fv_solid
 """

@@ -311,8 +311,8 @@ class CoupledSPHFV:
                 self._short_step_warned = True
                 logger.warning("t=%.4g: the FV step %.3g (at CFL %g) is shorter than the sound's travel "
                                "from the SPH interfaces to the FV fringe (%.3g): the iterated exchange may "
-                               "not hold its loop (raise the SPH's sound speed, shorten the overlap, or give an "
-                               "outflow a sponge where it sets the step); the step is set by %s", self.time, longest, CFL_LIMIT, self.acoustic_delay,
+                               "not hold its loop (raise c0, shorten the overlap, or give an outflow that sets "
+                               "it a sponge); the step is set by %s", self.time, longest, CFL_LIMIT, self.acoustic_delay,
                                ", ".join(f"|{c}| {v:.3g} at ({x:.3g}, {y:.3g}) in {b!r}"
                                          for b, c, v, x, y in self.fv.fastest_faces()))
             dt_fv = max(dt_fv, min(least, longest))
