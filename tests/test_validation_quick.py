@@ -210,6 +210,10 @@ def test_cylinder_fv_solid_quick(tmp_path):
     # the channel (the steady 2D-1 Cd of this grid is about 5.2)
     assert 3.0 < results["fvsolid_st1_cd_10"] < 8.0
     assert (tmp_path / "history_st1_10.csv").is_file()
+    # the largest face speed: at least the inflow's centre speed, Um = 0.3, within the channel
+    assert results["fvsolid_st1_fastest_u_10"] >= 0.3
+    assert 0.0 <= results["fvsolid_st1_fastest_u_x_10"] <= 2.2
+    assert results["fvsolid_outflow"] == {"sponge_length": 0.5, "sponge_rate": 30.0}
 
 
 @pytest.mark.parametrize("upstream, downstream", [("all", "all"), ("two-way", "velocity")])
