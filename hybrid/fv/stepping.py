@@ -103,6 +103,15 @@ BACKFLOW_COEFFICIENT = 0.5
 that an inflow through the side would bring in."""
 
 
+def _distance_to_side(rt: BlockRuntime, comp: str, side: str) -> np.ndarray:
+    """The distance of each unknown face of ``comp`` from the line of the block's ``side``."""
+    blk = rt.block
+    x, y = blk.mesh(comp)
+    position, line = ((x, blk.x0 if side == "left" else blk.x1) if side in ("left", "right")
+                      else (y, blk.y0 if side == "bottom" else blk.y1))
+    return np.abs(position.ravel()[rt.topo.faces[comp].unknown_flat] - line)
+
+
 def backflow_faces(rt: BlockRuntime) -> dict[str, list[tuple[np.ndarray, float, float]]]:
     """Per velocity component, for each outflow side it is normal to: the indices (among
     the component's unknowns) of the faces on the side, the outward normal's sign and the
@@ -114,11 +123,8 @@ def backflow_faces(rt: BlockRuntime) -> dict[str, list[tuple[np.ndarray, float, 
         for side, comp, sign in (("left", "u", -1.0), ("right", "u", 1.0), ("bottom", "v", -1.0), ("top", "v", 1.0)):
             if blk.bc[side].kind != "outflow":
                 continue
-            x, y = blk.mesh(comp)
-            position, line, spacing = ((x, blk.x0 if side == "left" else blk.x1, blk.dx) if comp == "u"
-                                       else (y, blk.y0 if side == "bottom" else blk.y1, blk.dy))
-            flat = rt.topo.faces[comp].unknown_flat
-            on_side = np.flatnonzero(np.abs(position.ravel()[flat] - line) < 1e-9 * spacing)
+            spacing = blk.dx if comp == "u" else blk.dy
+            on_side = np.flatnonzero(_distance_to_side(rt, comp, side) < 1e-9 * spacing)
             if on_side.size:
                 rt.backflow.setdefault(comp, []).append((on_side, sign, spacing))
     return rt.backflow
@@ -149,10 +155,7 @@ def sponge_faces(rt: BlockRuntime) -> dict[str, list[tuple[np.ndarray, np.ndarra
             bc = blk.bc[side]
             if bc.kind != "outflow" or bc.sponge_length == 0.0:
                 continue
-            x, y = blk.mesh(comp)
-            position, line = ((x, blk.x0 if side == "left" else blk.x1) if side in ("left", "right")
-                              else (y, blk.y0 if side == "bottom" else blk.y1))
-            distance = np.abs(position.ravel()[rt.topo.faces[comp].unknown_flat] - line)
+            distance = _distance_to_side(rt, comp, side)
             inside = np.flatnonzero(distance < bc.sponge_length)
             if inside.size:
                 rates = bc.sponge_rate * (1.0 - distance[inside] / bc.sponge_length) ** 2
