@@ -15,7 +15,7 @@ import pytest
 from hybrid.cases import registry
 from hybrid.cli import main
 from hybrid.output.hdf5 import read_checkpoint
-from hybrid.simulation.case import Case, Parameter, load_case_file, spec_from_function
+from hybrid.simulation.case import Case, load_case_file, spec_from_function
 from hybrid.simulation.run import run_case
 from hybrid.cases.toy import ToyModel
 

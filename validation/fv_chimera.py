@@ -178,7 +178,6 @@ def main(argv: list[str] | None = None) -> int:
     grids = args.grids or ([16, 32, 64] if args.quick else [32, 64, 128])
     if any(n % 16 for n in grids):
         parser.error("--grids must be multiples of 16 (the inner block then sits on faces of the fine grid)")
-    exact = TaylorGreenSolution.from_length_scale(1.0, nu=args.nu)
     t_end = args.t_end
 
     cases = [{"n": n, "nu": args.nu, "t_end": t_end, "cfl": args.cfl,

@@ -23,7 +23,6 @@ serially), ``--scheduler ADDRESS`` on a Dask cluster.
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 import time
 from pathlib import Path

@@ -34,7 +34,6 @@ from hybrid.protocol import ExternalSolution
 from hybrid.interfaces.geometry import (
     DELETED,
     FLUID,
-    GHOST,
     Boundary,
     BoundarySet,
     select_emptiest,

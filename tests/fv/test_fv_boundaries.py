@@ -3,7 +3,6 @@ walls, gravity with the total pressure."""
 import math
 
 import numpy as np
-import pytest
 
 from hybrid.fv import FVBlock, FVLayout, PrescribedVelocity
 from hybrid.solutions.taylor_green import TaylorGreenSolution

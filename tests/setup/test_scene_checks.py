@@ -263,7 +263,7 @@ def test_a_hole_that_does_not_cut_across_the_region():
 
 
 def _pentagon_scene(outside, band=0.05):
-    from hybrid.setup import Analytic, Polygon
+    from hybrid.setup import Polygon
     from hybrid.solutions.taylor_green import TaylorGreenSolution
 
     square = Rectangle((0.0, 0.0), (1.0, 1.0))

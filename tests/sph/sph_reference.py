@@ -103,10 +103,10 @@ def reference_rhs(particles, params):
     FROZEN particles are left out of every sum; non-FLUID particles get zero derivatives.
     """
     state = reference_wall_state(particles, params)
-    kind, active, fluid, wall = state["kind"], state["active"], state["fluid"], state["wall"]
+    active, fluid, wall = state["active"], state["fluid"], state["wall"]
     x, u, v, rho, p = state["x"], state["u"], state["v"], state["rho"], state["p"]
     visc_u, visc_v, vol = state["visc_u"], state["visc_v"], state["vol"]
-    dx, dy, r, w, f = state["dx"], state["dy"], state["r"], state["w"], state["f"]
+    dx, dy, r, f = state["dx"], state["dy"], state["r"], state["f"]
     c0, rho0, h = params.c0, params.rho0, params.h
     gx, gy = params.gravity
     n = len(x)

@@ -1,5 +1,4 @@
 """SPHModel: conservation, boundary hooks, particle kinds, restart, bad input."""
-import dataclasses
 
 import numpy as np
 import pytest

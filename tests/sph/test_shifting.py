@@ -1,6 +1,5 @@
 """Particle shifting: what it moves, and the free-surface treatment."""
 import numpy as np
-import pytest
 
 from hybrid.sph.model import SPHModel, SPHParameters
 from hybrid.sph.neighbours import Box
