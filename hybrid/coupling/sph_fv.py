@@ -77,9 +77,9 @@ from hybrid.coupling.iterated_exchange import (INITIAL_RELAXATION, QUASI_NEWTON_
                                                aitken_factor, check_exchange_options, exchange_vector,
                                                exchange_weights, predicted_state, residual_size,
                                                with_exchange_vector)
+from hybrid.coupling.side_sums import fv_side_sums, sph_side_sums
 from hybrid.coupling.sph_domain import SPHDomainSolution
 from hybrid.coupling.substeps import advance_to, substeps_within
-from hybrid.sph.particles import ParticleKind
 from hybrid.timing import StageTimers
 
 logger = logging.getLogger(__name__)
@@ -120,10 +120,6 @@ SPH interfaces to the FV fringe (:meth:`CoupledSPHFV.acoustic_delay`), within th
 later, and an answer that falls in a later step escapes the iteration and closes an
 explicit loop of the FV's added mass (docs/decisions.md, "The iterated exchange's step
 covers the sound's travel to the fringe")."""
-
-SHARE_POINTS = 4
-"""Sub-points per cell side with which the diagnostics split an FV cell cut by ``sph_region``."""
-
 
 class GhostView:
     """The FV field as the ghosts see it: u, v at t (extrapolated ahead of the FV time), p
@@ -451,53 +447,12 @@ class CoupledSPHFV:
         return max(float(self.fv.diagnostics()["max_speed"]), float(self.sph.params.velocity_scale))
 
     # -- diagnostics ----------------------------------------------------------------------
-    def _fv_share(self, record: GridOutput) -> np.ndarray:
-        """The share of each cell of an FV grid on the FV side (outside ``sph_region``):
-        exact for the ``split_level`` shortcut, else from a 4 x 4 sub-grid of points."""
-        xc, yc = record.x_centres, record.y_centres
-        dx, dy = float(xc[1] - xc[0]), float(yc[1] - yc[0])
-        if self.split_level is not None:
-            below = np.clip((self.split_level - (yc - 0.5 * dy)) / dy, 0.0, 1.0)
-            return np.broadcast_to(below[:, None], (yc.size, xc.size))
-        offsets = (np.arange(SHARE_POINTS) + 0.5) / SHARE_POINTS - 0.5
-        share = np.zeros((yc.size, xc.size))
-        for oy in offsets:
-            for ox in offsets:
-                xx, yy = np.meshgrid(xc + ox * dx, yc + oy * dy)
-                share += ~np.asarray(self.sph_region(xx, yy), dtype=bool)
-        return share / SHARE_POINTS ** 2
-
-    def _fv_part(self) -> tuple[float, float]:
-        """FV kinetic energy and enstrophy of the cells on the FV side."""
-        energy = 0.0
-        enstrophy = 0.0
-        rho0 = self.fv.rho0
-        for name, record in self.fv.output_fields().items():
-            dy = float(record.y_centres[1] - record.y_centres[0])
-            dx = float(record.x_centres[1] - record.x_centres[0])
-            weight = self._fv_share(record)
-            # active cells not under a finer block (not fringe, not external, not twice)
-            counted = self.fv.counted_cells(name)
-            u, v, w = record.fields["u"], record.fields["v"], record.fields["vorticity"]
-            energy += 0.5 * rho0 * float(np.sum(np.where(counted, weight * (u * u + v * v), 0.0))) * dx * dy
-            enstrophy += float(np.nansum(np.where(counted, weight * w * w, 0.0))) * dx * dy
-        return energy, enstrophy
-
-    def _sph_fluid_in_region(self) -> np.ndarray:
-        pa = self.sph.particles
-        return (pa.kind == ParticleKind.FLUID) & np.asarray(self.sph_region(pa.x, pa.y), dtype=bool)
-
-    def _sph_part(self) -> tuple[float, float]:
-        pa = self.sph.particles
-        fluid = self._sph_fluid_in_region()
-        omega = self.sph.vorticity()[fluid]
-        energy = 0.5 * float(np.sum(pa.m[fluid] * (pa.u[fluid] ** 2 + pa.v[fluid] ** 2)))
-        enstrophy = float(np.sum(pa.m[fluid] / pa.rho[fluid] * omega * omega))
-        return energy, enstrophy
-
     def diagnostics(self) -> dict[str, float]:
-        fv_energy, fv_enstrophy = self._fv_part()
-        sph_energy, sph_enstrophy = self._sph_part()
+        """Kinetic energy and enstrophy of the two sides, each point of the plane counted once
+        (:mod:`hybrid.coupling.side_sums`), the exchange's counters, and the SPH's speed, mass
+        and wall-body forces."""
+        fv_energy, fv_enstrophy = fv_side_sums(self.fv, self.sph_region, self.split_level)
+        sph_energy, sph_enstrophy = sph_side_sums(self.sph, self.sph_region)
         out = {"time": self.time, "kinetic_energy": fv_energy + sph_energy,
                "enstrophy": fv_enstrophy + sph_enstrophy,
                "kinetic_energy_fv": fv_energy, "kinetic_energy_sph": sph_energy,
