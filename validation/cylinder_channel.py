@@ -76,7 +76,7 @@ Keys (``<c>`` is ``st1`` or ``st2``, ``<n>`` the resolution D/dx):
   step), ``<c>_fv_steps_<n>``, ``<c>_stage_seconds_<n>`` (wall seconds by solver stage, the
   coupled model's timers: ``sph.rhs``, ``fv.poisson``, ...; of the continued part after a
   ``--resume``), ``<c>_sph_share`` (SPH box over channel area), ``<c>_c0_over_um`` (the SPH's sound speed over
-  Um, None: the case's 15; :data:`C0_OVER_UM`), ``figures``.
+  Um, None: the setup layer's 15; :func:`hybrid.cases.cylinder_channel.sound_speed_over_um`), ``figures``.
 
 The final state of each run: ``state_<c>_<n>.h5`` (a checkpoint of the coupled model,
 :func:`hybrid.output.hdf5.read_checkpoint`), for analyses of the flow after the run and for
@@ -115,7 +115,7 @@ import numpy as np
 from hybrid.cases.cylinder_channel import (CASE_COUPLING, CHANNEL_HEIGHT, CHANNEL_LENGTH, DEFAULT_BOX, DIAMETER,
                                            INTERVALS_2D1, INTERVALS_2D2, RECIRCULATION_2D1, REFERENCE_2D1, coefficients,
                                            cylinder_scene, make_cylinder_channel, mean_speed, outflow_options,
-                                           recirculation_length, shedding_coefficients)
+                                           recirculation_length, shedding_coefficients, sound_speed_over_um)
 from hybrid.key_values import parse_key_values
 from hybrid.output.hdf5 import read_checkpoint, write_checkpoint
 from hybrid.output.periodic_signal import window_summary
@@ -125,12 +125,6 @@ from hybrid.sph.particles import ParticleKind
 UM_2D2 = 1.5
 SETTLED_CHANGE, SETTLED_PERIODS = 0.02, 10
 SAMPLE = {"st1": 0.02, "st2": 0.005}
-C0_OVER_UM = {"st1": None, "st2": 20.0}
-"""The SPH's sound speed in units of Um where ``--c0-over-um`` is not given (None: the
-case's, 15). 2D-2 takes 20: at 15 the pair's FV step, set by the wake's speeds, falls short
-of the sound's travel to the fringe and the run leaves the flow's range at t of 4.1 (5.8
-with the outflow's sponge); at 20 it runs to t = 8 (docs/decisions.md, "The iterated
-exchange's step covers the sound's travel to the fringe")."""
 WINDOW_2D2 = 0.25
 """Width of the 2D-2 history's summary windows (``st2_windows_<n>``): under a shedding period
 (about 0.33) by less than a period's fraction, so a growing swing shows window by window."""
@@ -270,10 +264,11 @@ def run(d_over_dx: int, um: float, t_end: float, ramp: float, sample: float, max
     """One resolution (module docstring); ``figure``: where the vorticity at the end goes,
     ``state``: where the final state goes (a checkpoint, for analyses after the run);
     ``coupling``: SPH-FV options over the case's, ``sph`` the SPH region's; ``c0_over_um``:
-    the SPH's sound speed in units of Um (None: the case's, 15); ``layout``: the case's ``fv``,
+    the SPH's sound speed in units of Um (None: the case's, :func:`sound_speed_over_um`); ``layout``: the case's ``fv``,
     ``fv_cell_over_dx``, ``channel_length`` and ``outflow`` (:func:`cylinder_scene`);
     ``resume``: a state to continue from, its history ``history_name.csv`` beside it
     (:func:`_resumed`)."""
+    c0_over_um = sound_speed_over_um(um) if c0_over_um is None else c0_over_um
     c0 = None if c0_over_um is None else c0_over_um * um
     channel_length = layout.get("channel_length", CHANNEL_LENGTH)
     case = make_cylinder_channel(d_over_dx, um, box=box, ramp_time=ramp, coupling=coupling, c0=c0, sph=sph,
@@ -467,8 +462,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--sph", nargs="+", default=[], metavar="KEY=VALUE",
                         help="SPH region options over the case's, e.g. h_over_dx=1.5 shifting=false")
     parser.add_argument("--c0-over-um", type=float, default=None,
-                        help="the SPH's sound speed in units of Um (default: 2D-1 the case's, 15 = 10 x 1.5 Um; "
-                             "2D-2 20)")
+                        help="the SPH's sound speed in units of Um (default: the case's, "
+                             "hybrid.cases.cylinder_channel.sound_speed_over_um: 15 = 10 x 1.5 Um for 2D-1, "
+                             "20 for 2D-2)")
     parser.add_argument("--fv", nargs="+", default=[], metavar="KEY=VALUE",
                         help="FV region options over the case's, e.g. overlap=0.04 (default: a kernel radius "
                              "plus one cell) max_dt=5e-4")
@@ -499,7 +495,8 @@ def main(argv: list[str] | None = None) -> int:
     if any(n % 10 or not 10 <= n <= 200 for n in used):
         parser.error(f"resolutions {used} must be multiples of 10 in [10, 200]")
     x0, y0, x1, y1 = box = tuple(args.box)
-    c0_over_um = {tag: args.c0_over_um if args.c0_over_um is not None else C0_OVER_UM[tag] for tag in C0_OVER_UM}
+    c0_over_um = {tag: args.c0_over_um if args.c0_over_um is not None else sound_speed_over_um(um)
+                  for tag, um in (("st1", args.um), ("st2", UM_2D2))}
     layout = {"fv": fv, "fv_cell_over_dx": args.fv_cell_over_dx, "channel_length": args.channel_length,
               "outflow": outflow}
     runs_asked = ([("st1", n, args.um) for n in args.resolutions] if args.case != "2d2" else []) + \

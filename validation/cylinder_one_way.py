@@ -22,7 +22,8 @@ alone's Cd, Cl (its forcing's force). A drag coefficient beyond 100 or a non-fin
 stops a run, as does ``--max-wall`` (its figures then over the time reached). See docs/decisions.md, "The SPH driven one way by the FV alone".
 
 Keys (``<n>`` the resolution D/dx, ``<c>`` ``st1`` or ``st2``): ``oneway_upstream``,
-``oneway_downstream``, ``oneway_case``;
+``oneway_downstream``, ``oneway_case``, ``oneway_c0_over_um`` (the SPH's sound speed over Um,
+None: the setup layer's 15; ``--c0-over-um``);
 ``oneway_<c>_windows_<n>`` (the SPH's quarter-unit windows, as validation/cylinder_channel.py's),
 ``oneway_<c>_fv_windows_<n>`` (the FV alone's); 2D-2: ``oneway_st2_{cd_max,cl_max,strouhal,dp,
 periods,cl_max_change}_<n>`` over ``t >= --settle``
@@ -46,7 +47,8 @@ from typing import Any
 import numpy as np
 
 from hybrid.cases.cylinder_channel import (DEFAULT_BOX, DIAMETER, RHO, coefficients, cylinder_scene, fv_alone_channel,
-                                           make_cylinder_channel, mean_speed, shedding_coefficients)
+                                           make_cylinder_channel, mean_speed, shedding_coefficients,
+                                           sound_speed_over_um)
 from hybrid.coupling.one_way import FIELDS, feed_bands_one_way, step_one_way
 from hybrid.fv.layout import CFL_LIMIT
 from hybrid.key_values import parse_key_values
@@ -68,9 +70,10 @@ def _fluid_mass(sph) -> float:
 
 
 def build(d_over_dx: int, um: float, upstream: str, downstream: str, cfl: float, sph_options: dict[str, Any],
-          box: tuple[float, float, float, float] = DEFAULT_BOX):
-    """The coupled case, the FV alone, the view the bands read, and what is stepped."""
-    coupled = make_cylinder_channel(d_over_dx, um, box=box, sph=sph_options or None).model
+          box: tuple[float, float, float, float] = DEFAULT_BOX, c0: float | None = None):
+    """The coupled case (``c0`` None: the case's sound speed), the FV alone, the view the
+    bands read, and what is stepped."""
+    coupled = make_cylinder_channel(d_over_dx, um, box=box, sph=sph_options or None, c0=c0).model
     fv = fv_alone_channel(d_over_dx, um, cfl, 1.0)
     bands = coupled.sph_bands
     first, last = np.argsort([float(np.mean(s[0])) for s in bands.seed_points])[[0, -1]]
@@ -81,8 +84,8 @@ def build(d_over_dx: int, um: float, upstream: str, downstream: str, cfl: float,
 
 def run(d_over_dx: int, um: float, upstream: str, downstream: str, t_end: float, sample: float, cfl: float,
         sph_options: dict[str, Any], max_wall: float = math.inf,
-        box: tuple[float, float, float, float] = DEFAULT_BOX) -> dict[str, Any]:
-    coupled, fv, view, stepped = build(d_over_dx, um, upstream, downstream, cfl, sph_options, box)
+        box: tuple[float, float, float, float] = DEFAULT_BOX, c0: float | None = None) -> dict[str, Any]:
+    coupled, fv, view, stepped = build(d_over_dx, um, upstream, downstream, cfl, sph_options, box, c0)
     alone = stepped is coupled.sph
     scale = 0.5 * RHO * mean_speed(um) ** 2 * DIAMETER
     mass0 = _fluid_mass(coupled.sph)
@@ -127,6 +130,9 @@ def main(argv: list[str] | None = None) -> int:
                         help="the SPH region (validation/cylinder_channel.py --box)")
     parser.add_argument("--max-wall", type=float, default=math.inf, help="seconds per run, then it stops")
     parser.add_argument("--cfl", type=float, default=0.5, help="the FV alone's CFL number")
+    parser.add_argument("--c0-over-um", type=float, default=None,
+                        help="the SPH's sound speed in units of Um (default: the case's, "
+                             "hybrid.cases.cylinder_channel.sound_speed_over_um: 15 for 2D-1, 20 for 2D-2)")
     parser.add_argument("--sph", nargs="+", default=[], metavar="KEY=VALUE",
                         help="the SPH region's options over the case's (validation/cylinder_channel.py --sph)")
     parser.add_argument("--out", type=Path, required=True)
@@ -151,18 +157,21 @@ def main(argv: list[str] | None = None) -> int:
     if not 0 < args.cfl <= 1.0:
         parser.error(f"--cfl={args.cfl:g} must be in (0, 1]")
     um, tag = UM[args.case], TAG[args.case]
+    c0_over_um = sound_speed_over_um(um) if args.c0_over_um is None else args.c0_over_um
+    c0 = None if c0_over_um is None else c0_over_um * um
     for n in args.resolutions:  # the scenes declared (not built): their errors before any work
         try:
-            cylinder_scene(n, um, tuple(args.box), sph=sph_options or None)
+            cylinder_scene(n, um, tuple(args.box), sph=sph_options or None, c0=c0)
         except (ValueError, TypeError) as error:
             parser.error(f"D/dx = {n}: {error}")
     sample = 0.02 if args.case == "2d1" else 0.005
     mode = f"upstream {args.upstream}, downstream {args.downstream}"
     results: dict[str, Any] = {"oneway_upstream": args.upstream, "oneway_downstream": args.downstream,
-                               "oneway_case": args.case}
+                               "oneway_case": args.case, "oneway_c0_over_um": c0_over_um}
     rows = []
     for n in args.resolutions:
-        out = run(n, um, args.upstream, args.downstream, args.t_end, sample, args.cfl, sph_options, args.max_wall, tuple(args.box))
+        out = run(n, um, args.upstream, args.downstream, args.t_end, sample, args.cfl, sph_options, args.max_wall, tuple(args.box),
+                  c0)
         key, history = f"oneway_{tag}", out["history"]
         results.update({f"{key}_{k}_{n}": out[k] for k in ("status", "t_reached", "wall_s", "sph_mass_drift")})
         write_table(args.out, f"history_{tag}_{n}", history,

@@ -67,9 +67,33 @@ channel, 1.5 m behind the SPH region (docs/decisions.md, "A sponge before an FV 
 ``sponge_length=0 sponge_rate=0``: the bare do-nothing side)."""
 
 
+SHEDDING_REYNOLDS = 45.0
+"""The Reynolds number (mean inflow speed, D, nu) from which the case takes the wake to shed:
+a little below the onset behind a free cylinder (about 47); the channel's walls delay the
+onset, so a flow near it gets the shedding's faster sound (more cost, not less stability)."""
+SHEDDING_C0_OVER_UM = 20.0
+"""The SPH's sound speed over Um where the wake sheds. The shedding wake's FV speeds set the
+pair's FV step; at the setup layer's 15 Um that step falls short of the sound's travel to the
+fringe and 2D-2 leaves the flow's range (t = 5.8 with the outflow's sponge), at 20 Um it runs
+to t = 11 at D/dx = 10 (docs/decisions.md, "The iterated exchange's step covers the sound's
+travel to the fringe")."""
+
+
 def mean_speed(um: float) -> float:
     """The mean inflow speed ``2 Um / 3`` of the parabolic profile."""
     return 2.0 * um / 3.0
+
+
+def reynolds_number(um: float) -> float:
+    """Re = U D / nu with U the mean inflow speed: 20 for 2D-1, 100 for 2D-2."""
+    return mean_speed(um) * DIAMETER / NU
+
+
+def sound_speed_over_um(um: float) -> float | None:
+    """The case's SPH sound speed over Um: None (the setup layer's ten times the velocity
+    scale, 15 Um) where the wake is steady, :data:`SHEDDING_C0_OVER_UM` from
+    :data:`SHEDDING_REYNOLDS` on, where it sheds."""
+    return SHEDDING_C0_OVER_UM if reynolds_number(um) >= SHEDDING_REYNOLDS else None
 
 
 def inflow_profile(um: float, ramp_time: float = 0.0):
@@ -93,8 +117,9 @@ def cylinder_scene(d_over_dx: int = 20, um: float = 0.3, box: tuple[float, float
     compressible SPH). ``coupling``: options of the SPH-FV pair
     (:data:`hybrid.setup.scene.SPH_FV_OPTIONS`) over the case's (:data:`CASE_COUPLING`).
     ``c0``: the SPH's sound speed, by default ten times the largest speed (1.5 Um, by the
-    cylinder); a larger one lowers the weak compressibility's error at the price of a
-    proportionally smaller SPH step. ``sph``: the SPH region's options over the case's
+    cylinder) where the wake is steady and 20 Um where it sheds (:func:`sound_speed_over_um`);
+    a larger one lowers the weak compressibility's error at the price of a proportionally
+    smaller SPH step. ``sph``: the SPH region's options over the case's
     (:class:`~hybrid.setup.scene.SPH`: ``h_over_dx``, ``kernel``, ``tangential_shifting``, ``inflow_pressure``,
     ``body_walls``, or the model's options such as ``shifting``, ``viscosity_form``).
     ``fv``: the FV region's options (:class:`~hybrid.setup.scene.FV`: ``overlap`` with the SPH
@@ -119,6 +144,8 @@ def cylinder_scene(d_over_dx: int = 20, um: float = 0.3, box: tuple[float, float
         raise ValueError(f"box={box!r} must hold the cylinder, inside the channel (it may span its height)")
     if c0 is not None and not (math.isfinite(c0) and c0 >= 15.0 * um):
         raise ValueError(f"c0={c0!r} must be at least 10 times the largest speed, 15 Um = {15.0 * um:g}")
+    if c0 is None and sound_speed_over_um(um) is not None:
+        c0 = sound_speed_over_um(um) * um
     fv_fields = {f.name for f in dataclasses.fields(FV)} - {"name", "shape", "cell_size"}
     if set(fv or {}) - fv_fields:
         raise ValueError(f"fv={fv!r}: unknown option(s) {sorted(set(fv) - fv_fields)}; allowed: {sorted(fv_fields)}")
