@@ -74,9 +74,8 @@ onset, so a flow near it gets the shedding's faster sound (more cost, not less s
 SHEDDING_C0_OVER_UM = 20.0
 """The SPH's sound speed over Um where the wake sheds. The shedding wake's FV speeds set the
 pair's FV step; at the setup layer's 15 Um that step falls short of the sound's travel to the
-fringe and 2D-2 leaves the flow's range (t = 5.8 with the outflow's sponge), at 20 Um it runs
-to t = 11 at D/dx = 10 (docs/decisions.md, "The iterated exchange's step covers the sound's
-travel to the fringe")."""
+fringe and 2D-2 leaves the flow's range, at 20 Um it holds (docs/decisions.md, "The iterated
+exchange's step covers the sound's travel to the fringe")."""
 
 
 def mean_speed(um: float) -> float:
