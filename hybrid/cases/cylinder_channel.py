@@ -143,8 +143,8 @@ def cylinder_scene(d_over_dx: int = 20, um: float = 0.3, box: tuple[float, float
         raise ValueError(f"box={box!r} must hold the cylinder, inside the channel (it may span its height)")
     if c0 is not None and not (math.isfinite(c0) and c0 >= 15.0 * um):
         raise ValueError(f"c0={c0!r} must be at least 10 times the largest speed, 15 Um = {15.0 * um:g}")
-    if c0 is None and sound_speed_over_um(um) is not None:
-        c0 = sound_speed_over_um(um) * um
+    if c0 is None and (shedding := sound_speed_over_um(um)) is not None:
+        c0 = shedding * um
     fv_fields = {f.name for f in dataclasses.fields(FV)} - {"name", "shape", "cell_size"}
     if set(fv or {}) - fv_fields:
         raise ValueError(f"fv={fv!r}: unknown option(s) {sorted(set(fv) - fv_fields)}; allowed: {sorted(fv_fields)}")
