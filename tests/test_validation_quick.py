@@ -186,6 +186,37 @@ def test_cylinder_channel_resumes_a_run_as_if_uninterrupted(tmp_path, capsys):
     assert not (tmp_path / "third").exists() and not (tmp_path / "fourth").exists()
 
 
+def test_cylinder_channel_warm_starts_from_another_runs_flow(tmp_path, capsys):
+    """A run under a narrower kernel started from another run's flow: its history starts at
+    that run's end, its wall time per unit of flow time counts its own part; continued by
+    --resume it gives the history of one warm-started run, bit for bit. Other layout options,
+    another FV hole, or --resume with it are refused."""
+    module = _script("cylinder_channel.py")
+    common = ["--resolutions", "10", "--um", "0.1", "--sample", "0.01", "--max-wall", "60"]
+    narrow = ["--sph", "h_over_dx=1.5", "--fv", "overlap=0.05"]  # the default overlap at h = 2 dx
+    first, warm, resumed, whole = (tmp_path / name for name in ("first", "warm", "resumed", "whole"))
+    assert module.main([*common, "--t-end", "0.02", "--out", str(first)]) == 0
+    start = json.loads((first / "results.json").read_text())["st1_t_reached_10"]
+    assert module.main([*common, *narrow, "--t-end", "0.3", "--warm-start", str(first), "--out", str(warm)]) == 0
+    assert module.main([*common, *narrow, "--t-end", "0.5", "--resume", str(warm), "--out", str(resumed)]) == 0
+    assert module.main([*common, *narrow, "--t-end", "0.5", "--warm-start", str(first), "--out", str(whole)]) == 0
+    history = (warm / "history_10.csv").read_text().splitlines()
+    assert len(history) >= 3 and float(history[1].split(",")[0]) > start
+    assert (resumed / "history_10.csv").read_text().splitlines() == (whole / "history_10.csv").read_text().splitlines()
+    results = json.loads((warm / "results.json").read_text())
+    assert results["st1_wall_per_time_10"] == pytest.approx(
+        results["st1_wall_s_10"] / (results["st1_t_reached_10"] - start), rel=1e-9)
+    capsys.readouterr()
+    for bad, message in ((["--um", "0.2"], "other options"), (["--resume", str(first)], "exclude each other")):
+        with pytest.raises(SystemExit):
+            module.main([*common, *narrow, *bad, "--t-end", "0.1", "--warm-start", str(first),
+                         "--out", str(tmp_path / "bad")])
+        assert message in capsys.readouterr().err
+    with pytest.raises(ValueError, match="FV's cells differ"):
+        module.main([*common, "--sph", "h_over_dx=1.5", "--t-end", "0.1", "--warm-start", str(first),
+                     "--out", str(tmp_path / "bad")])
+
+
 @pytest.mark.parametrize("bad, message", [
     (["--fv", "overlap=0.04", "fringe=2"], "unknown option(s) ['fringe']"),
     (["--fv", "max_dt=0"], "max_dt=0 must be a finite number > 0"),

@@ -85,6 +85,12 @@ The final state of each run: ``state_<c>_<n>.h5`` (a checkpoint of the coupled m
 The coupled model restarts bit for bit, and the continued run takes the steps and samples
 the uninterrupted one would have taken; the wall times add up; ``mass_drift`` is the largest
 over the steps of both parts; ``per_particle_step_s`` is the continued part's.
+``--warm-start DIR``: each run starts from the flow of ``DIR``'s state (its particles, cells
+and fringe levels, :meth:`~hybrid.coupling.sph_fv.SphFvModel.load_flow`) under options that
+may differ from that run's in the SPH, the coupling and the sound speed, the layout (spacing,
+speed, box, FV, outflow) the same: an option varied from a developed flow rather than from
+rest. Its history, wall time, mass reference and band records start at the state's time; a
+later ``--resume`` of it continues as from any run.
 
 Figures: ``vorticity_<c>_<n>.png`` (the FV cells and SPH particles at the end, the SPH box
 outlined: its sides in the channel are the interfaces), ``coefficients_time_<c>.png`` (Cd and
@@ -95,6 +101,7 @@ D/dx, the reference interval shaded).
     python validation/cylinder_channel.py --case 2d2 --out out/cylinder_channel_2d2
     python validation/cylinder_channel.py --quick --case both --out out/cylinder_channel_quick
     python validation/cylinder_channel.py --case 2d2 --t-end 12 --resume out/cylinder_channel_2d2 --out out/cylinder_channel_2d2
+    python validation/cylinder_channel.py --case 2d2 --t-end 16 --settle 13 --sph h_over_dx=1.5 --warm-start out/cylinder_channel_2d2 --out out/cylinder_channel_2d2_h1.5
 """
 from __future__ import annotations
 
@@ -216,15 +223,21 @@ def case_options(d_over_dx: int, um: float, box: tuple[float, float, float, floa
             "outflow": outflow_options(outflow)}
 
 
-def resumable(state: Path, options: dict[str, Any], t_end: float) -> str:
+# the options a --warm-start must share with the state it starts from: the lattice and the grid (the
+# FV's hole, which also follows the overlap, checked by SphFvModel.load_flow)
+LAYOUT_KEYS = ("case", "d_over_dx", "um", "box", "fv_cell_over_dx", "channel_length", "outflow")
+
+
+def resumable(state: Path, options: dict[str, Any], t_end: float, keys: tuple[str, ...] | None = None) -> str:
     """Why ``state`` cannot be continued to ``t_end`` with ``options`` (empty if it can):
-    missing, run with other case options, ended otherwise than at its t-end or its wall-time
-    limit, or already at ``t_end``."""
+    missing, run with other case options (of ``keys`` only, if given: a warm start's), ended
+    otherwise than at its t-end or its wall-time limit, or already at ``t_end``."""
     if not state.is_file():
         return f"no state {state}"
     checkpoint = read_checkpoint(state)
     meta = checkpoint.metadata
-    differing = {k: (meta.get(k), v) for k, v in options.items() if meta.get(k) != v}
+    compared = options.keys() if keys is None else {k for k in (*options, *meta) if k in keys}
+    differing = {k: (meta.get(k), options.get(k)) for k in compared if meta.get(k) != options.get(k)}
     if differing:
         return f"{state} was run with other options (saved, now): {differing}"
     if "wall_s" not in meta or "mass_drift" not in meta:
@@ -238,10 +251,11 @@ def resumable(state: Path, options: dict[str, Any], t_end: float) -> str:
 
 
 def _resumed(model, state: Path, history_csv: Path,
-             sample: float) -> tuple[list[dict[str, float]], float, float, float]:
+             sample: float) -> tuple[list[dict[str, float]], float, dict[str, Any]]:
     """Load a run's final state (checked by :func:`resumable`) into ``model`` and read its
-    history: (history, the next sample time, the largest mass drift so far, the wall time so
-    far)."""
+    history: (history, the next sample time, the state's metadata: ``mass_drift`` the largest
+    so far, ``wall_s`` the wall time so far, ``start_time`` and ``reference_mass`` if the run
+    did not start at rest)."""
     checkpoint = read_checkpoint(state)
     meta = checkpoint.metadata
     model.load_state(checkpoint.model_states[0], checkpoint.model_times[0], checkpoint.model_steps[0])
@@ -249,10 +263,10 @@ def _resumed(model, state: Path, history_csv: Path,
         history = [{k: float(v) for k, v in row.items()} for row in csv.DictReader(handle)]
     for row in history:
         row["coupling_passes"] = int(row["coupling_passes"])
-    next_sample = 0.0
+    next_sample = float(meta.get("start_time", 0.0))
     for _ in history:  # the same sums as the uninterrupted run's
         next_sample += sample
-    return history, next_sample, float(meta["mass_drift"]), float(meta["wall_s"])
+    return history, next_sample, meta
 
 
 def run(d_over_dx: int, um: float, t_end: float, ramp: float, sample: float, max_wall: float,
@@ -260,14 +274,15 @@ def run(d_over_dx: int, um: float, t_end: float, ramp: float, sample: float, max
         figure: Path | None = None, coupling: dict[str, Any] | None = None,
         c0_over_um: float | None = None, sph: dict[str, Any] | None = None,
         state: Path | None = None, resume: Path | None = None, history_name: str = "",
-        **layout: Any) -> dict[str, Any]:
+        warm_start: Path | None = None, **layout: Any) -> dict[str, Any]:
     """One resolution (module docstring); ``figure``: where the vorticity at the end goes,
     ``state``: where the final state goes (a checkpoint, for analyses after the run);
     ``coupling``: SPH-FV options over the case's, ``sph`` the SPH region's; ``c0_over_um``:
     the SPH's sound speed in units of Um (None: the case's, :func:`sound_speed_over_um`); ``layout``: the case's ``fv``,
     ``fv_cell_over_dx``, ``channel_length`` and ``outflow`` (:func:`cylinder_scene`);
     ``resume``: a state to continue from, its history ``history_name.csv`` beside it
-    (:func:`_resumed`)."""
+    (:func:`_resumed`); ``warm_start``: a state whose flow this run starts from (module
+    docstring)."""
     c0_over_um = sound_speed_over_um(um) if c0_over_um is None else c0_over_um
     c0 = None if c0_over_um is None else c0_over_um * um
     channel_length = layout.get("channel_length", CHANNEL_LENGTH)
@@ -280,9 +295,16 @@ def run(d_over_dx: int, um: float, t_end: float, ramp: float, sample: float, max
     options = case_options(d_over_dx, um, box, coupling, sph, c0_over_um, **layout)
     history: list[dict[str, float]] = []
     next_sample, drift, wall_before = 0.0, 0.0, 0.0
+    if warm_start is not None:
+        checkpoint = read_checkpoint(warm_start)
+        model.load_flow(checkpoint.model_states[0], checkpoint.model_times[0], checkpoint.model_steps[0])
+        mass0, next_sample = float(np.sum(model.sph.particles.m[fluid()])), float(model.time)
+    start_time = next_sample
     if resume is not None:
-        history, next_sample, drift, wall_before = _resumed(model, resume, resume.parent / f"{history_name}.csv",
-                                                            sample)
+        history, next_sample, meta = _resumed(model, resume, resume.parent / f"{history_name}.csv", sample)
+        drift, wall_before = float(meta["mass_drift"]), float(meta["wall_s"])
+        mass0 = float(meta.get("reference_mass", mass0))
+        start_time = float(meta.get("start_time", 0.0))
     status, start, mass = "reached t-end", time.perf_counter(), mass0
     try:
         while model.time < t_end - 1e-12:
@@ -319,7 +341,8 @@ def run(d_over_dx: int, um: float, t_end: float, ramp: float, sample: float, max
         _vorticity_figure(case, figure, um)
     if state is not None:
         write_checkpoint(state, [model.state_arrays()], [model.time], [model.step_count], [model.parameters()],
-                         {}, metadata={**options, "status": status, "mass_drift": drift, "wall_s": wall})
+                         {}, metadata={**options, "status": status, "mass_drift": drift, "wall_s": wall,
+                                       "reference_mass": mass0, "start_time": start_time})
     means, steady = window_means(history, average)
     dx = DIAMETER / d_over_dx
     per_particle_step = counter.seconds / max(counter.particle_steps, 1)
@@ -328,7 +351,7 @@ def run(d_over_dx: int, um: float, t_end: float, ramp: float, sample: float, max
     t_reached = float(model.time)
     return {"d_over_dx": d_over_dx, "status": status, "t_reached": t_reached, **means,
             "steady": steady, "wall_s": wall,
-            "wall_per_time": wall / t_reached if t_reached > 0 else math.nan,
+            "wall_per_time": wall / (t_reached - start_time) if t_reached > start_time else math.nan,
             **band_statistics(model.sph_bands, mass0, mass), "mass_drift": drift,
             "mass_window_drift": window_drift(history, mass0, ramp, average),
             "per_particle_step_s": per_particle_step,
@@ -478,7 +501,12 @@ def main(argv: list[str] | None = None) -> int:
                              "the case's sponge, hybrid.cases.cylinder_channel.CASE_OUTFLOW; 0 0: none)")
     parser.add_argument("--resume", type=Path, default=None, metavar="DIR",
                         help="continue each run from DIR's final state and history (DIR may be --out)")
+    parser.add_argument("--warm-start", type=Path, default=None, metavar="DIR",
+                        help="start each run from the flow of DIR's final state of its resolution, under these "
+                             "SPH, coupling and sound-speed options (the layout's the same as DIR's run)")
     args = parser.parse_args(argv)
+    if args.resume is not None and args.warm_start is not None:
+        parser.error("--resume and --warm-start exclude each other (a warm-started run is continued by --resume)")
     try:
         coupling, sph = parse_key_values(args.coupling, "--coupling"), parse_key_values(args.sph, "--sph")
         fv, outflow = parse_key_values(args.fv, "--fv"), parse_key_values(args.outflow, "--outflow")
@@ -507,14 +535,15 @@ def main(argv: list[str] | None = None) -> int:
                            c0=None if c0_over_um[tag] is None else c0_over_um[tag] * um, **layout)
         except (ValueError, TypeError) as error:  # a SceneError is a ValueError
             parser.error(f"{tag} at D/dx = {n}: {error}")
-    if args.resume is not None:
-        for tag, n, um in runs_asked:
-            problem = resumable(args.resume / f"state_{tag}_{n}.h5",
+    for flag, source, keys in (("--resume", args.resume, None), ("--warm-start", args.warm_start, LAYOUT_KEYS)):
+        for tag, n, um in runs_asked if source is not None else []:
+            problem = resumable(source / f"state_{tag}_{n}.h5",
                                 case_options(n, um, box, coupling, sph, c0_over_um[tag], **layout),
-                                args.t_end)
+                                args.t_end, keys)
             if problem:
-                parser.error(f"--resume {args.resume}: {problem}")
+                parser.error(f"{flag} {source}: {problem}")
     resume = (lambda tag: args.resume / f"state_{tag}.h5") if args.resume is not None else (lambda tag: None)
+    warm = (lambda tag: args.warm_start / f"state_{tag}.h5") if args.warm_start is not None else (lambda tag: None)
     share = (x1 - x0) * (y1 - y0) / (args.channel_length * CHANNEL_HEIGHT)
     results: dict[str, Any] = {}
     figures: list[str] = []
@@ -528,7 +557,7 @@ def main(argv: list[str] | None = None) -> int:
             out = run(n, args.um, args.t_end, args.ramp, args.sample or SAMPLE["st1"], args.max_wall, box,
                       args.average, figure=args.out / f"vorticity_st1_{n}.png", coupling=coupling,
                       c0_over_um=c0_over_um["st1"], sph=sph, state=args.out / f"state_st1_{n}.h5",
-                      resume=resume(f"st1_{n}"), history_name=f"history_{n}", **layout)
+                      resume=resume(f"st1_{n}"), warm_start=warm(f"st1_{n}"), history_name=f"history_{n}", **layout)
             figures.append(f"vorticity_st1_{n}.png")
             _store(results, "st1", out, COMMON_KEYS + ST1_KEYS)
             # the finest resolution's (the last)
@@ -549,7 +578,7 @@ def main(argv: list[str] | None = None) -> int:
             out = run(n, UM_2D2, args.t_end, args.ramp, args.sample or SAMPLE["st2"], args.max_wall, box,
                       args.average, figure=args.out / f"vorticity_st2_{n}.png", coupling=coupling,
                       c0_over_um=c0_over_um["st2"], sph=sph, state=args.out / f"state_st2_{n}.h5",
-                      resume=resume(f"st2_{n}"), history_name=f"history_2d2_{n}", **layout)
+                      resume=resume(f"st2_{n}"), warm_start=warm(f"st2_{n}"), history_name=f"history_2d2_{n}", **layout)
             figures.append(f"vorticity_st2_{n}.png")
             found, problem = shedding(out["history"], args.settle)
             out.update(found)

@@ -80,6 +80,7 @@ from hybrid.coupling.iterated_exchange import (INITIAL_RELAXATION, QUASI_NEWTON_
 from hybrid.coupling.side_sums import fv_side_sums, sph_side_sums
 from hybrid.coupling.sph_domain import SPHDomainSolution
 from hybrid.coupling.substeps import advance_to, substeps_within
+from hybrid.sph.particles import ALL_FIELDS, ParticleKind
 from hybrid.timing import StageTimers
 
 logger = logging.getLogger(__name__)
@@ -539,6 +540,33 @@ class CoupledSPHFV:
         if self.quasi_newton is not None:
             self.quasi_newton.load({k[len("coupling."):]: v for k, v in arrays.items() if k.startswith("coupling.qn_")})
         self.step_count = int(step_count)
+
+    # what a run keeps about its own history rather than about the flow
+    _BOOKKEEPING_PREFIXES = ("sph.boundary", "coupling.relaxation", "coupling.qn_")
+
+    def load_flow(self, arrays: dict[str, np.ndarray], time: float, step_count: int) -> None:
+        """Start from another run's flow, ``arrays`` as its :meth:`state_arrays` gave them:
+        its fluid particles, cells and fringe levels, with this model's own walls, band
+        ghosts and frozen layer (whose layers follow the kernel's radius; the ghosts take the
+        FV's values at the first step) and its own bookkeeping (the bands' records, N0_k
+        included, and the exchange's relaxation and quasi-Newton columns as set up). For an
+        option the layout does not depend on (the kernel's radius, the viscosity's form)
+        varied from a developed flow; the spacing, grid and interfaces must be the same."""
+        mine = self.state_arrays()
+        # the layout's arrays (a model not yet stepped holds no previous-step ones)
+        differing = sorted(k for k, v in mine.items() if k.startswith("fv.") and np.ndim(v) > 0
+                           and np.shape(arrays.get(k)) != np.shape(v))
+        if differing:
+            raise ValueError(f"load_flow: the FV's cells differ from this model's ({differing[:4]}): "
+                             "the hole follows the overlap (fv overlap, by default a kernel radius and a cell), "
+                             "which must be the same as the flow's run")
+        theirs, own = arrays["sph.kind"] == ParticleKind.FLUID, mine["sph.kind"] != ParticleKind.FLUID
+        particles = {f"sph.{name}": np.concatenate([np.asarray(arrays[f"sph.{name}"])[theirs],
+                                                    np.asarray(mine[f"sph.{name}"])[own]])
+                     for name in ALL_FIELDS}
+        flow = {k: v for k, v in arrays.items() if not k.startswith(self._BOOKKEEPING_PREFIXES)}
+        bookkeeping = {k: v for k, v in mine.items() if k.startswith(self._BOOKKEEPING_PREFIXES)}
+        self.load_state({**flow, **particles, **bookkeeping}, time, step_count)
 
     def parameters(self) -> dict[str, Any]:
         return {"model": "sph-fv", "split_level": self.split_level, "time_coupling": self.time_coupling,

@@ -151,6 +151,58 @@ def test_the_iterated_exchange_restarts_bit_for_bit():
         np.testing.assert_array_equal(resumed.state_arrays()[key], value, err_msg=key)
 
 
+def _channel_with(h_over_dx: float, overlap: float):
+    """The coupled channel at 12 per width with the SPH's kernel radius and the FV's overlap given."""
+    import dataclasses
+
+    from hybrid.cases.channel_sph_fv import channel_scene
+    from hybrid.setup.scene import FV, SPH
+
+    scene = channel_scene(12)
+    regions = [dataclasses.replace(r, h_over_dx=h_over_dx) if isinstance(r, SPH) else
+               dataclasses.replace(r, overlap=overlap) if isinstance(r, FV) else r for r in scene.regions]
+    return dataclasses.replace(scene, regions=regions).build().model
+
+
+def test_a_flow_loads_under_a_narrower_kernel_on_the_models_own_layers_and_bookkeeping():
+    """load_flow takes another run's fluid particles and cells as they are and keeps the
+    model's own walls, ghosts and frozen layer (fewer under a narrower kernel) and its own
+    band records and exchange history; the fluid's mass then holds over the next steps; an FV
+    with other cells (another overlap) is refused."""
+    source = _channel_with(2.0, 0.4)
+    for _ in range(3):
+        source.step(0.01)
+    saved = {k: np.array(v, copy=True) for k, v in source.state_arrays().items()}
+    narrow = _channel_with(1.5, 0.4)
+    fresh = {k: np.array(v, copy=True) for k, v in narrow.state_arrays().items()}
+    narrow.load_flow(saved, source.time, source.step_count)
+    assert narrow.time == source.time and narrow.sph.time == source.sph.time
+    pa, fluid = narrow.sph.particles, saved["sph.kind"] == ParticleKind.FLUID
+    for name in ("x", "y", "u", "v", "rho", "m"):
+        np.testing.assert_array_equal(getattr(pa, name)[pa.kind == ParticleKind.FLUID], saved[f"sph.{name}"][fluid],
+                                      err_msg=name)
+        np.testing.assert_array_equal(getattr(pa, name)[pa.kind != ParticleKind.FLUID],
+                                      fresh[f"sph.{name}"][fresh["sph.kind"] != ParticleKind.FLUID], err_msg=name)
+    assert np.sum(pa.kind == ParticleKind.WALL) < np.sum(saved["sph.kind"] == ParticleKind.WALL)
+    for key in (k for k in saved if k.startswith("fv.")):
+        np.testing.assert_array_equal(narrow.state_arrays()[key], saved[key], err_msg=key)
+    for key in (k for k in fresh if k.startswith("sph.boundary")):
+        np.testing.assert_array_equal(narrow.state_arrays()[key], fresh[key], err_msg=key)
+    # the particles crossing the interfaces move the fluid's mass by a few particles from step
+    # to step; the source's walls and frozen layer kept under the narrower kernel drain it, by
+    # eleven particles over the last ten of these steps
+    particle, mass = float(pa.m[0]), np.sum(pa.m[pa.kind == ParticleKind.FLUID])
+    masses = []
+    for _ in range(30):
+        narrow.step(0.01)
+        pa = narrow.sph.particles
+        masses.append(np.sum(pa.m[pa.kind == ParticleKind.FLUID]))
+    assert abs(np.mean(masses[-10:]) - mass) < 1.5 * particle
+    assert np.isfinite(pa.u).all()
+    with pytest.raises(ValueError, match="FV's cells differ"):
+        _channel_with(1.5, 0.25).load_flow(saved, source.time, source.step_count)
+
+
 def test_the_iterated_exchange_steps_over_the_sounds_travel_to_the_fringe():
     """The FV step of the iterated exchange covers ACOUSTIC_STEP_FACTOR times the time sound
     takes from an SPH interface to the FV fringe's rim (see docs/decisions.md, "The iterated
