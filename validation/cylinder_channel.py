@@ -86,7 +86,7 @@ The coupled model restarts bit for bit, and the continued run takes the steps an
 the uninterrupted one would have taken; the wall times add up; ``mass_drift`` is the largest
 over the steps of both parts; ``per_particle_step_s`` is the continued part's.
 ``--warm-start DIR``: each run starts from the flow of ``DIR``'s state (its particles, cells
-and fringe levels, :meth:`~hybrid.coupling.sph_fv.SphFvModel.load_flow`) under options that
+and fringe levels, :meth:`~hybrid.coupling.sph_fv.CoupledSPHFV.load_flow`) under options that
 may differ from that run's in the SPH, the coupling and the sound speed, the layout (spacing,
 speed, box, FV, outflow) the same: an option varied from a developed flow rather than from
 rest. Its history, wall time, mass reference and band records start at the state's time; a
@@ -224,7 +224,7 @@ def case_options(d_over_dx: int, um: float, box: tuple[float, float, float, floa
 
 
 # the options a --warm-start must share with the state it starts from: the lattice and the grid (the
-# FV's hole, which also follows the overlap, checked by SphFvModel.load_flow)
+# FV's hole, which also follows the overlap, checked by CoupledSPHFV.load_flow)
 LAYOUT_KEYS = ("case", "d_over_dx", "um", "box", "fv_cell_over_dx", "channel_length", "outflow")
 
 
@@ -297,7 +297,7 @@ def run(d_over_dx: int, um: float, t_end: float, ramp: float, sample: float, max
     next_sample, drift, wall_before = 0.0, 0.0, 0.0
     if warm_start is not None:
         checkpoint = read_checkpoint(warm_start)
-        model.load_flow(checkpoint.model_states[0], checkpoint.model_times[0], checkpoint.model_steps[0])
+        model.load_flow(checkpoint.model_states[0], checkpoint.model_times[0])
         mass0, next_sample = float(np.sum(model.sph.particles.m[fluid()])), float(model.time)
     start_time = next_sample
     if resume is not None:

@@ -544,14 +544,16 @@ class CoupledSPHFV:
     # what a run keeps about its own history rather than about the flow
     _BOOKKEEPING_PREFIXES = ("sph.boundary", "coupling.relaxation", "coupling.qn_")
 
-    def load_flow(self, arrays: dict[str, np.ndarray], time: float, step_count: int) -> None:
+    def load_flow(self, arrays: dict[str, np.ndarray], time: float) -> None:
         """Start from another run's flow, ``arrays`` as its :meth:`state_arrays` gave them:
         its fluid particles, cells and fringe levels, with this model's own walls, band
         ghosts and frozen layer (whose layers follow the kernel's radius; the ghosts take the
         FV's values at the first step) and its own bookkeeping (the bands' records, N0_k
-        included, and the exchange's relaxation and quasi-Newton columns as set up). For an
-        option the layout does not depend on (the kernel's radius, the viscosity's form)
-        varied from a developed flow; the spacing, grid and interfaces must be the same."""
+        included, the exchange's relaxation and quasi-Newton columns as set up, its count of
+        steps and passes from zero). For an option the layout does not depend on (the
+        kernel's radius, the viscosity's form) varied from a developed flow; the spacing,
+        grid and interfaces must be the same (docs/decisions.md, "A warm start takes the
+        fluid, not the layers")."""
         mine = self.state_arrays()
         # the layout's arrays (a model not yet stepped holds no previous-step ones)
         differing = sorted(k for k, v in mine.items() if k.startswith("fv.") and np.ndim(v) > 0
@@ -566,7 +568,7 @@ class CoupledSPHFV:
                      for name in ALL_FIELDS}
         flow = {k: v for k, v in arrays.items() if not k.startswith(self._BOOKKEEPING_PREFIXES)}
         bookkeeping = {k: v for k, v in mine.items() if k.startswith(self._BOOKKEEPING_PREFIXES)}
-        self.load_state({**flow, **particles, **bookkeeping}, time, step_count)
+        self.load_state({**flow, **particles, **bookkeeping}, time, 0)
 
     def parameters(self) -> dict[str, Any]:
         return {"model": "sph-fv", "split_level": self.split_level, "time_coupling": self.time_coupling,

@@ -175,8 +175,9 @@ def test_a_flow_loads_under_a_narrower_kernel_on_the_models_own_layers_and_bookk
     saved = {k: np.array(v, copy=True) for k, v in source.state_arrays().items()}
     narrow = _channel_with(1.5, 0.4)
     fresh = {k: np.array(v, copy=True) for k, v in narrow.state_arrays().items()}
-    narrow.load_flow(saved, source.time, source.step_count)
+    narrow.load_flow(saved, source.time)
     assert narrow.time == source.time and narrow.sph.time == source.sph.time
+    assert narrow.step_count == narrow.iterations_total == 0 < source.step_count
     pa, fluid = narrow.sph.particles, saved["sph.kind"] == ParticleKind.FLUID
     for name in ("x", "y", "u", "v", "rho", "m"):
         np.testing.assert_array_equal(getattr(pa, name)[pa.kind == ParticleKind.FLUID], saved[f"sph.{name}"][fluid],
@@ -200,7 +201,7 @@ def test_a_flow_loads_under_a_narrower_kernel_on_the_models_own_layers_and_bookk
     assert abs(np.mean(masses[-10:]) - mass) < 1.5 * particle
     assert np.isfinite(pa.u).all()
     with pytest.raises(ValueError, match="FV's cells differ"):
-        _channel_with(1.5, 0.25).load_flow(saved, source.time, source.step_count)
+        _channel_with(1.5, 0.25).load_flow(saved, source.time)
 
 
 def test_the_iterated_exchange_steps_over_the_sounds_travel_to_the_fringe():
