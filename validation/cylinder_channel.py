@@ -90,7 +90,9 @@ and fringe levels, :meth:`~hybrid.coupling.sph_fv.CoupledSPHFV.load_flow`) under
 may differ from that run's in the SPH, the coupling and the sound speed, the layout (spacing,
 speed, box, FV, outflow) the same: an option varied from a developed flow rather than from
 rest. Its history, wall time, mass reference and band records start at the state's time; a
-later ``--resume`` of it continues as from any run.
+later ``--resume`` of it continues as from any run. The FV's hole follows the overlap, whose
+default follows the kernel's radius: under a narrower kernel give the state's run's overlap
+(``--fv overlap=0.025`` for h = 2 dx at D/dx = 20: a kernel radius and a cell).
 
 Figures: ``vorticity_<c>_<n>.png`` (the FV cells and SPH particles at the end, the SPH box
 outlined: its sides in the channel are the interfaces), ``coefficients_time_<c>.png`` (Cd and
@@ -101,7 +103,7 @@ D/dx, the reference interval shaded).
     python validation/cylinder_channel.py --case 2d2 --out out/cylinder_channel_2d2
     python validation/cylinder_channel.py --quick --case both --out out/cylinder_channel_quick
     python validation/cylinder_channel.py --case 2d2 --t-end 12 --resume out/cylinder_channel_2d2 --out out/cylinder_channel_2d2
-    python validation/cylinder_channel.py --case 2d2 --t-end 16 --settle 13 --sph h_over_dx=1.5 --warm-start out/cylinder_channel_2d2 --out out/cylinder_channel_2d2_h1.5
+    python validation/cylinder_channel.py --case 2d2 --resolutions-2d2 20 --t-end 16 --settle 11 --sph h_over_dx=1.5 --fv overlap=0.025 --warm-start out/cylinder_channel_2d2 --out out/cylinder_channel_2d2_h1.5
 """
 from __future__ import annotations
 
