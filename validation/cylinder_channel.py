@@ -88,7 +88,7 @@ over the steps of both parts; ``per_particle_step_s`` is the continued part's.
 ``--warm-start DIR``: each run starts from the flow of ``DIR``'s state (its particles, cells
 and fringe levels, :meth:`~hybrid.coupling.sph_fv.CoupledSPHFV.load_flow`) under options that
 may differ from that run's in the SPH, the coupling and the sound speed, the layout (spacing,
-speed, box, FV, outflow) the same: an option varied from a developed flow rather than from
+speed, box, FV cells, outflow) the same: an option varied from a developed flow rather than from
 rest. Its history, wall time, mass reference and band records start at the state's time; a
 later ``--resume`` of it continues as from any run. The FV's hole follows the overlap, whose
 default follows the kernel's radius: under a narrower kernel give the state's run's overlap
