@@ -90,6 +90,16 @@ class SPHParameters:
     truncated kernel makes the difference form lose the surface's pressure (see
     docs/decisions.md, "The tensile instability control").
 
+    ``background_pressure`` ``p_b`` (default 0): the momentum equation's pressure sum takes
+    ``(p_i + p_j + 2 p_b)``, as if every pressure (fluid, wall, ghost) were raised by
+    ``p_b``; everything else (the stored pressures, the ghosts' values, the probes, the
+    coupling) keeps the gauge pressure. Where the flow's pressure lies above ``-p_b`` the
+    sum form's ``p sum_j grad_i W V_j`` then orders the particles instead of clumping them
+    (the wake behind a body runs at negative gauge pressure). A wall body's force is the
+    gauge pressure's: a uniform ``p_b`` on a closed body exerts no force, and its discrete
+    share, the lattice's error times ``p_b``, is not the flow's (docs/decisions.md, "A
+    background pressure in the momentum equation"). Refused with a free surface.
+
     ``vorticity_order`` (1, 2 or 3, default 3): the velocity gradient behind the vorticity
     and enstrophy of the diagnostics (:meth:`SPHModel.velocity_gradient`); it does not enter
     the dynamics. The first-order (renormalised) gradient is the kernel-smoothed one: a layer
@@ -121,6 +131,7 @@ class SPHParameters:
     bulk_viscosity: float = 0.0
     continuity_form: str = "plain"
     tensile_control: bool = False
+    background_pressure: float = 0.0
     vorticity_order: int = 3
     free_surface: bool = False
     surface_threshold: float = 0.75
@@ -171,6 +182,11 @@ class SPHParameters:
         _require(not (self.tensile_control and self.free_surface),
                  "tensile_control=True needs free_surface=False (the difference form loses a "
                  "free surface's pressure)")
+        _require(math.isfinite(self.background_pressure) and self.background_pressure >= 0,
+                 f"background_pressure={self.background_pressure} must be a finite number >= 0")
+        _require(not (self.background_pressure > 0 and self.free_surface),
+                 "background_pressure > 0 needs free_surface=False (a free surface's pressure "
+                 "is zero)")
         _require(self.vorticity_order in VORTICITY_ORDERS,
                  f"vorticity_order={self.vorticity_order!r} must be one of {VORTICITY_ORDERS}")
         _require(self.stencil in (1, 2), f"stencil={self.stencil} must be 1 or 2")

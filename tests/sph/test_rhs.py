@@ -89,6 +89,10 @@ CASES = {
         _periodic_cloud(), continuity_form="renormalised", bulk_viscosity=0.1, delta=0.0),
     "walls_tensile_control": lambda: _with(_channel_cloud(), tensile_control=True),
     "periodic_tensile_control_bulk": lambda: _with(_periodic_cloud(), tensile_control=True, bulk_viscosity=0.1),
+    "walls_background_pressure": lambda: _with(_channel_cloud(), background_pressure=4.0),
+    # p_b inside the fluid's pressure range: the control acts on some particles, not all
+    "walls_tensile_control_background": lambda: _with(_channel_cloud(), tensile_control=True,
+                                                      background_pressure=1.0),
 }
 
 
@@ -258,6 +262,37 @@ def test_tensile_control_is_exact_for_a_uniform_negative_pressure():
         accelerations[control] = np.hypot(model._work.du[:n], model._work.dv[:n]).max()
     assert accelerations[False] > 1e-2
     assert accelerations[True] < 1e-12 * accelerations[False]
+
+
+def test_background_pressure_turns_the_uniform_pressure_push_around():
+    # at a uniform gauge pressure p the sum form pushes a disordered particle by
+    # -(2 p / rho) sum_j grad W V_j; with p_b the push is that of p + p_b: here p = -1 (it
+    # clumps), p_b = 3 (p + p_b = 2 orders), so exactly -2 times the push without it
+    import dataclasses
+
+    particles, params = _periodic_cloud()
+    particles.kind[:] = ParticleKind.FLUID
+    particles.u[:] = 0.0
+    particles.v[:] = 0.0
+    bare = dataclasses.replace(params, nu=0.0, delta=0.0, gravity=(0.0, 0.0), box=Box(
+        0.0, 20 * 0.05, 0.0, 16 * 0.05, periodic_x=True, periodic_y=True))
+    particles.rho[:] = 1.0 - 1.0 / params.c0 ** 2
+    pushes = {}
+    for background in (0.0, 3.0):
+        model = SPHModel(particles.copy(), dataclasses.replace(bare, background_pressure=background))
+        model.evaluate_rhs(0.0)
+        n = particles.n
+        pushes[background] = np.stack([model._work.du[:n], model._work.dv[:n]])
+    scale = np.abs(pushes[0.0]).max()
+    assert scale > 1e-2
+    np.testing.assert_allclose(pushes[3.0], -2.0 * pushes[0.0], rtol=0, atol=1e-12 * scale)
+
+
+def test_background_pressure_refuses_a_free_surface_and_negative_values():
+    with pytest.raises(ValueError, match="background_pressure"):
+        SPHParameters(dx=0.05, c0=10.0, velocity_scale=1.0, background_pressure=1.0, free_surface=True)
+    with pytest.raises(ValueError, match=r"background_pressure=-1.0 must be a finite number >= 0"):
+        SPHParameters(dx=0.05, c0=10.0, velocity_scale=1.0, background_pressure=-1.0)
 
 
 def test_tensile_control_refuses_a_free_surface():

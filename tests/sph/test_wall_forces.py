@@ -30,6 +30,16 @@ def test_wall_forces_equal_the_numpy_reference(case, tensile_control):
     np.testing.assert_array_equal(total, force)
 
 
+def test_wall_forces_take_the_gauge_pressure():
+    # p_b moves the fluid (test_rhs) but not the walls' force: a uniform pressure exerts
+    # none on a closed body, and the discrete remainder is the lattice's error times p_b
+    particles, params = _with(_channel_cloud(), viscosity_form="morris")
+    gauge = SPHModel(particles.copy(), params)
+    raised = SPHModel(particles.copy(), _with((particles, params), background_pressure=4.0)[1])
+    np.testing.assert_array_equal(raised.wall_particle_forces(), gauge.wall_particle_forces())
+    assert np.abs(raised._work.du - gauge._work.du).max() > 1e-3
+
+
 def _fluid_momentum_rate(model):
     pa = model.particles
     fluid = pa.kind == ParticleKind.FLUID
