@@ -11,8 +11,10 @@ ends within one FV step after ``--t-end``. Every ``--sample`` time units (by
 default 0.02 for 2D-1, 0.005 for 2D-2, some 60 samples per shedding period) a history row:
 Cd, Cl from the wall particles' force on the cylinder (``force_x_cylinder``,
 ``force_y_cylinder``), Delta p from the SPH pressure at (0.15, 0.2) and (0.25, 0.2) (MLS),
-the SPH fluid mass ``sph_mass`` and the coupling passes of the last FV step
-(``coupling_passes``); the tables ``history_<n>`` (2D-1) and ``history_2d2_<n>``. Samples
+the SPH fluid mass ``sph_mass``, the coupling passes of the last FV step
+(``coupling_passes``) and the two parts of a control-surface momentum balance around the
+cylinder (``surface_flux_cd``, ``surface_flux_cl``, ``enclosed_momentum_cd``,
+``enclosed_momentum_cl``: :func:`hybrid.cases.cylinder_channel.surface_terms`); the tables ``history_<n>`` (2D-1) and ``history_2d2_<n>``. Samples
 are taken at the end of a coupled (FV) step, so no two are closer than one such step.
 
 2D-1, steady: the means over the last ``--average`` time units (the force on the wall
@@ -60,7 +62,10 @@ Keys (``<c>`` is ``st1`` or ``st2``, ``<n>`` the resolution D/dx):
 - 2D-2: ``st2_cd_max_<n>``, ``st2_cl_max_<n>``, ``st2_strouhal_<n>``, ``st2_dp_<n>``,
   ``st2_frequency_<n>``, ``st2_periods_<n>`` (whole settled periods), ``st2_cd_max_std_<n>``,
   ``st2_cl_max_std_<n>`` (spreads of the periods' maxima), ``st2_cl_max_change_<n>``,
-  ``st2_settled_<n>``, ``st2_settle``, ``st2_reference_interval_{cd_max,cl_max,strouhal,dp}``;
+  ``st2_settled_<n>``, ``st2_surface_cd_max_<n>``, ``st2_surface_cl_max_<n>`` (the same
+  maxima of the control-surface balance's Cd and Cl, ``S - dM/dt`` over the history: the
+  check of the wall particles' force in the unsteady flow; NaN for a history without its
+  terms), ``st2_settle``, ``st2_reference_interval_{cd_max,cl_max,strouhal,dp}``;
   ``st2_windows_<n>`` (and the table ``windows_2d2_<n>``): per quarter time unit, each
   coefficient's range, mean and mean change from one sample to the next (``cl_min``,
   ``cl_max``, ``cd_mean``, ``cd_step``, ...), for a shedding that has not settled.
@@ -124,7 +129,8 @@ import numpy as np
 from hybrid.cases.cylinder_channel import (CASE_COUPLING, CHANNEL_HEIGHT, CHANNEL_LENGTH, DEFAULT_BOX, DIAMETER,
                                            INTERVALS_2D1, INTERVALS_2D2, RECIRCULATION_2D1, REFERENCE_2D1, coefficients,
                                            cylinder_scene, make_cylinder_channel, mean_speed, outflow_options,
-                                           recirculation_length, shedding_coefficients, sound_speed_over_um)
+                                           recirculation_length, shedding_coefficients, sound_speed_over_um,
+                                           surface_coefficients, surface_terms)
 from hybrid.key_values import parse_key_values
 from hybrid.output.hdf5 import read_checkpoint, write_checkpoint
 from hybrid.output.periodic_signal import window_summary
@@ -145,7 +151,7 @@ COMMON_KEYS = ("status", "t_reached", "wall_s", "wall_per_time", "max_band_lack"
 ST1_KEYS = ("cd", "cl", "dp", "cd_viscous", "cd_std", "cl_std", "dp_std", "steady", "per_particle_step_s",
             "sph_channel_wall_per_time", "surface_cd", "recirculation_length")
 ST2_KEYS = ("cd_max", "cl_max", "strouhal", "dp", "frequency", "periods", "cd_max_std", "cl_max_std",
-            "cl_max_change", "settled")
+            "cl_max_change", "settled", "surface_cd_max", "surface_cl_max")
 
 
 class _Counter:
@@ -262,7 +268,8 @@ def _resumed(model, state: Path, history_csv: Path,
     meta = checkpoint.metadata
     model.load_state(checkpoint.model_states[0], checkpoint.model_times[0], checkpoint.model_steps[0])
     with history_csv.open(newline="") as handle:
-        history = [{k: float(v) for k, v in row.items()} for row in csv.DictReader(handle)]
+        # a column that earlier rows lack (written before it was sampled) is empty there
+        history = [{k: float(v) if v != "" else math.nan for k, v in row.items()} for row in csv.DictReader(handle)]
     for row in history:
         row["coupling_passes"] = int(row["coupling_passes"])
     next_sample = float(meta.get("start_time", 0.0))
@@ -325,7 +332,7 @@ def run(d_over_dx: int, um: float, t_end: float, ramp: float, sample: float, max
                           f"({pa.x[inside][fastest]:.3f}, {pa.y[inside][fastest]:.3f}))")
                 break
             if model.time >= next_sample - 1e-12:
-                history.append({**coefficients(model, um), "sph_mass": mass,
+                history.append({**coefficients(model, um), **surface_terms(model, um), "sph_mass": mass,
                                 "coupling_passes": int(model.last_iterations)})
                 next_sample += sample
                 print(f"D/dx={d_over_dx} Um={um:g} t={model.time:.4f} {history[-1]} "
@@ -338,7 +345,7 @@ def run(d_over_dx: int, um: float, t_end: float, ramp: float, sample: float, max
     wall = wall_before + time.perf_counter() - start
     surface_cd = recirculation = math.nan
     if history and (status == "reached t-end" or status.startswith("wall-time")):
-        surface_cd, recirculation = _control_surface_cd(model, um), recirculation_length(model)
+        surface_cd, recirculation = surface_terms(model, um)["surface_flux_cd"], recirculation_length(model)
     if figure is not None:
         _vorticity_figure(case, figure, um)
     if state is not None:
@@ -366,22 +373,6 @@ def run(d_over_dx: int, um: float, t_end: float, ramp: float, sample: float, max
             "history": history}
 
 
-def _control_surface_cd(model, um: float) -> float:
-    """Cd from the momentum balance over a circle of radius 0.8 D around the cylinder, read
-    by the SPH's MLS (:mod:`hybrid.coupling.control_surface`; the enclosed momentum's change
-    left out, so it agrees with the wall-particle Cd only in a steady flow)."""
-    from hybrid.coupling.control_surface import control_surface_force
-    from hybrid.coupling.sph_domain import SPHDomainSolution
-    from hybrid.cases.cylinder_channel import CENTRE, NU, RHO
-
-    angle = np.linspace(0.0, 2.0 * np.pi, 256, endpoint=False)
-    x = CENTRE[0] + 0.8 * DIAMETER * np.cos(angle)
-    y = CENTRE[1] + 0.8 * DIAMETER * np.sin(angle)
-    fx, _ = control_surface_force(SPHDomainSolution(model.sph), x, y, model.time, RHO, NU,
-                                  step=0.5 * model.sph.params.dx)
-    return fx / (0.5 * RHO * mean_speed(um) ** 2 * DIAMETER)
-
-
 def _vorticity_figure(case, path: Path, um: float) -> None:
     """All solvers' vorticity at the end, a symmetric colour range of 10 U / D (the wake's
     vortices in view; the cylinder's surface vorticity is larger and clipped)."""
@@ -405,6 +396,13 @@ def shedding(history: list[dict[str, float]], settle: float) -> tuple[dict[str, 
         return out, f"too little signal: {error}"
     out.update({k: found[k] for k in found if k in out})
     out["settled"] = bool(abs(found["cl_max_change"]) < SETTLED_CHANGE and found["periods"] >= SETTLED_PERIODS)
+    balance = surface_coefficients(t, history)
+    if balance is not None:
+        try:
+            surface = shedding_coefficients(t, *balance, dp, UM_2D2, settle)
+            out["surface_cd_max"], out["surface_cl_max"] = surface["cd_max"], surface["cl_max"]
+        except ValueError:
+            pass  # the balance's own signal too short or too noisy for its periods: NaN
     return out, ""
 
 
@@ -425,8 +423,12 @@ def _figures(out: Path, tag: str, runs: list[dict[str, Any]], references: dict[s
     figure, axes = plt.subplots(2, 1, figsize=(8.0, 5.5), sharex=True)
     for r in runs:
         t = [h["time"] for h in r["history"]]
-        for axis, key in zip(axes, ("cd", "cl")):
-            axis.plot(t, [h[key] for h in r["history"]], "-", lw=0.8, label=f"D/dx = {r['d_over_dx']}")
+        balance = surface_coefficients(np.array(t), r["history"]) if tag == "st2" else None
+        for index, (axis, key) in enumerate(zip(axes, ("cd", "cl"))):
+            line, = axis.plot(t, [h[key] for h in r["history"]], "-", lw=0.8, label=f"D/dx = {r['d_over_dx']}")
+            if balance is not None:
+                axis.plot(t, balance[index], ":", lw=0.8, color=line.get_color(),
+                          label=f"D/dx = {r['d_over_dx']}, control surface")
     for axis, key in zip(axes, ("cd", "cl")):
         span = references.get(key) or references.get(f"{key}_max")
         if span is not None:

@@ -295,6 +295,49 @@ def coefficients(model: Any, um: float) -> dict[str, float]:
             "cd_viscous": float(diag["viscous_force_x_cylinder"]) / scale}
 
 
+SURFACE_RADIUS = 0.8 * DIAMETER
+"""The control surface around the cylinder: a circle 0.3 D off its wall, inside the SPH box
+(:data:`DEFAULT_BOX`) by more than a kernel radius and a band."""
+
+
+def surface_terms(model: Any, um: float, angular: int = 256, radial: int = 8) -> dict[str, float]:
+    """The two parts of the momentum balance over the circle of :data:`SURFACE_RADIUS`,
+    read by the SPH's MLS, in units of ``0.5 rho U^2 D`` (:mod:`hybrid.coupling.control_surface`):
+    ``surface_flux_cd``, ``surface_flux_cl`` the surface integral ``S`` (stress and momentum
+    flux), ``enclosed_momentum_cd``, ``enclosed_momentum_cl`` the momentum ``M`` between the
+    cylinder and the circle. The balance's Cd, Cl over a time series is ``S - dM/dt``
+    (:func:`~hybrid.coupling.control_surface.unsteady_force`), in a steady flow ``S``: a
+    check of the wall particles' force that shares nothing with it but the particles."""
+    from hybrid.coupling.control_surface import annulus_points, control_surface_force, enclosed_momentum
+    from hybrid.coupling.sph_domain import SPHDomainSolution
+
+    source = SPHDomainSolution(model.sph)
+    scale = 0.5 * RHO * mean_speed(um) ** 2 * DIAMETER
+    angle = np.linspace(0.0, 2.0 * np.pi, angular, endpoint=False)
+    x = CENTRE[0] + SURFACE_RADIUS * np.cos(angle)
+    y = CENTRE[1] + SURFACE_RADIUS * np.sin(angle)
+    fx, fy = control_surface_force(source, x, y, model.time, RHO, NU, step=0.5 * model.sph.params.dx)
+    ring = annulus_points(CENTRE, 0.5 * DIAMETER, SURFACE_RADIUS, radial=radial, angular=angular)
+    mx, my = enclosed_momentum(source, *ring, model.time, RHO)
+    return {"surface_flux_cd": fx / scale, "surface_flux_cl": fy / scale,
+            "enclosed_momentum_cd": mx / scale, "enclosed_momentum_cl": my / scale}
+
+
+def surface_coefficients(t: np.ndarray, rows: list[dict[str, float]]) -> tuple[np.ndarray, np.ndarray] | None:
+    """The control-surface balance's Cd and Cl at the times ``t`` of history rows that hold
+    :func:`surface_terms` (``S - dM/dt``); None if any row lacks them (a history written
+    before they were sampled) or there are fewer than three."""
+    from hybrid.coupling.control_surface import unsteady_force
+
+    keys = ("surface_flux_cd", "surface_flux_cl", "enclosed_momentum_cd", "enclosed_momentum_cl")
+    if len(rows) < 3 or not all(all(k in row and math.isfinite(row[k]) for k in keys) for row in rows):
+        return None
+    surface = np.array([[row[keys[0]], row[keys[1]]] for row in rows])
+    momentum = np.array([[row[keys[2]], row[keys[3]]] for row in rows])
+    force = unsteady_force(np.asarray(t, dtype=float), surface, momentum)
+    return force[:, 0], force[:, 1]
+
+
 def shedding_coefficients(t: np.ndarray, cd: np.ndarray, cl: np.ndarray, dp: np.ndarray, um: float,
                           settle: float) -> dict[str, float]:
     """The 2D-2 coefficients from the samples ``(t, cd, cl, dp)`` taken at or after

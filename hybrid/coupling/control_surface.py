@@ -11,7 +11,9 @@ domain through :class:`~hybrid.coupling.sph_domain.SPHDomainSolution`'s MLS), so
 same curve checks the wall-particle force of an SPH body
 (:meth:`hybrid.sph.model.SPHModel.wall_forces`) against an independent estimate. The
 volume terms are the caller's (``volume_force``: gravity on the enclosed fluid minus its
-momentum change; zero in a steady flow without body force).
+momentum change; zero in a steady flow without body force). In an unsteady flow the
+enclosed momentum is integrated over the volume (:func:`enclosed_momentum`) at each time of a
+series and differentiated in time (:func:`unsteady_force`).
 """
 from __future__ import annotations
 
@@ -67,3 +69,45 @@ def control_surface_force(source: ExternalSolution, x: np.ndarray, y: np.ndarray
     fx = np.sum(sxx * nx + sxy * ny - flux * u[0]) + volume_force[0]
     fy = np.sum(sxy * nx + syy * ny - flux * v[0]) + volume_force[1]
     return float(fx), float(fy)
+
+
+def annulus_points(centre: tuple[float, float], inner: float, outer: float, radial: int = 8,
+                   angular: int = 256) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Midpoint quadrature of the ring ``inner < r < outer`` around ``centre``: points ``(x,
+    y)`` and their areas ``r dr dtheta`` (summing to the ring's area exactly); the volume of
+    a circular control surface around a circular body."""
+    if not (0.0 <= inner < outer and math.isfinite(outer)):
+        raise ValueError(f"need 0 <= inner ({inner}) < outer ({outer}), both finite")
+    if radial < 1 or angular < 3:
+        raise ValueError(f"radial = {radial} must be >= 1 and angular = {angular} >= 3")
+    edges = np.linspace(inner, outer, radial + 1)
+    r = 0.5 * (edges[1:] + edges[:-1])
+    theta = (np.arange(angular) + 0.5) * (2.0 * np.pi / angular)
+    rr, tt = np.meshgrid(r, theta, indexing="ij")
+    area = (rr * np.diff(edges)[:, None] * (2.0 * np.pi / angular)).ravel()
+    return centre[0] + (rr * np.cos(tt)).ravel(), centre[1] + (rr * np.sin(tt)).ravel(), area
+
+
+def enclosed_momentum(source: ExternalSolution, x: np.ndarray, y: np.ndarray, area: np.ndarray,
+                      t: float, rho: float) -> tuple[float, float]:
+    """``int_V rho u dV`` by the quadrature ``(x, y, area)`` (:func:`annulus_points`), the
+    field read from ``source``; its time derivative is the unsteady balance's volume term."""
+    sample = source.sample(np.asarray(x, float), np.asarray(y, float), t)
+    area = np.asarray(area, dtype=float)
+    return (float(rho * np.sum(area * np.asarray(sample.u, float))),
+            float(rho * np.sum(area * np.asarray(sample.v, float))))
+
+
+def unsteady_force(times: np.ndarray, surface: np.ndarray, momentum: np.ndarray) -> np.ndarray:
+    """The force on the body over a time series, ``F = S - dM/dt``: ``surface`` the surface
+    integrals ``S`` of :func:`control_surface_force` (rows of (Fx, Fy), no volume term),
+    ``momentum`` the enclosed momentum ``M`` (:func:`enclosed_momentum`) at the same
+    ``times``, differentiated by second-order differences on the (possibly uneven) times."""
+    times = np.asarray(times, dtype=float)
+    surface, momentum = np.asarray(surface, dtype=float), np.asarray(momentum, dtype=float)
+    if times.ndim != 1 or times.size < 3 or surface.shape != (times.size, 2) or momentum.shape != surface.shape:
+        raise ValueError(f"need >= 3 times and (n, 2) surface and momentum, got {times.shape}, "
+                         f"{surface.shape}, {momentum.shape}")
+    if np.any(np.diff(times) <= 0.0):
+        raise ValueError("times must increase strictly")
+    return surface - np.gradient(momentum, times, axis=0, edge_order=2)
