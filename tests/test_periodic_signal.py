@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from hybrid.cases.cylinder_channel import shedding_coefficients
+from hybrid.cases.cylinder_channel import shedding_coefficients, surface_coefficients
 from hybrid.output.periodic_signal import frequency, period_peaks, up_crossings, value_at
 
 F = 3.0  # the St = 0.3 of 2D-2 with D = 0.1, U = 1
@@ -84,6 +84,30 @@ def test_shedding_coefficients_of_a_settled_synthetic_shedding():
     # the lift peaks at phase pi/2; half a period later dp's phase is 3 pi / 2 + 0.4
     assert out["dp"] == pytest.approx(2.48 + 0.1 * math.sin(1.5 * np.pi + 0.4), abs=0.005)
     assert abs(out["cl_max_change"]) < 0.02
+
+
+def test_the_control_surface_balance_takes_the_enclosed_momentum_change_off():
+    # S = F + dM/dt with an enclosed momentum swinging at the shedding's frequency: the
+    # balance's maxima are the force's, S's own are not
+    t = _times(6.0)
+    cd, cl, dp = _signals(t, noise=0.0)
+    phase = 2 * np.pi * F * t
+    momentum = {"cd": 0.2 + 0.004 * np.sin(2 * phase), "cl": 0.02 * np.cos(phase)}
+    rate = {"cd": 0.004 * 4 * np.pi * F * np.cos(2 * phase), "cl": -0.02 * 2 * np.pi * F * np.sin(phase)}
+    rows = [{"surface_flux_cd": cd[i] + rate["cd"][i], "surface_flux_cl": cl[i] + rate["cl"][i],
+             "enclosed_momentum_cd": momentum["cd"][i], "enclosed_momentum_cl": momentum["cl"][i]}
+            for i in range(t.size)]
+    balance_cd, balance_cl = surface_coefficients(t, rows)
+    inner = slice(1, -1)  # the end points' one-sided differences are first order in the step
+    assert np.abs(balance_cl[inner] - cl[inner]).max() < 2e-3
+    out = shedding_coefficients(t, balance_cd, balance_cl, dp, um=1.5, settle=3.0)
+    assert out["cl_max"] == pytest.approx(1.0, abs=0.01)
+    assert out["cd_max"] == pytest.approx(3.23, abs=0.005)
+    surface_only = shedding_coefficients(t, *(np.array([r[k] for r in rows]) for k in
+                                              ("surface_flux_cd", "surface_flux_cl")), dp, um=1.5, settle=3.0)
+    assert abs(surface_only["cl_max"] - 1.0) > 0.3  # 1 - 0.02 (2 pi F): the rate is not small
+    assert surface_coefficients(t, rows[:2]) is None
+    assert surface_coefficients(t[:5], [{"surface_flux_cd": 1.0}] * 5) is None
 
 
 def test_a_still_growing_amplitude_shows_in_the_change():
