@@ -18,7 +18,10 @@ body: the wall particles' share of the momentum equation"). With the tensile ins
 control the fluid's own equation takes ``p_j - p_i`` at ``p_i < 0``, whose wall pairs hold
 only the pressure's change across the wall layer, not the pressure on the wall; the force
 keeps the sum form, the pressure the wall carries (docs/decisions.md, "The tensile
-instability control").
+instability control"). A background pressure ``p_b`` (``SPHParameters.background_pressure``)
+stays out of ``f_j``: the balance then misses the background's wall pairs, ``p_b`` times the
+lattice's error, which a uniform pressure on a closed body does not exert (docs/decisions.md,
+"A background pressure in the momentum equation").
 """
 from __future__ import annotations
 
