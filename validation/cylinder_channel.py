@@ -101,7 +101,7 @@ default follows the kernel's radius: under a narrower kernel give the state's ru
 
 Figures: ``vorticity_<c>_<n>.png`` (the FV cells and SPH particles at the end, the SPH box
 outlined: its sides in the channel are the interfaces), ``coefficients_time_<c>.png`` (Cd and
-Cl against time), ``coefficients_resolution_<c>.png`` (one panel per coefficient against
+Cl against time; for 2D-2 the control-surface balance's dotted beside the wall particles'), ``coefficients_resolution_<c>.png`` (one panel per coefficient against
 D/dx, the reference interval shaded).
 
     python validation/cylinder_channel.py --out out/cylinder_channel
