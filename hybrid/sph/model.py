@@ -248,7 +248,7 @@ class SPHModel:
                         self._segments(), count, p.h, p.kernel_id, p.radius, p.rho0,
                         p.delta * p.h * p.c0, lambda_s, *(taper or (0.0, 1.0)), p.viscosity_k,
                         p.viscosity_form == "morris", p.gravity[0], p.gravity[1],
-                        work.drho_s, work.du_s, work.dv_s, divergence, p.tensile_control,
+                        work.drho_s, work.du_s, work.dv_s, divergence, p.difference_below,
                         p.background_pressure)
             n = pa.n
             if count < n:

@@ -25,6 +25,7 @@ ACCELERATION_DT_FACTOR = 0.25
 MACH_FACTOR = 10.0
 
 VORTICITY_ORDERS = (1, 2, 3)
+PRESSURE_GRADIENTS = ("sum", "difference")
 
 GRADIENT_MIN_RCOND = {2: 1e-3, 3: 1e-5}
 """Per fit degree: below this reciprocal condition number (1-norm, offsets over h) of its
@@ -90,6 +91,13 @@ class SPHParameters:
     truncated kernel makes the difference form lose the surface's pressure (see
     docs/decisions.md, "The tensile instability control").
 
+    ``pressure_gradient``: ``"sum"`` (default, ``-(1/rho_i) sum_j (p_i + p_j) grad_i W V_j``,
+    antisymmetric: momentum conserved, a wall body's force the fluid's momentum change) or
+    ``"difference"`` (``sum_j (p_j - p_i) ...`` for every particle: exact for a uniform
+    pressure on any arrangement, the sum form's zero-order residue ``p_i sum_j grad_i W V_j``
+    gone, at the price of the pairs' antisymmetry; a wall body's force keeps the sum form
+    and is then checked by a control surface). Refused with a free surface.
+
     ``background_pressure`` ``p_b`` (default 0): the momentum equation's pressure sum takes
     ``(p_i + p_j + 2 p_b)``, as if every pressure (fluid, wall, ghost) were raised by
     ``p_b``; everything else (the stored pressures, the ghosts' values, the probes, the
@@ -131,6 +139,7 @@ class SPHParameters:
     bulk_viscosity: float = 0.0
     continuity_form: str = "plain"
     tensile_control: bool = False
+    pressure_gradient: str = "sum"
     background_pressure: float = 0.0
     vorticity_order: int = 3
     free_surface: bool = False
@@ -182,6 +191,12 @@ class SPHParameters:
         _require(not (self.tensile_control and self.free_surface),
                  "tensile_control=True needs free_surface=False (the difference form loses a "
                  "free surface's pressure)")
+        _require(self.pressure_gradient in PRESSURE_GRADIENTS,
+                 f"pressure_gradient={self.pressure_gradient!r} must be one of {PRESSURE_GRADIENTS}")
+        _require(not (self.pressure_gradient == "difference" and (self.free_surface or self.tensile_control)),
+                 "pressure_gradient='difference' needs free_surface=False (the difference form loses a "
+                 "free surface's pressure) and tensile_control=False (the control is the difference "
+                 "form at negative pressure only)")
         _require(math.isfinite(self.background_pressure) and self.background_pressure >= 0,
                  f"background_pressure={self.background_pressure} must be a finite number >= 0")
         _require(not (self.background_pressure > 0 and self.free_surface),
@@ -208,6 +223,14 @@ class SPHParameters:
             _require(math.isfinite(self.fixed_dt) and 0 < self.fixed_dt <= limit,
                      f"fixed_dt={self.fixed_dt} must be in (0, {limit:.6g}] (stability limit at "
                      f"cfl={CFL_MAX_STABLE}, velocity_scale={self.velocity_scale})")
+
+    @property
+    def difference_below(self) -> float:
+        """The pressure (plus the background's) below which a particle's pressure sum takes
+        the difference form (:func:`hybrid.sph.rhs_kernels.rhs_pass`)."""
+        if self.pressure_gradient == "difference":
+            return math.inf
+        return 0.0 if self.tensile_control else -math.inf
 
     @property
     def h(self) -> float:

@@ -276,7 +276,7 @@ def rhs_pass(
     du_s: np.ndarray,
     dv_s: np.ndarray,
     div_s: np.ndarray,
-    tensile_control: bool,
+    difference_below: float,
     background_pressure: float,
 ) -> None:
     """Time derivatives of density and velocity of FLUID particles (others get 0).
@@ -291,10 +291,11 @@ def rhs_pass(
     ``delta_h_c0 = 0`` or ``viscosity_k = 0`` skip those terms. ``div_s`` (length
     ``count`` from :func:`renormalisation_pass`; length 0: the plain sum above) replaces the
     velocity divergence by the renormalised one, ``drho_i = -rho_i D_i + ...``.
-    ``tensile_control``: a particle with ``p_i < 0`` takes ``(p_j - p_i)`` in the pressure
-    sum instead of ``(p_i + p_j)`` (:class:`~hybrid.sph.parameters.SPHParameters`).
-    ``background_pressure`` ``p_b`` joins every pressure of that sum, ``(p_i + p_j + 2 p_b)``
-    (the control then acts where ``p_i + p_b < 0``).
+    ``difference_below``: a particle with ``p_i + p_b < difference_below`` takes ``(p_j - p_i)``
+    in the pressure sum instead of ``(p_i + p_j)``: 0 is the tensile instability control, inf
+    the difference form everywhere, -inf the sum form everywhere
+    (:class:`~hybrid.sph.parameters.SPHParameters`). ``background_pressure`` ``p_b`` joins
+    every pressure of the sum form, ``(p_i + p_j + 2 p_b)``.
 
     Bulk viscosity (``bulk_s`` of length ``count`` from :func:`renormalisation_pass`;
     length 0: off): the bulk-viscous pressure joins ``p`` in the pressure sum,
@@ -339,7 +340,7 @@ def rhs_pass(
         rhoi = rho_s[i]
         pi = p_s[i] + background_pressure
         # the difference form: the pair sum then holds no p_i sum_j grad W V_j
-        p_own = (-pi if (tensile_control and pi < 0.0) else pi) + background_pressure
+        p_own = (-pi if pi < difference_below else pi) + background_pressure
         qi = bulk_s[i] if with_bulk else 0.0
         gxi = grad_rho_s[i, 0]
         gyi = grad_rho_s[i, 1]

@@ -147,7 +147,9 @@ def reference_rhs(particles, params):
         # the tensile instability control: p_j - p_i where p_i < 0
         background = getattr(params, "background_pressure", 0.0)
         p_total = p[i] + background
-        p_own = -p_total if getattr(params, "tensile_control", False) and p_total < 0 else p_total
+        difference = getattr(params, "pressure_gradient", "sum") == "difference" or (
+            getattr(params, "tensile_control", False) and p_total < 0)
+        p_own = -p_total if difference else p_total
         pressure = np.sum((p_own + bulk[i] + p + background + q)[:, None] * gw * vol[:, None], axis=0)
         if getattr(params, "viscosity_form", "monaghan") == "morris":
             # Morris: 2 nu sum_j (u_i - u_j) F V_j per component (= K/4 with K = 8 nu)

@@ -89,6 +89,8 @@ CASES = {
         _periodic_cloud(), continuity_form="renormalised", bulk_viscosity=0.1, delta=0.0),
     "walls_tensile_control": lambda: _with(_channel_cloud(), tensile_control=True),
     "periodic_tensile_control_bulk": lambda: _with(_periodic_cloud(), tensile_control=True, bulk_viscosity=0.1),
+    "walls_difference_form": lambda: _with(_channel_cloud(), pressure_gradient="difference",
+                                           background_pressure=2.0),
     "walls_background_pressure": lambda: _with(_channel_cloud(), background_pressure=4.0),
     # p_b inside the fluid's pressure range: the control acts on some particles, not all
     "walls_tensile_control_background": lambda: _with(_channel_cloud(), tensile_control=True,
@@ -286,6 +288,30 @@ def test_background_pressure_turns_the_uniform_pressure_push_around():
     scale = np.abs(pushes[0.0]).max()
     assert scale > 1e-2
     np.testing.assert_allclose(pushes[3.0], -2.0 * pushes[0.0], rtol=0, atol=1e-12 * scale)
+
+
+def test_difference_form_sees_no_uniform_pressure():
+    # the uniform-pressure push of the sum form (previous test) is gone at any pressure
+    import dataclasses
+
+    particles, params = _periodic_cloud()
+    particles.kind[:] = ParticleKind.FLUID
+    particles.u[:] = 0.0
+    particles.v[:] = 0.0
+    bare = dataclasses.replace(params, nu=0.0, delta=0.0, gravity=(0.0, 0.0), box=Box(
+        0.0, 20 * 0.05, 0.0, 16 * 0.05, periodic_x=True, periodic_y=True))
+    particles.rho[:] = 1.0 + 2.0 / params.c0 ** 2
+    pushes = {}
+    for form in ("sum", "difference"):
+        model = SPHModel(particles.copy(), dataclasses.replace(bare, pressure_gradient=form))
+        model.evaluate_rhs(0.0)
+        pushes[form] = np.hypot(model._work.du[:particles.n], model._work.dv[:particles.n]).max()
+    assert pushes["sum"] > 1e-2
+    assert pushes["difference"] < 1e-12 * pushes["sum"]
+    with pytest.raises(ValueError, match="pressure_gradient='difference' needs"):
+        SPHParameters(dx=0.05, c0=10.0, velocity_scale=1.0, pressure_gradient="difference", tensile_control=True)
+    with pytest.raises(ValueError, match="must be one of"):
+        SPHParameters(dx=0.05, c0=10.0, velocity_scale=1.0, pressure_gradient="renormalised")
 
 
 def test_background_pressure_refuses_a_free_surface_and_negative_values():
