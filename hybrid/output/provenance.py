@@ -20,7 +20,8 @@ def package_version() -> str:
 @functools.lru_cache(maxsize=1)
 def git_commit() -> str:
     """Commit of the source tree the package is imported from, ``+dirty`` when it has
-    uncommitted changes; ``"unknown"`` outside a git checkout."""
+    uncommitted changes; ``"unknown"`` outside a git checkout. Cached from the module's
+    import on."""
     source_dir = Path(__file__).resolve().parent
     try:
         commit = subprocess.run(
@@ -32,6 +33,11 @@ def git_commit() -> str:
     except (OSError, subprocess.SubprocessError):
         return "unknown"
     return commit + ("+dirty" if status else "") if commit else "unknown"
+
+
+# asked once at import, so a file names the commit its run started from, not one made while
+# it ran (git_commit caches its first answer)
+git_commit()
 
 
 def _to_jsonable(value: Any) -> Any:
