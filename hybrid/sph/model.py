@@ -231,7 +231,9 @@ class SPHModel:
         lambda_s = work.lambda_s[:count] if taper is not None else _EMPTY
         bulk = work.bulk_s[:count] if p.bulk_viscosity > 0 else _EMPTY
         divergence = work.div_s[:count] if p.continuity_form == "renormalised" else _EMPTY
-        if p.delta > 0 or normalise or p.bulk_viscosity > 0 or divergence.shape[0] > 0:
+        renormalised_pressure = p.pressure_gradient == "renormalised"
+        if (p.delta > 0 or normalise or p.bulk_viscosity > 0 or divergence.shape[0] > 0
+                or renormalised_pressure):
             with self.timers.stage("renormalisation"):
                 # a wall's sums are read only through its moment (rhs_pass)
                 rk.renormalisation_pass(cells.x_sorted, cells.y_sorted, work.u_s, work.v_s,
@@ -249,7 +251,7 @@ class SPHModel:
                         p.delta * p.h * p.c0, lambda_s, *(taper or (0.0, 1.0)), p.viscosity_k,
                         p.viscosity_form == "morris", p.gravity[0], p.gravity[1],
                         work.drho_s, work.du_s, work.dv_s, divergence, p.difference_below,
-                        p.background_pressure)
+                        p.background_pressure, work.l_s[:count] if renormalised_pressure else _EMPTY_L)
             n = pa.n
             if count < n:
                 # FROZEN particles are outside the sort: no derivative
@@ -579,3 +581,4 @@ class SPHModel:
 
 
 _EMPTY = np.empty(0)
+_EMPTY_L = np.empty((0, 3))

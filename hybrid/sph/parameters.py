@@ -25,7 +25,7 @@ ACCELERATION_DT_FACTOR = 0.25
 MACH_FACTOR = 10.0
 
 VORTICITY_ORDERS = (1, 2, 3)
-PRESSURE_GRADIENTS = ("sum", "difference")
+PRESSURE_GRADIENTS = ("sum", "difference", "renormalised")
 
 GRADIENT_MIN_RCOND = {2: 1e-3, 3: 1e-5}
 """Per fit degree: below this reciprocal condition number (1-norm, offsets over h) of its
@@ -96,7 +96,9 @@ class SPHParameters:
     ``"difference"`` (``sum_j (p_j - p_i) ...`` for every particle: exact for a uniform
     pressure on any arrangement, the sum form's zero-order residue ``p_i sum_j grad_i W V_j``
     gone, at the price of the pairs' antisymmetry; a wall body's force keeps the sum form
-    and is then checked by a control surface). Refused with a free surface.
+    and is then checked by a control surface), or ``"renormalised"`` (the difference form
+    times ``L_i``, exact for a linear pressure: first-order consistent). Refused with a free
+    surface.
 
     ``background_pressure`` ``p_b`` (default 0): the momentum equation's pressure sum takes
     ``(p_i + p_j + 2 p_b)``, as if every pressure (fluid, wall, ghost) were raised by
@@ -193,8 +195,8 @@ class SPHParameters:
                  "free surface's pressure)")
         _require(self.pressure_gradient in PRESSURE_GRADIENTS,
                  f"pressure_gradient={self.pressure_gradient!r} must be one of {PRESSURE_GRADIENTS}")
-        _require(not (self.pressure_gradient == "difference" and (self.free_surface or self.tensile_control)),
-                 "pressure_gradient='difference' needs free_surface=False (the difference form loses a "
+        _require(not (self.pressure_gradient != "sum" and (self.free_surface or self.tensile_control)),
+                 f"pressure_gradient={self.pressure_gradient!r} needs free_surface=False (the difference form loses a "
                  "free surface's pressure) and tensile_control=False (the control is the difference "
                  "form at negative pressure only)")
         _require(math.isfinite(self.background_pressure) and self.background_pressure >= 0,
@@ -228,7 +230,7 @@ class SPHParameters:
     def difference_below(self) -> float:
         """The pressure (plus the background's) below which a particle's pressure sum takes
         the difference form (:func:`hybrid.sph.rhs_kernels.rhs_pass`)."""
-        if self.pressure_gradient == "difference":
+        if self.pressure_gradient != "sum":
             return math.inf
         return 0.0 if self.tensile_control else -math.inf
 

@@ -278,6 +278,7 @@ def rhs_pass(
     div_s: np.ndarray,
     difference_below: float,
     background_pressure: float,
+    pressure_l_s: np.ndarray,
 ) -> None:
     """Time derivatives of density and velocity of FLUID particles (others get 0).
 
@@ -295,7 +296,10 @@ def rhs_pass(
     in the pressure sum instead of ``(p_i + p_j)``: 0 is the tensile instability control, inf
     the difference form everywhere, -inf the sum form everywhere
     (:class:`~hybrid.sph.parameters.SPHParameters`). ``background_pressure`` ``p_b`` joins
-    every pressure of the sum form, ``(p_i + p_j + 2 p_b)``.
+    every pressure of the sum form, ``(p_i + p_j + 2 p_b)``. ``pressure_l_s`` (``L_i`` of
+    :func:`renormalisation_pass`; length 0: off) multiplies each particle's pressure sum, the
+    renormalised gradient ``L_i sum_j (p_j - p_i) grad_i W V_j`` of the difference form
+    (exact for a linear pressure on any arrangement).
 
     Bulk viscosity (``bulk_s`` of length ``count`` from :func:`renormalisation_pass`;
     length 0: off): the bulk-viscous pressure joins ``p`` in the pressure sum,
@@ -319,6 +323,7 @@ def rhs_pass(
     normalise = moment_s.shape[0] > 0
     with_bulk = bulk_s.shape[0] > 0
     renormalised = div_s.shape[0] > 0
+    renormalised_pressure = pressure_l_s.shape[0] > 0
     taper = lambda_s.shape[0] > 0
     inv_taper_span = 1.0 / (taper_high - taper_low) if taper else 0.0
     # makes the self pair 0 / r2_floor = 0 (its gradient is zero anyway); far below the
@@ -400,6 +405,9 @@ def rhs_pass(
         inv_rho = 1.0 / rhoi
         if renormalised:
             divergence = div_s[i]
+        if renormalised_pressure:
+            pressure_x, pressure_y = apply_symmetric(pressure_l_s[i, 0], pressure_l_s[i, 1],
+                                                     pressure_l_s[i, 2], pressure_x, pressure_y)
         drho_s[i] = -rhoi * divergence + delta_h_c0 * diffusion
         du_s[i] = -pressure_x * inv_rho + gravity_x + viscosity_k * rho0 * inv_rho * viscous_x
         dv_s[i] = -pressure_y * inv_rho + gravity_y + viscosity_k * rho0 * inv_rho * viscous_y

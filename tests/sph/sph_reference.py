@@ -113,6 +113,7 @@ def reference_rhs(particles, params):
     grad_rho = np.zeros((n, 2))
     bulk = np.zeros(n)
     renormalised_div = np.zeros(n)
+    inverse_b = np.zeros((n, 2, 2))
     zeta = getattr(params, "bulk_viscosity", 0.0)
     for i in np.flatnonzero(active):
         # B_i = sum_j r_ji (x) grad_i W_ij V_j with r_ji = x_j - x_i = -(dx, dy)
@@ -121,6 +122,7 @@ def reference_rhs(particles, params):
         b = np.einsum("ja,jb,j->ab", rji, gw, vol)
         raw = np.einsum("j,ja,j->a", rho - rho[i], gw, vol)
         grad_rho[i] = np.linalg.solve(b, raw)
+        inverse_b[i] = np.linalg.inv(b)
         # velocity gradient G_ab = sum_j (u_j - u_i)_a (grad_i W)_c V_j (B^-1)_cb
         raw_u = np.einsum("ja,jc,j->ac", np.stack([u - u[i], v - v[i]], axis=1), gw, vol)
         renormalised_div[i] = np.trace(raw_u @ np.linalg.inv(b))
@@ -147,10 +149,12 @@ def reference_rhs(particles, params):
         # the tensile instability control: p_j - p_i where p_i < 0
         background = getattr(params, "background_pressure", 0.0)
         p_total = p[i] + background
-        difference = getattr(params, "pressure_gradient", "sum") == "difference" or (
+        difference = getattr(params, "pressure_gradient", "sum") != "sum" or (
             getattr(params, "tensile_control", False) and p_total < 0)
         p_own = -p_total if difference else p_total
         pressure = np.sum((p_own + bulk[i] + p + background + q)[:, None] * gw * vol[:, None], axis=0)
+        if getattr(params, "pressure_gradient", "sum") == "renormalised":
+            pressure = inverse_b[i] @ pressure
         if getattr(params, "viscosity_form", "monaghan") == "morris":
             # Morris: 2 nu sum_j (u_i - u_j) F V_j per component (= K/4 with K = 8 nu)
             weight = f[i] * vol

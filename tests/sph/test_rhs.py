@@ -91,6 +91,9 @@ CASES = {
     "periodic_tensile_control_bulk": lambda: _with(_periodic_cloud(), tensile_control=True, bulk_viscosity=0.1),
     "walls_difference_form": lambda: _with(_channel_cloud(), pressure_gradient="difference",
                                            background_pressure=2.0),
+    "walls_renormalised_pressure": lambda: _with(_channel_cloud(), pressure_gradient="renormalised"),
+    "periodic_renormalised_pressure_continuity": lambda: _with(
+        _periodic_cloud(), pressure_gradient="renormalised", continuity_form="renormalised"),
     "walls_background_pressure": lambda: _with(_channel_cloud(), background_pressure=4.0),
     # p_b inside the fluid's pressure range: the control acts on some particles, not all
     "walls_tensile_control_background": lambda: _with(_channel_cloud(), tensile_control=True,
@@ -311,7 +314,36 @@ def test_difference_form_sees_no_uniform_pressure():
     with pytest.raises(ValueError, match="pressure_gradient='difference' needs"):
         SPHParameters(dx=0.05, c0=10.0, velocity_scale=1.0, pressure_gradient="difference", tensile_control=True)
     with pytest.raises(ValueError, match="must be one of"):
-        SPHParameters(dx=0.05, c0=10.0, velocity_scale=1.0, pressure_gradient="renormalised")
+        SPHParameters(dx=0.05, c0=10.0, velocity_scale=1.0, pressure_gradient="corrected")
+
+
+def test_renormalised_pressure_gradient_is_exact_for_a_linear_pressure():
+    # p = c0^2 (rho - rho0) linear in x and y on a disordered periodic-free patch: the
+    # renormalised difference form gives grad p / rho exactly at every particle with a full
+    # support; the plain difference form does not
+    import dataclasses
+
+    particles, params = _periodic_cloud()
+    particles.kind[:] = ParticleKind.FLUID
+    particles.u[:] = 0.0
+    particles.v[:] = 0.0
+    bare = dataclasses.replace(params, nu=0.0, delta=0.0, gravity=(0.0, 0.0), box=Box(
+        -1.0, 3.0, -1.0, 3.0))
+    slope = np.array([0.3, -0.2])
+    particles.rho[:] = 1.0 + (slope[0] * particles.x + slope[1] * particles.y) / params.c0 ** 2
+    inside = ((particles.x > params.radius + 0.01) & (particles.x < 20 * 0.05 - params.radius - 0.01)
+              & (particles.y > params.radius + 0.01) & (particles.y < 16 * 0.05 - params.radius - 0.01))
+    assert inside.sum() > 20
+    errors = {}
+    for form in ("difference", "renormalised"):
+        model = SPHModel(particles.copy(), dataclasses.replace(bare, pressure_gradient=form))
+        model.evaluate_rhs(0.0)
+        n = particles.n
+        acceleration = np.stack([model._work.du[:n], model._work.dv[:n]], axis=1)[inside]
+        expected = -slope[None, :] / particles.rho[inside, None]
+        errors[form] = np.abs(acceleration - expected).max() / np.abs(slope).max()
+    assert errors["difference"] > 1e-3
+    assert errors["renormalised"] < 1e-10
 
 
 def test_background_pressure_refuses_a_free_surface_and_negative_values():
