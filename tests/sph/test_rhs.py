@@ -247,47 +247,41 @@ def test_renormalised_continuity_reads_no_compression_in_a_shear_flow():
         SPHParameters(dx=dx, c0=10.0, velocity_scale=1.0, continuity_form="mass")
 
 
-def test_tensile_control_is_exact_for_a_uniform_negative_pressure():
-    # the sum form pushes a disordered particle along p_i sum_j grad W V_j; the difference
-    # form that the control takes at p_i < 0 sees no gradient in a uniform pressure
+def _still_fluid_push(density, box=None, **changes):
+    """(du, dv) of every particle of the disordered cloud, all FLUID and at rest, density
+    ``density(x, y)``, no viscosity, diffusion or gravity: the pressure term alone."""
     import dataclasses
 
     particles, params = _periodic_cloud()
     particles.kind[:] = ParticleKind.FLUID
     particles.u[:] = 0.0
     particles.v[:] = 0.0
-    bare = dataclasses.replace(params, nu=0.0, delta=0.0, gravity=(0.0, 0.0), box=Box(
-        0.0, 20 * 0.05, 0.0, 16 * 0.05, periodic_x=True, periodic_y=True))
-    particles.rho[:] = 1.0 - 0.01  # p = -c0^2 0.01 everywhere
-    accelerations = {}
-    for control in (False, True):
-        model = SPHModel(particles.copy(), dataclasses.replace(bare, tensile_control=control))
-        model.evaluate_rhs(0.0)
-        n = particles.n
-        accelerations[control] = np.hypot(model._work.du[:n], model._work.dv[:n]).max()
-    assert accelerations[False] > 1e-2
-    assert accelerations[True] < 1e-12 * accelerations[False]
+    particles.rho[:] = density(particles.x, particles.y)
+    box = box or Box(0.0, 20 * 0.05, 0.0, 16 * 0.05, periodic_x=True, periodic_y=True)
+    bare = dataclasses.replace(params, nu=0.0, delta=0.0, gravity=(0.0, 0.0), box=box, **changes)
+    model = SPHModel(particles, bare)
+    model.evaluate_rhs(0.0)
+    return np.stack([model._work.du[:particles.n], model._work.dv[:particles.n]]), particles, bare
+
+
+def _uniform(pressure, c0=10.0):
+    return lambda x, y: np.full(x.shape, 1.0 + pressure / c0 ** 2)
+
+
+def test_tensile_control_is_exact_for_a_uniform_negative_pressure():
+    # the sum form pushes a disordered particle along p_i sum_j grad W V_j; the difference
+    # form that the control takes at p_i < 0 sees no gradient in a uniform pressure
+    pushes = {control: np.abs(_still_fluid_push(_uniform(-1.0), tensile_control=control)[0]).max()
+              for control in (False, True)}
+    assert pushes[False] > 1e-2
+    assert pushes[True] < 1e-12 * pushes[False]
 
 
 def test_background_pressure_turns_the_uniform_pressure_push_around():
     # at a uniform gauge pressure p the sum form pushes a disordered particle by
     # -(2 p / rho) sum_j grad W V_j; with p_b the push is that of p + p_b: here p = -1 (it
     # clumps), p_b = 3 (p + p_b = 2 orders), so exactly -2 times the push without it
-    import dataclasses
-
-    particles, params = _periodic_cloud()
-    particles.kind[:] = ParticleKind.FLUID
-    particles.u[:] = 0.0
-    particles.v[:] = 0.0
-    bare = dataclasses.replace(params, nu=0.0, delta=0.0, gravity=(0.0, 0.0), box=Box(
-        0.0, 20 * 0.05, 0.0, 16 * 0.05, periodic_x=True, periodic_y=True))
-    particles.rho[:] = 1.0 - 1.0 / params.c0 ** 2
-    pushes = {}
-    for background in (0.0, 3.0):
-        model = SPHModel(particles.copy(), dataclasses.replace(bare, background_pressure=background))
-        model.evaluate_rhs(0.0)
-        n = particles.n
-        pushes[background] = np.stack([model._work.du[:n], model._work.dv[:n]])
+    pushes = {p_b: _still_fluid_push(_uniform(-1.0), background_pressure=p_b)[0] for p_b in (0.0, 3.0)}
     scale = np.abs(pushes[0.0]).max()
     assert scale > 1e-2
     np.testing.assert_allclose(pushes[3.0], -2.0 * pushes[0.0], rtol=0, atol=1e-12 * scale)
@@ -295,20 +289,8 @@ def test_background_pressure_turns_the_uniform_pressure_push_around():
 
 def test_difference_form_sees_no_uniform_pressure():
     # the uniform-pressure push of the sum form (previous test) is gone at any pressure
-    import dataclasses
-
-    particles, params = _periodic_cloud()
-    particles.kind[:] = ParticleKind.FLUID
-    particles.u[:] = 0.0
-    particles.v[:] = 0.0
-    bare = dataclasses.replace(params, nu=0.0, delta=0.0, gravity=(0.0, 0.0), box=Box(
-        0.0, 20 * 0.05, 0.0, 16 * 0.05, periodic_x=True, periodic_y=True))
-    particles.rho[:] = 1.0 + 2.0 / params.c0 ** 2
-    pushes = {}
-    for form in ("sum", "difference"):
-        model = SPHModel(particles.copy(), dataclasses.replace(bare, pressure_gradient=form))
-        model.evaluate_rhs(0.0)
-        pushes[form] = np.hypot(model._work.du[:particles.n], model._work.dv[:particles.n]).max()
+    pushes = {form: np.abs(_still_fluid_push(_uniform(2.0), pressure_gradient=form)[0]).max()
+              for form in ("sum", "difference")}
     assert pushes["sum"] > 1e-2
     assert pushes["difference"] < 1e-12 * pushes["sum"]
     with pytest.raises(ValueError, match="pressure_gradient='difference' needs"):
@@ -318,30 +300,21 @@ def test_difference_form_sees_no_uniform_pressure():
 
 
 def test_renormalised_pressure_gradient_is_exact_for_a_linear_pressure():
-    # p = c0^2 (rho - rho0) linear in x and y on a disordered periodic-free patch: the
-    # renormalised difference form gives grad p / rho exactly at every particle with a full
-    # support; the plain difference form does not
-    import dataclasses
-
-    particles, params = _periodic_cloud()
-    particles.kind[:] = ParticleKind.FLUID
-    particles.u[:] = 0.0
-    particles.v[:] = 0.0
-    bare = dataclasses.replace(params, nu=0.0, delta=0.0, gravity=(0.0, 0.0), box=Box(
-        -1.0, 3.0, -1.0, 3.0))
+    # p = c0^2 (rho - rho0) linear in x and y on a disordered patch without periodic images:
+    # the renormalised difference form gives grad p / rho exactly at every particle with a
+    # full support; the plain difference form does not
     slope = np.array([0.3, -0.2])
-    particles.rho[:] = 1.0 + (slope[0] * particles.x + slope[1] * particles.y) / params.c0 ** 2
-    inside = ((particles.x > params.radius + 0.01) & (particles.x < 20 * 0.05 - params.radius - 0.01)
-              & (particles.y > params.radius + 0.01) & (particles.y < 16 * 0.05 - params.radius - 0.01))
-    assert inside.sum() > 20
+    density = lambda x, y: 1.0 + (slope[0] * x + slope[1] * y) / 10.0 ** 2  # noqa: E731
     errors = {}
     for form in ("difference", "renormalised"):
-        model = SPHModel(particles.copy(), dataclasses.replace(bare, pressure_gradient=form))
-        model.evaluate_rhs(0.0)
-        n = particles.n
-        acceleration = np.stack([model._work.du[:n], model._work.dv[:n]], axis=1)[inside]
-        expected = -slope[None, :] / particles.rho[inside, None]
-        errors[form] = np.abs(acceleration - expected).max() / np.abs(slope).max()
+        push, particles, params = _still_fluid_push(density, box=Box(-1.0, 3.0, -1.0, 3.0),
+                                                    pressure_gradient=form)
+        margin = params.radius + 0.01
+        inside = ((particles.x > margin) & (particles.x < 20 * 0.05 - margin)
+                  & (particles.y > margin) & (particles.y < 16 * 0.05 - margin))
+        assert inside.sum() > 20
+        expected = -slope[:, None] / particles.rho[None, inside]
+        errors[form] = np.abs(push[:, inside] - expected).max() / np.abs(slope).max()
     assert errors["difference"] > 1e-3
     assert errors["renormalised"] < 1e-10
 
