@@ -546,7 +546,8 @@ class CoupledSPHFV:
 
     def load_flow(self, arrays: dict[str, np.ndarray], time: float) -> None:
         """Start from another run's flow, ``arrays`` as its :meth:`state_arrays` gave them:
-        its fluid particles, cells and fringe levels, with this model's own walls, band
+        its fluid particles (their pressure; their density from this model's sound speed, so
+        that the sound speed may differ), cells and fringe levels, with this model's own walls, band
         ghosts and frozen layer (whose layers follow the kernel's radius; the ghosts take the
         FV's values at the first step) and its own bookkeeping (the bands' records, N0_k
         included, the exchange's relaxation and quasi-Newton columns as set up, its count of
@@ -569,6 +570,11 @@ class CoupledSPHFV:
         flow = {k: v for k, v in arrays.items() if not k.startswith(self._BOOKKEEPING_PREFIXES)}
         bookkeeping = {k: v for k, v in mine.items() if k.startswith(self._BOOKKEEPING_PREFIXES)}
         self.load_state({**flow, **particles, **bookkeeping}, time, 0)
+        # the flow's pressure carries over, not its density: under another sound speed the same
+        # density departure would be another pressure, p = c0^2 (rho - rho0)
+        pa, params = self.sph.particles, self.sph.params
+        fluid = pa.kind == ParticleKind.FLUID
+        pa.rho[fluid] = params.rho0 + pa.p[fluid] / (params.c0 * params.c0)
 
     def parameters(self) -> dict[str, Any]:
         return {"model": "sph-fv", "split_level": self.split_level, "time_coupling": self.time_coupling,

@@ -151,15 +151,17 @@ def test_the_iterated_exchange_restarts_bit_for_bit():
         np.testing.assert_array_equal(resumed.state_arrays()[key], value, err_msg=key)
 
 
-def _channel_with(h_over_dx: float, overlap: float):
-    """The coupled channel at 12 per width with the SPH's kernel radius and the FV's overlap given."""
+def _channel_with(h_over_dx: float, overlap: float, c0: float | None = None):
+    """The coupled channel at 12 per width with the SPH's kernel radius, the FV's overlap and
+    (if given) the SPH's sound speed."""
     import dataclasses
 
     from hybrid.cases.channel_sph_fv import channel_scene
     from hybrid.setup.scene import FV, SPH
 
     scene = channel_scene(12)
-    regions = [dataclasses.replace(r, h_over_dx=h_over_dx) if isinstance(r, SPH) else
+    sph_changes = {"h_over_dx": h_over_dx, **({} if c0 is None else {"c0": c0})}
+    regions = [dataclasses.replace(r, **sph_changes) if isinstance(r, SPH) else
                dataclasses.replace(r, overlap=overlap) if isinstance(r, FV) else r for r in scene.regions]
     return dataclasses.replace(scene, regions=regions).build().model
 
@@ -179,11 +181,15 @@ def test_a_flow_loads_under_a_narrower_kernel_on_the_models_own_layers_and_bookk
     assert narrow.time == source.time and narrow.sph.time == source.sph.time
     assert narrow.step_count == narrow.iterations_total == 0 < source.step_count
     pa, fluid = narrow.sph.particles, saved["sph.kind"] == ParticleKind.FLUID
-    for name in ("x", "y", "u", "v", "rho", "m"):
+    for name in ("x", "y", "u", "v", "p", "m"):
         np.testing.assert_array_equal(getattr(pa, name)[pa.kind == ParticleKind.FLUID], saved[f"sph.{name}"][fluid],
                                       err_msg=name)
         np.testing.assert_array_equal(getattr(pa, name)[pa.kind != ParticleKind.FLUID],
                                       fresh[f"sph.{name}"][fresh["sph.kind"] != ParticleKind.FLUID], err_msg=name)
+    # the density from the pressure under the same sound speed: the state's, to round-off
+    np.testing.assert_allclose(pa.rho[pa.kind == ParticleKind.FLUID], saved["sph.rho"][fluid], rtol=0, atol=1e-14)
+    np.testing.assert_array_equal(pa.rho[pa.kind != ParticleKind.FLUID],
+                                  fresh["sph.rho"][fresh["sph.kind"] != ParticleKind.FLUID])
     assert np.sum(pa.kind == ParticleKind.WALL) < np.sum(saved["sph.kind"] == ParticleKind.WALL)
     for key in (k for k in saved if k.startswith("fv.")):
         np.testing.assert_array_equal(narrow.state_arrays()[key], saved[key], err_msg=key)
@@ -202,6 +208,28 @@ def test_a_flow_loads_under_a_narrower_kernel_on_the_models_own_layers_and_bookk
     assert np.isfinite(pa.u).all()
     with pytest.raises(ValueError, match="FV's cells differ"):
         _channel_with(1.5, 0.25).load_flow(saved, source.time)
+
+
+def test_a_flow_loads_under_another_sound_speed_with_its_pressure():
+    """Under twice the flow's sound speed load_flow keeps the fluid's pressure and a quarter of
+    its density departure (p = c0^2 (rho - rho0)), where the flow's density would be four
+    times its pressure."""
+    source = _channel_with(2.0, 0.4)
+    for _ in range(3):
+        source.step(0.01)
+    saved = {k: np.array(v, copy=True) for k, v in source.state_arrays().items()}
+    c0, rho0 = source.sph.params.c0, source.sph.params.rho0
+    faster = _channel_with(2.0, 0.4, c0=2.0 * c0)
+    assert faster.sph.params.c0 == 2.0 * c0
+    faster.load_flow(saved, source.time)
+    pa, theirs = faster.sph.particles, saved["sph.kind"] == ParticleKind.FLUID
+    fluid = pa.kind == ParticleKind.FLUID
+    departure = saved["sph.rho"][theirs] - rho0
+    assert np.max(np.abs(departure)) > 1e-6  # a flow with pressure in it
+    np.testing.assert_array_equal(pa.p[fluid], saved["sph.p"][theirs])
+    np.testing.assert_allclose(pa.rho[fluid] - rho0, 0.25 * departure, rtol=0, atol=1e-14)
+    faster.step(0.01)
+    assert np.isfinite(faster.sph.particles.p).all()
 
 
 def test_the_iterated_exchange_steps_over_the_sounds_travel_to_the_fringe():
