@@ -155,9 +155,10 @@ def cylinder_scene(d_over_dx: int = 20, um: float = 0.3, box: tuple[float, float
                          f"a whole number of cells (it makes {cells_high:.6g})")
     dx = DIAMETER / d_over_dx
     # shifting along the interfaces: neutral on the strip, half the closed box's particle loss
-    # (docs/decisions.md, "Shifting along the interfaces")
+    # (docs/decisions.md, "Shifting along the interfaces"); the pressure gradient exact for a
+    # linear pressure beside the curved wall ("The pressure gradient's form")
     options = {"shifting": True, "tangential_shifting": True, "viscosity_form": "morris", "cfl": cfl,
-               "continuity_form": "renormalised",
+               "continuity_form": "renormalised", "pressure_gradient": "renormalised",
                **(sph or {})}
     fields = {name: options.pop(name) for name in ("h_over_dx", "kernel", "tangential_shifting", "body_walls",
                                                    "inflow_pressure") if name in options}
