@@ -212,8 +212,8 @@ def test_a_flow_loads_under_a_narrower_kernel_on_the_models_own_layers_and_bookk
 
 def test_a_flow_loads_under_another_sound_speed_with_its_pressure():
     """Under twice the flow's sound speed load_flow keeps the fluid's pressure and a quarter of
-    its density departure (p = c0^2 (rho - rho0)), where the flow's density would be four
-    times its pressure."""
+    its density departure (p = c0^2 (rho - rho0)); the flow's density, kept, would carry four
+    times the flow's pressure."""
     source = _channel_with(2.0, 0.4)
     for _ in range(3):
         source.step(0.01)
