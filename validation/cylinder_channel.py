@@ -491,7 +491,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--c0-over-um", type=float, default=None,
                         help="the SPH's sound speed in units of Um (default: the case's, "
                              "hybrid.cases.cylinder_channel.sound_speed_over_um: 15 = 10 x 1.5 Um for 2D-1, "
-                             "40 for 2D-2)")
+                             "20 for 2D-2)")
     parser.add_argument("--fv", nargs="+", default=[], metavar="KEY=VALUE",
                         help="FV region options over the case's, e.g. overlap=0.04 (default: a kernel radius "
                              "plus one cell) max_dt=5e-4")

@@ -71,13 +71,12 @@ SHEDDING_REYNOLDS = 45.0
 """The Reynolds number (mean inflow speed, D, nu) from which the case takes the wake to shed:
 a little below the onset behind a free cylinder (about 47); the channel's walls delay the
 onset, so a flow near it gets the shedding's faster sound (more cost, not less stability)."""
-SHEDDING_C0_OVER_UM = 40.0
-"""The SPH's sound speed over Um where the wake sheds. The shedding's lift and drag follow
-the sound speed far more than its Mach number's square would say, and do not follow the
-spacing: from 20 to 40 Um the lift's maximum falls by a quarter, onto the reference's
-(docs/decisions.md, "The shedding's sound speed"). Below 20 Um the shedding wake's FV speeds
-also shorten the pair's FV step past the sound's travel to the fringe and 2D-2 leaves the
-flow's range ("The iterated exchange's step covers the sound's travel to the fringe")."""
+SHEDDING_C0_OVER_UM = 20.0
+"""The SPH's sound speed over Um where the wake sheds. The shedding wake's FV speeds set the
+pair's FV step; at the setup layer's 15 Um that step falls short of the sound's travel to the
+fringe and 2D-2 leaves the flow's range, at 20 Um it holds (docs/decisions.md, "The iterated
+exchange's step covers the sound's travel to the fringe"). A faster sound moves the shedding's
+coefficients at D/dx = 10 but not at 20, and doubles the cost ("The shedding's sound speed")."""
 
 
 def mean_speed(um: float) -> float:
@@ -118,7 +117,7 @@ def cylinder_scene(d_over_dx: int = 20, um: float = 0.3, box: tuple[float, float
     compressible SPH). ``coupling``: options of the SPH-FV pair
     (:data:`hybrid.setup.scene.SPH_FV_OPTIONS`) over the case's (:data:`CASE_COUPLING`).
     ``c0``: the SPH's sound speed, by default ten times the largest speed (1.5 Um, by the
-    cylinder) where the wake is steady and 40 Um where it sheds (:func:`sound_speed_over_um`);
+    cylinder) where the wake is steady and 20 Um where it sheds (:func:`sound_speed_over_um`);
     a larger one lowers the weak compressibility's error at the price of a proportionally
     smaller SPH step. ``sph``: the SPH region's options over the case's
     (:class:`~hybrid.setup.scene.SPH`: ``h_over_dx``, ``kernel``, ``tangential_shifting``, ``inflow_pressure``,

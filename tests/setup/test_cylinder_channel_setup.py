@@ -125,9 +125,9 @@ def test_the_outflow_takes_the_case_sponge_unless_told_otherwise():
         outflow(outflow={"sponge_length": 0.0})
 
 
-@pytest.mark.parametrize("um, c0_over_um", [(0.3, 15.0), (0.6, 15.0), (0.7, 40.0), (1.5, 40.0)])
+@pytest.mark.parametrize("um, c0_over_um", [(0.3, 15.0), (0.6, 15.0), (0.7, 20.0), (1.5, 20.0)])
 def test_the_sound_speed_is_the_setup_layers_where_the_wake_is_steady_and_faster_where_it_sheds(um, c0_over_um):
-    """15 Um (ten times the velocity scale 1.5 Um) up to Re = 45 (Um = 0.675), 40 Um from
+    """15 Um (ten times the velocity scale 1.5 Um) up to Re = 45 (Um = 0.675), 20 Um from
     there on; a c0 given wins."""
     from hybrid.cases.cylinder_channel import cylinder_scene
     from hybrid.setup.sph_part import sound_speed
